@@ -1,0 +1,13 @@
+//! Case builders: initial particle states, analytic solutions and the case's metrics.
+
+mod beltrami;
+mod lattice;
+mod mls;
+mod taylor_green;
+mod uniform;
+
+pub use beltrami::Beltrami;
+pub use lattice::{lattice, LatticeError};
+pub use mls::mls_quadratic;
+pub use taylor_green::TaylorGreen;
+pub use uniform::Uniform;

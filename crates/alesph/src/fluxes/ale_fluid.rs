@@ -1,0 +1,158 @@
+//! Fluid–fluid ALE-SPH fluxes, paper Eq. (1) with the misprints of METHOD.md §2 corrected:
+//!
+//! - `dω_i/dt = ω_i Σ_j 2 (v0(r_ij) − v0_i)·∇W_ij ω_j = ω_i Σ_j (v0_j − v0_i)·∇W_ij ω_j`
+//! - `d(ω_i ρ_i)/dt = −ω_i Σ_j 2 ρ^E (v^E − v0(r_ij))·∇W_ij ω_j`
+//! - `d(ω_i ρ_i v_i)/dt = −ω_i Σ_j [2 ρ^E v^E ⊗ (v^E − v0(r_ij)) + 2 p^E I]·∇W_ij ω_j + m_i g`
+//!
+//! with Lagrangian transport `v0 = v`, `v0(r_ij) = (v0_i + v0_j)/2`, and the interface state
+//! `(ρ^E, p^E, v^E)` of the Riemann problem between the MUSCL-reconstructed states of `i`
+//! (left) and `j` (right). Each pair's interface state is the same seen from either particle,
+//! so the fluxes are antisymmetric and mass and momentum are conserved to rounding.
+//!
+//! The volume equation is the paper's by default. Its discrete divergence is not
+//! renormalised, so on an anisotropically deformed lattice it has an error that does not
+//! fall with resolution at fixed `h/Δ`; without shifting the total volume then drifts and,
+//! through the stiff equation of state, the mean pressure with it (docs/validation.md).
+//! The option `scheme.volume = "renormalised"` uses `ω_i tr(∇v_i)` instead.
+//!
+//! Viscosity (finite Re): the paper does not name its operator; we use the Morris, Fox & Zhu
+//! (1997, J. Comput. Phys. 136) Laplacian in conservative pairwise form,
+//! `d(m_i v_i)/dt += 2μ ω_i Σ_j ω_j (v_i − v_j) (r_ij·∇W_ij)/(r_ij² + 0.01h²)`,
+//! which is exact for quadratic fields on a regular lattice in 2D and 3D.
+
+use crate::eos::Tait;
+use crate::kernel::Kernel;
+use crate::math::{Matrix, Vector};
+use crate::neighbors::NeighborList;
+use crate::reconstruct::Limiter;
+use crate::riemann::{RiemannSolver, Side};
+use rayon::prelude::*;
+
+/// Particle fields the fluxes read.
+pub struct FluxFields<'a, const D: usize> {
+    /// Volumes `ω`.
+    pub vol: &'a [f64],
+    /// Densities `ρ`.
+    pub rho: &'a [f64],
+    /// Velocities `v`.
+    pub vel: &'a [Vector<D>],
+    /// Density gradients (MUSCL slopes).
+    pub grad_rho: &'a [Vector<D>],
+    /// Velocity gradients (row `a` is `∇v_a`).
+    pub grad_vel: &'a [Matrix<D>],
+}
+
+/// Rates of change the fluxes write, one entry per particle.
+pub struct FluxOutput<'a, const D: usize> {
+    /// `dω_i/dt`.
+    pub dvol: &'a mut [f64],
+    /// `d(ω_i ρ_i)/dt`.
+    pub dmass: &'a mut [f64],
+    /// `d(ω_i ρ_i v_i)/dt` without gravity.
+    pub dmom: &'a mut [Vector<D>],
+}
+
+/// Constants of the flux computation.
+#[derive(Clone, Copy, Debug)]
+pub struct FluxParams {
+    /// Equation of state.
+    pub eos: Tait,
+    /// Dynamic viscosity `μ = ρ0 ν` (0: inviscid).
+    pub mu: f64,
+    /// Smoothing length (for the Morris regularisation `0.01h²`).
+    pub h: f64,
+    /// Volume equation: `false` the paper's `ω_i Σ_j (v_j − v_i)·∇W_ij ω_j`; `true`
+    /// `ω_i tr(∇v_i)` with the renormalised gradient, exact for linear velocity fields on any
+    /// particle arrangement (see `VolumeRate`).
+    pub renormalised_divergence: bool,
+}
+
+/// Evaluates the fluid–fluid fluxes of Eq. (1) for every particle (threaded gather over
+/// the neighbour list; the result does not depend on the number of threads).
+pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
+    nl: &NeighborList<D>,
+    kernel: &K,
+    riemann: &R,
+    limiter: &L,
+    params: &FluxParams,
+    f: &FluxFields<D>,
+    out: FluxOutput<D>,
+) {
+    let eos = params.eos;
+    let two_mu = 2.0 * params.mu;
+    let eta2 = 0.01 * params.h * params.h;
+    out.dvol
+        .par_iter_mut()
+        .zip(out.dmass.par_iter_mut())
+        .zip(out.dmom.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, ((dvol, dmass), dmom))| {
+            let (rho_i, v_i, gr_i, gv_i) = (f.rho[i], f.vel[i], f.grad_rho[i], &f.grad_vel[i]);
+            let mut sv = 0.0;
+            let mut sm = 0.0;
+            let mut sq = Vector::<D>::ZERO;
+            for p in nl.range(i) {
+                let j = nl.j[p] as usize;
+                let r = nl.r[p];
+                let dr = nl.dr[p];
+                let fw = kernel.dw_over_r(r);
+                // e points from i to j; ∇W_ij = g e with g = −W'(r) ≥ 0 times ω_j.
+                let inv_r = 1.0 / r;
+                let e = dr * (-inv_r);
+                let a = -fw * r * f.vol[j];
+                let (rho_j, v_j) = (f.rho[j], f.vel[j]);
+                // MUSCL along r_ji = r e.
+                let d_rho = rho_j - rho_i;
+                let rho_l = rho_i + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho);
+                let rho_r = rho_j - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho);
+                let gv_j = &f.grad_vel[j];
+                let mut v_l = v_i;
+                let mut v_r = v_j;
+                for c in 0..D {
+                    let dv = v_j.0[c] - v_i.0[c];
+                    v_l.0[c] += 0.5 * limiter.limit(Vector(gv_i.0[c]).dot(&e) * r, dv);
+                    v_r.0[c] -= 0.5 * limiter.limit(Vector(gv_j.0[c]).dot(&e) * r, dv);
+                }
+                let v0 = (v_i + v_j) * 0.5;
+                let v0n = v0.dot(&e);
+                let left = Side {
+                    rho: rho_l,
+                    p: eos.pressure(rho_l),
+                    u: v_l.dot(&e) - v0n,
+                    c: eos.sound_speed(rho_l),
+                };
+                let right = Side {
+                    rho: rho_r,
+                    p: eos.pressure(rho_r),
+                    u: v_r.dot(&e) - v0n,
+                    c: eos.sound_speed(rho_r),
+                };
+                let star = riemann.solve(&left, &right);
+                // Contact upwinding: density and tangential velocity from the side the
+                // interface flow comes from (the average when it is exactly still).
+                let wl = 0.5 + 0.5 * ((star.u > 0.0) as u8 as f64 - (star.u < 0.0) as u8 as f64);
+                let wr = 1.0 - wl;
+                let rho_e = wl * star.rho_l + wr * star.rho_r;
+                let v_side = v_l * wl + v_r * wr;
+                let v_e = v_side + e * (v0n + star.u - v_side.dot(&e));
+                // 2 ρ^E (v^E − v0)·∇W_ij ω_j = 2 ρ^E u* a
+                let mflux = 2.0 * rho_e * star.u * a;
+                sm -= mflux;
+                sq -= v_e * mflux + e * (2.0 * star.p * a);
+                sv += (v_j - v_i).dot(&e) * a;
+                if two_mu != 0.0 {
+                    // (r_ij·∇W_ij) = W'(r) r = fw r²
+                    let visc = two_mu * f.vol[j] * fw * r * r / (r * r + eta2);
+                    sq += (v_i - v_j) * visc;
+                }
+            }
+            let w_i = f.vol[i];
+            *dvol = if params.renormalised_divergence {
+                w_i * gv_i.trace()
+            } else {
+                w_i * sv
+            };
+            *dmass = w_i * sm;
+            *dmom = sq * w_i;
+        });
+}

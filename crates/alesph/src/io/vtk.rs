@@ -1,0 +1,156 @@
+//! VTK XML unstructured-grid files (`.vtu`, one vertex cell per particle, base64 binary
+//! data) and the `.pvd` collection that ParaView opens as a time series.
+//! Format: *VTK File Formats*, Kitware, "XML File Formats".
+
+use crate::math::Vector;
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes particles with named scalar and vector fields to a `.vtu` file.
+pub fn write_vtu<const D: usize>(
+    path: &Path,
+    pos: &[Vector<D>],
+    scalars: &[(&str, &[f64])],
+    vectors: &[(&str, &[Vector<D>])],
+) -> std::io::Result<()> {
+    let n = pos.len();
+    let mut s = String::with_capacity(64 * n + 1024);
+    s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n");
+    let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
+    s.push_str("<PointData>\n");
+    for (name, v) in scalars {
+        data_array(
+            &mut s,
+            name,
+            "Float64",
+            1,
+            v.iter().flat_map(|x| x.to_le_bytes()),
+        );
+    }
+    for (name, v) in vectors {
+        data_array(
+            &mut s,
+            name,
+            "Float64",
+            3,
+            v.iter().flat_map(pad3).flat_map(f64::to_le_bytes),
+        );
+    }
+    s.push_str("</PointData>\n<Points>\n");
+    data_array(
+        &mut s,
+        "Points",
+        "Float64",
+        3,
+        pos.iter().flat_map(pad3).flat_map(f64::to_le_bytes),
+    );
+    s.push_str("</Points>\n<Cells>\n");
+    data_array(
+        &mut s,
+        "connectivity",
+        "Int64",
+        1,
+        (0..n as i64).flat_map(i64::to_le_bytes),
+    );
+    data_array(
+        &mut s,
+        "offsets",
+        "Int64",
+        1,
+        (1..=n as i64).flat_map(i64::to_le_bytes),
+    );
+    // VTK_VERTEX = 1
+    data_array(&mut s, "types", "UInt8", 1, std::iter::repeat_n(1u8, n));
+    s.push_str("</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    f.write_all(s.as_bytes())?;
+    f.flush()
+}
+
+fn pad3<const D: usize>(v: &Vector<D>) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    p[..D].copy_from_slice(&v.0);
+    p
+}
+
+fn data_array(s: &mut String, name: &str, ty: &str, comps: usize, bytes: impl Iterator<Item = u8>) {
+    let data: Vec<u8> = bytes.collect();
+    let _ = write!(
+        s,
+        "<DataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"binary\">"
+    );
+    let mut block = (data.len() as u64).to_le_bytes().to_vec();
+    block.extend_from_slice(&data);
+    base64(&block, s);
+    s.push_str("</DataArray>\n");
+}
+
+/// Standard base64 (RFC 4648) with padding.
+fn base64(data: &[u8], out: &mut String) {
+    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for c in data.chunks(3) {
+        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+        let v = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        out.push(T[(v >> 18) as usize & 63] as char);
+        out.push(T[(v >> 12) as usize & 63] as char);
+        out.push(if c.len() > 1 {
+            T[(v >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        out.push(if c.len() > 2 {
+            T[v as usize & 63] as char
+        } else {
+            '='
+        });
+    }
+}
+
+/// A ParaView `.pvd` collection, rewritten after every added frame so that it is valid
+/// even if the run stops.
+pub struct PvdWriter {
+    path: PathBuf,
+    frames: Vec<(f64, String)>,
+}
+
+impl PvdWriter {
+    /// A collection at `path`; frame file names are stored relative to its folder.
+    pub fn new(path: PathBuf) -> Self {
+        Self {
+            path,
+            frames: Vec::new(),
+        }
+    }
+
+    /// Adds a frame at time `t` and rewrites the collection.
+    pub fn add(&mut self, t: f64, file: &str) -> std::io::Result<()> {
+        self.frames.push((t, file.to_string()));
+        let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+        for (t, f) in &self.frames {
+            let _ = writeln!(s, "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{f}\"/>");
+        }
+        s.push_str("</Collection>\n</VTKFile>\n");
+        std::fs::write(&self.path, s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (input, want) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            let mut s = String::new();
+            base64(input.as_bytes(), &mut s);
+            assert_eq!(s, want);
+        }
+    }
+}

@@ -1,0 +1,28 @@
+//! # alesph
+//!
+//! Riemann ALE-SPH (Ghazi, Vacondio, Marongiu & Di Costanzo, Eq. 1–3) in 2D and 3D from one
+//! dimension-generic source, with the localized implicit iterative particle shifting
+//! (L-NIIPS) and the advection correction step (ACS) of the same paper.
+//!
+//! The phases of one time step are explicit modules: [`neighbors`] → [`reconstruct`]
+//! (gradients, MUSCL) → [`fluxes`] (Riemann interface states from [`riemann`]) → update →
+//! [`integrate`] (SSP-RK3, CFL). [`solver::Simulation`] chains them; [`run`] drives a whole case
+//! from a [`config::Case`] and writes the outputs of [`io`].
+#![warn(missing_docs)]
+
+pub mod cases;
+pub mod config;
+pub mod domain;
+pub mod eos;
+pub mod fluxes;
+pub mod integrate;
+pub mod io;
+pub mod kernel;
+pub mod math;
+pub mod neighbors;
+pub mod parallel;
+pub mod particles;
+pub mod reconstruct;
+pub mod riemann;
+pub mod run;
+pub mod solver;

@@ -1,0 +1,303 @@
+//! Cell-list neighbour search (Hockney & Eastwood): bins of edge ≥ the support radius, so
+//! that the neighbours of a particle lie in its own and the `3^D − 1` adjacent bins.
+
+use super::Error;
+use crate::domain::Domain;
+use crate::math::Vector;
+use rayon::prelude::*;
+
+/// A uniform grid of bins over the domain (periodic axes) or the particles' bounding box.
+#[derive(Clone, Debug)]
+pub struct CellGrid<const D: usize> {
+    origin: Vector<D>,
+    inv_size: Vector<D>,
+    dims: [usize; D],
+    periodic: [bool; D],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for the members of cell `c`.
+    cell_start: Vec<u32>,
+    /// Particle indices ordered by cell (stable within a cell).
+    sorted: Vec<u32>,
+}
+
+impl<const D: usize> CellGrid<D> {
+    /// Bins `pos` into cells of edge at least `radius`.
+    pub fn build(domain: &Domain<D>, pos: &[Vector<D>], radius: f64) -> Result<Self, Error> {
+        let mut lo = domain.lo;
+        let mut hi = domain.hi;
+        for (i, p) in pos.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(Error::NonFinitePosition { index: i });
+            }
+        }
+        for a in 0..D {
+            if !domain.periodic[a] {
+                let (mn, mx) = pos
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(m, n), p| {
+                        (m.min(p.0[a]), n.max(p.0[a]))
+                    });
+                lo.0[a] = if mn.is_finite() { mn } else { 0.0 };
+                hi.0[a] = if mx.is_finite() { mx } else { 0.0 } + 1e-9 * radius.max(1e-300);
+            }
+        }
+        let mut dims = [1usize; D];
+        let mut inv_size = Vector::ZERO;
+        for a in 0..D {
+            let len = hi.0[a] - lo.0[a];
+            let n = (len / radius).floor().max(1.0) as usize;
+            if domain.periodic[a] && n < 3 {
+                return Err(Error::PeriodicAxisTooShort {
+                    axis: a,
+                    length: len,
+                    support: radius,
+                });
+            }
+            dims[a] = n.min(1 << 20);
+            inv_size.0[a] = dims[a] as f64 / len.max(1e-300);
+        }
+        let ncell: usize = dims.iter().product();
+        let cells: Vec<u32> = pos
+            .par_iter()
+            .map(|p| Self::flat(&Self::coords_of(lo, inv_size, dims, p), dims) as u32)
+            .collect();
+        let mut cell_start = vec![0u32; ncell + 1];
+        for &c in &cells {
+            cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let mut fill = cell_start.clone();
+        let mut sorted = vec![0u32; pos.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        Ok(Self {
+            origin: lo,
+            inv_size,
+            dims,
+            periodic: domain.periodic,
+            cell_start,
+            sorted,
+        })
+    }
+
+    #[inline(always)]
+    fn coords_of(lo: Vector<D>, inv: Vector<D>, dims: [usize; D], p: &Vector<D>) -> [usize; D] {
+        let mut c = [0usize; D];
+        for a in 0..D {
+            let x = ((p.0[a] - lo.0[a]) * inv.0[a]).floor();
+            c[a] = (x.max(0.0) as usize).min(dims[a] - 1);
+        }
+        c
+    }
+
+    #[inline(always)]
+    fn flat(c: &[usize; D], dims: [usize; D]) -> usize {
+        let mut f = 0;
+        for a in (0..D).rev() {
+            f = f * dims[a] + c[a];
+        }
+        f
+    }
+
+    /// Particle indices in cell order: applying this permutation to the particle arrays
+    /// puts neighbours close in memory.
+    pub fn cell_order(&self) -> &[u32] {
+        &self.sorted
+    }
+
+    /// Calls `f(j)` for every particle in the bins adjacent to (and including) the bin of `p`.
+    #[inline]
+    pub fn for_each_candidate(&self, p: &Vector<D>, mut f: impl FnMut(usize)) {
+        let c = Self::coords_of(self.origin, self.inv_size, self.dims, p);
+        let n3 = 3usize.pow(D as u32);
+        'cells: for k in 0..n3 {
+            let mut idx = [0usize; D];
+            let mut kk = k;
+            for a in 0..D {
+                let off = (kk % 3) as isize - 1;
+                kk /= 3;
+                let n = self.dims[a] as isize;
+                let mut x = c[a] as isize + off;
+                if self.periodic[a] {
+                    x = x.rem_euclid(n);
+                } else if x < 0 || x >= n {
+                    continue 'cells;
+                }
+                // Offsets give distinct bins: periodic axes have at least 3 of them.
+                idx[a] = x as usize;
+            }
+            let f0 = Self::flat(&idx, self.dims);
+            for &j in &self.sorted[self.cell_start[f0] as usize..self.cell_start[f0 + 1] as usize] {
+                f(j as usize);
+            }
+        }
+    }
+}
+
+/// Neighbours of every particle within a radius, in compressed-row form, with the
+/// minimum-image separation `dr = r_i − r_j` and its length for each ordered pair.
+///
+/// Row `i` owns the slots `start[i]..start[i + 1]`; its pairs are the first `len[i]` of them.
+/// A list built with a skin (a Verlet list) serves as the candidates of later, tighter lists
+/// with the same rows ([`NeighborList::refine`]), so the cells are binned only when particles
+/// have moved by more than half the skin.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborList<const D: usize> {
+    /// `start[i]..start[i] + len[i]` indexes the pairs of particle `i`.
+    pub start: Vec<usize>,
+    /// Number of pairs of each particle.
+    pub len: Vec<u32>,
+    /// Neighbour index `j` of each pair.
+    pub j: Vec<u32>,
+    /// `r_i − r_j` (minimum image) of each pair.
+    pub dr: Vec<Vector<D>>,
+    /// `|r_i − r_j|` of each pair.
+    pub r: Vec<f64>,
+}
+
+const CHUNK: usize = 512;
+
+impl<const D: usize> NeighborList<D> {
+    /// Every ordered pair `(i, j)`, `j ≠ i`, with `|r_i − r_j| < radius`, found through `grid`.
+    /// Neighbours of a particle come in cell order, so the result does not depend on the
+    /// number of threads.
+    pub fn build(grid: &CellGrid<D>, domain: &Domain<D>, pos: &[Vector<D>], radius: f64) -> Self {
+        let r2max = radius * radius;
+        let parts: Vec<(Vec<u32>, Vec<u32>, Vec<Vector<D>>, Vec<f64>)> = pos
+            .par_chunks(CHUNK)
+            .enumerate()
+            .map(|(ci, chunk)| {
+                let mut count = Vec::with_capacity(chunk.len());
+                let mut js = Vec::new();
+                let mut drs = Vec::new();
+                let mut rs = Vec::new();
+                for (k, pi) in chunk.iter().enumerate() {
+                    let i = ci * CHUNK + k;
+                    let before = js.len();
+                    grid.for_each_candidate(pi, |j| {
+                        if j != i {
+                            let dr = domain.min_image(*pi - pos[j]);
+                            let d2 = dr.norm2();
+                            if d2 < r2max {
+                                js.push(j as u32);
+                                drs.push(dr);
+                                rs.push(d2.sqrt());
+                            }
+                        }
+                    });
+                    count.push((js.len() - before) as u32);
+                }
+                (count, js, drs, rs)
+            })
+            .collect();
+        let total: usize = parts.iter().map(|p| p.1.len()).sum();
+        let mut nl = NeighborList {
+            start: Vec::with_capacity(pos.len() + 1),
+            len: Vec::with_capacity(pos.len()),
+            j: Vec::with_capacity(total),
+            dr: Vec::with_capacity(total),
+            r: Vec::with_capacity(total),
+        };
+        nl.start.push(0);
+        for (count, js, drs, rs) in parts {
+            for c in count {
+                let last = *nl.start.last().unwrap();
+                nl.start.push(last + c as usize);
+                nl.len.push(c);
+            }
+            nl.j.extend_from_slice(&js);
+            nl.dr.extend_from_slice(&drs);
+            nl.r.extend_from_slice(&rs);
+        }
+        nl
+    }
+
+    /// Refills `self` with the pairs of `candidates` that lie within `radius` at the current
+    /// positions, keeping the candidates' rows (threaded, no allocation once sized).
+    pub fn refine(
+        &mut self,
+        candidates: &NeighborList<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+    ) {
+        let n = candidates.len();
+        let slots = candidates.j.len();
+        self.start.clone_from(&candidates.start);
+        self.len.resize(n, 0);
+        self.j.resize(slots, 0);
+        self.dr.resize(slots, Vector::ZERO);
+        self.r.resize(slots, 0.0);
+        let r2max = radius * radius;
+        // Split the pair arrays at the chunk boundaries so that each chunk owns its slots.
+        let mut js: Vec<&mut [u32]> = Vec::new();
+        let mut drs: Vec<&mut [Vector<D>]> = Vec::new();
+        let mut rs: Vec<&mut [f64]> = Vec::new();
+        let (mut rj, mut rdr, mut rr) = (&mut self.j[..], &mut self.dr[..], &mut self.r[..]);
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let m = candidates.start[c1] - candidates.start[c0];
+            let (a, b) = std::mem::take(&mut rj).split_at_mut(m);
+            js.push(a);
+            rj = b;
+            let (a, b) = std::mem::take(&mut rdr).split_at_mut(m);
+            drs.push(a);
+            rdr = b;
+            let (a, b) = std::mem::take(&mut rr).split_at_mut(m);
+            rs.push(a);
+            rr = b;
+        }
+        self.len
+            .par_chunks_mut(CHUNK)
+            .zip(
+                js.into_par_iter()
+                    .zip(drs.into_par_iter().zip(rs.into_par_iter())),
+            )
+            .enumerate()
+            .for_each(|(ci, (lens, (js, (drs, rs))))| {
+                let base = candidates.start[ci * CHUNK];
+                for (k, l) in lens.iter_mut().enumerate() {
+                    let i = ci * CHUNK + k;
+                    let pi = pos[i];
+                    let row = candidates.start[i] - base;
+                    let mut w = row;
+                    for p in candidates.range(i) {
+                        let j = candidates.j[p];
+                        let dr = domain.min_image(pi - pos[j as usize]);
+                        let d2 = dr.norm2();
+                        if d2 < r2max {
+                            js[w] = j;
+                            drs[w] = dr;
+                            rs[w] = d2.sqrt();
+                            w += 1;
+                        }
+                    }
+                    *l = (w - row) as u32;
+                }
+            });
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.len.len()
+    }
+
+    /// True when the list holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of ordered pairs.
+    pub fn pairs(&self) -> usize {
+        self.len.iter().map(|&l| l as usize).sum()
+    }
+
+    /// Pair index range of particle `i`.
+    #[inline(always)]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.start[i]..self.start[i] + self.len[i] as usize
+    }
+}

@@ -1,0 +1,57 @@
+//! Renormalised particle gradients (Randles & Libersky 1996; Vila 1999):
+//! `∇φ_i = L_i⁻¹ Σ_j ω_j (φ_j − φ_i) ∇W_ij`, `L_i = Σ_j ω_j ∇W_ij ⊗ (r_j − r_i)`,
+//! exact for linear fields on any particle distribution. Wall terms join when walls do.
+
+use crate::kernel::Kernel;
+use crate::math::{Matrix, Vector};
+use crate::neighbors::NeighborList;
+use rayon::prelude::*;
+
+/// Gradients of the density and of the velocity (row `a` of the matrix is `∇v_a`).
+///
+/// Where `L_i` is singular (a particle with too few neighbours) the gradient falls back to
+/// the plain SPH sum, i.e. `L_i = I`.
+pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    kernel: &K,
+    vol: &[f64],
+    rho: &[f64],
+    vel: &[Vector<D>],
+    grad_rho: &mut [Vector<D>],
+    grad_vel: &mut [Matrix<D>],
+) {
+    grad_rho
+        .par_iter_mut()
+        .zip(grad_vel.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (gr, gv))| {
+            let mut l = Matrix::<D>::ZERO;
+            let mut sr = Vector::<D>::ZERO;
+            let mut sv = Matrix::<D>::ZERO;
+            for p in nl.range(i) {
+                let j = nl.j[p] as usize;
+                let dr = nl.dr[p];
+                // ω_j ∇W_ij = ω_j (W'/r) dr
+                let g = dr * (vol[j] * kernel.dw_over_r(nl.r[p]));
+                // L += g ⊗ (r_j − r_i) = −g ⊗ dr
+                for a in 0..D {
+                    for b in 0..D {
+                        l.0[a][b] -= g.0[a] * dr.0[b];
+                    }
+                }
+                sr += g * (rho[j] - rho[i]);
+                let dv = vel[j] - vel[i];
+                for a in 0..D {
+                    for b in 0..D {
+                        sv.0[a][b] += dv.0[a] * g.0[b];
+                    }
+                }
+            }
+            let linv = l.inverse().unwrap_or_else(Matrix::identity);
+            // ∇φ = L⁻¹ s; for the velocity, row a: ∇v_a = L⁻¹ (sv row a).
+            *gr = linv.mul_vec(&sr);
+            for a in 0..D {
+                gv.0[a] = linv.mul_vec(&Vector(sv.0[a])).0;
+            }
+        });
+}

@@ -1,0 +1,7 @@
+//! Reconstruction of interface states: renormalised particle gradients and MUSCL.
+
+mod gradients;
+mod muscl;
+
+pub use gradients::renormalised_gradients;
+pub use muscl::{FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada};

@@ -1,0 +1,482 @@
+//! Drives a whole case: set-up from a [`Case`], the time loop, metrics, and the outputs
+//! (`summary.json`, `series.csv`, VTK frames with a `.pvd` collection).
+
+use crate::cases::{lattice, mls_quadratic, Beltrami, LatticeError, TaylorGreen, Uniform};
+use crate::config::{Case, CaseKind};
+use crate::domain::Domain;
+use crate::eos::Tait;
+use crate::io::{write_vtu, PvdWriter, SeriesWriter};
+use crate::kernel::WendlandC6;
+use crate::math::Vector;
+use crate::particles::Particles;
+use crate::solver::{self, FlowParams, Simulation};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The case cannot be set up.
+    #[error("{file}: {source}")]
+    Lattice {
+        /// Case file.
+        file: String,
+        /// Cause.
+        source: LatticeError,
+    },
+    /// The solver stopped.
+    #[error(transparent)]
+    Solver(#[from] solver::Error),
+    /// An output could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// What a finished run reports (`summary.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Case kind.
+    pub case: CaseKind,
+    /// The case file.
+    pub case_file: String,
+    /// 2 or 3.
+    pub dimension: usize,
+    /// Number of fluid particles.
+    pub particles: usize,
+    /// Time steps taken.
+    pub steps: usize,
+    /// Final simulated time.
+    pub t_end: f64,
+    /// Wall-clock seconds of the time loop (outputs included).
+    pub wall_seconds: f64,
+    /// Ordered pair interactions evaluated (each pair once per Runge–Kutta stage).
+    pub pair_interactions: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// The case's metrics at the end.
+    pub metrics: BTreeMap<String, f64>,
+    /// The resolved case (defaults filled in).
+    pub resolved_case: Case,
+}
+
+/// Live state passed to the progress callback after every step.
+pub struct Progress<'a> {
+    /// Simulated time.
+    pub t: f64,
+    /// End time.
+    pub t_end: f64,
+    /// Steps so far.
+    pub step: usize,
+    /// Last time step.
+    pub dt: f64,
+    /// Wall seconds so far.
+    pub wall: f64,
+    /// Metric names and values (when computed this step).
+    pub metrics: &'a [(String, f64)],
+}
+
+/// Options of [`run`].
+pub struct RunOptions {
+    /// Output folder (created).
+    pub out: PathBuf,
+    /// Write VTK frames.
+    pub frames: bool,
+}
+
+/// Metrics of a case, evaluated on the current state.
+trait Observer<const D: usize> {
+    fn metrics(&self, sim: &Simulation<D>) -> Vec<(String, f64)>;
+}
+
+/// Runs a case to its end time.
+pub fn run(
+    case: &Case,
+    case_file: &str,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Summary, Error> {
+    match case.dimension {
+        2 => {
+            let (sim, obs) = setup_2d(case, case_file)?;
+            run_dim(case, case_file, opts, sim, obs.as_ref(), progress)
+        }
+        _ => {
+            let (sim, obs) = setup_3d(case, case_file)?;
+            run_dim(case, case_file, opts, sim, obs.as_ref(), progress)
+        }
+    }
+}
+
+/// The particle count and a ready simulation of a case, for benchmarks (dimension-specific
+/// callers pick the matching function).
+pub fn build_2d(case: &Case, case_file: &str) -> Result<Simulation<2>, Error> {
+    Ok(setup_2d(case, case_file)?.0)
+}
+
+/// See [`build_2d`].
+pub fn build_3d(case: &Case, case_file: &str) -> Result<Simulation<3>, Error> {
+    Ok(setup_3d(case, case_file)?.0)
+}
+
+fn domain_of<const D: usize>(case: &Case) -> Domain<D> {
+    let mut d = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::ZERO,
+        periodic: [false; D],
+    };
+    for a in 0..D {
+        d.lo.0[a] = case.domain.lo[a];
+        d.hi.0[a] = case.domain.hi[a];
+        d.periodic[a] = case.domain.periodic[a];
+    }
+    d
+}
+
+fn params_of<const D: usize>(case: &Case) -> FlowParams<D> {
+    let mut g = Vector::ZERO;
+    if let Some(gv) = &case.gravity {
+        g.0.copy_from_slice(gv);
+    }
+    FlowParams {
+        eos: Tait::new(case.fluid.rho0, case.c0(), case.fluid.gamma),
+        nu: case.nu(),
+        gravity: g,
+        h: case.h_over_dx * case.dx,
+        cfl: case.cfl,
+        scheme: case.scheme(),
+        density_band: (case.guard.density_band[0], case.guard.density_band[1]),
+        skin: 0.1,
+    }
+}
+
+fn base<const D: usize>(
+    case: &Case,
+    file: &str,
+) -> Result<(Domain<D>, Vec<Vector<D>>, f64, FlowParams<D>), Error> {
+    let domain = domain_of::<D>(case);
+    let (pos, vol) = lattice(&domain, case.dx).map_err(|source| Error::Lattice {
+        file: file.to_string(),
+        source,
+    })?;
+    Ok((domain, pos, vol, params_of(case)))
+}
+
+fn uniform<const D: usize>(
+    case: &Case,
+    file: &str,
+) -> Result<(Simulation<D>, Box<dyn Observer<D>>), Error> {
+    let (domain, pos, vol, params) = base::<D>(case, file)?;
+    let mut v = Vector::ZERO;
+    v.0.copy_from_slice(case.initial.velocity.as_deref().unwrap_or(&[0.0; D]));
+    let u = Uniform {
+        velocity: v,
+        pressure: case.initial.pressure,
+    };
+    let (rho, vel) = u.initial(&params.eos, pos.len());
+    let parts = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+    Ok((
+        Simulation::new(domain, parts, params),
+        Box::new(UniformObserver {
+            state: u,
+            rho: rho[0],
+        }),
+    ))
+}
+
+fn setup_2d(case: &Case, file: &str) -> Result<(Simulation<2>, Box<dyn Observer<2>>), Error> {
+    match case.case {
+        CaseKind::TaylorGreen => {
+            let (domain, pos, vol, params) = base::<2>(case, file)?;
+            let tg = TaylorGreen {
+                l: case.l_ref(),
+                u: case.fluid.u_ref,
+                rho0: case.fluid.rho0,
+                c0: case.c0(),
+                nu: case.nu(),
+            };
+            let (rho, vel) = initial_fields(&pos, &params.eos, |x| {
+                let (v, p) = tg.solution(x - domain.lo, 0.0);
+                (v, p)
+            });
+            let parts = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+            let sim = Simulation::new(domain, parts, params);
+            let ke0 = sim.diagnostics().kinetic_energy;
+            Ok((sim, Box::new(TgvObserver { tg, ke0 })))
+        }
+        _ => uniform::<2>(case, file),
+    }
+}
+
+fn setup_3d(case: &Case, file: &str) -> Result<(Simulation<3>, Box<dyn Observer<3>>), Error> {
+    match case.case {
+        CaseKind::Beltrami => {
+            let (domain, pos, vol, params) = base::<3>(case, file)?;
+            let b = Beltrami {
+                l: case.l_ref(),
+                u: case.fluid.u_ref,
+                rho0: case.fluid.rho0,
+                nu: case.nu(),
+            };
+            let (rho, vel) = initial_fields(&pos, &params.eos, |x| b.solution(x - domain.lo, 0.0));
+            let parts = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+            let sim = Simulation::new(domain, parts, params);
+            let ke0 = sim.diagnostics().kinetic_energy;
+            Ok((sim, Box::new(BeltramiObserver { b, ke0 })))
+        }
+        _ => uniform::<3>(case, file),
+    }
+}
+
+fn initial_fields<const D: usize>(
+    pos: &[Vector<D>],
+    eos: &Tait,
+    f: impl Fn(Vector<D>) -> (Vector<D>, f64),
+) -> (Vec<f64>, Vec<Vector<D>>) {
+    pos.iter()
+        .map(|x| {
+            let (v, p) = f(*x);
+            (eos.density(p), v)
+        })
+        .unzip()
+}
+
+fn run_dim<const D: usize>(
+    case: &Case,
+    case_file: &str,
+    opts: &RunOptions,
+    mut sim: Simulation<D>,
+    obs: &dyn Observer<D>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Summary, Error> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let frames_dir = out.join("frames");
+    if opts.frames {
+        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
+    }
+    let mut pvd = PvdWriter::new(out.join("particles.pvd"));
+    let mut frame_no = 0usize;
+    let mut write_frame = |sim: &Simulation<D>| -> Result<(), Error> {
+        if !opts.frames {
+            return Ok(());
+        }
+        let name = format!("frame_{frame_no:05}.vtu");
+        let path = frames_dir.join(&name);
+        let (rho, vel, p) = sim.primitives();
+        let id: Vec<f64> = sim.particles.id.iter().map(|&i| i as f64).collect();
+        write_vtu(
+            &path,
+            &sim.particles.pos,
+            &[
+                ("pressure", &p),
+                ("density", &rho),
+                ("volume", &sim.particles.vol),
+                ("id", &id),
+            ],
+            &[("velocity", &vel)],
+        )
+        .map_err(io_err(&path))?;
+        pvd.add(sim.t, &format!("frames/{name}"))
+            .map_err(io_err(&out.join("particles.pvd")))?;
+        frame_no += 1;
+        Ok(())
+    };
+    let m0 = obs.metrics(&sim);
+    let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    columns.extend(m0.iter().map(|(k, _)| k.clone()));
+    let series_path = out.join("series.csv");
+    let mut series = SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?;
+    let mut write_row = |sim: &Simulation<D>, dt: f64, m: &[(String, f64)]| -> Result<(), Error> {
+        let d = sim.diagnostics();
+        let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
+        row.extend(m.iter().map(|(_, v)| *v));
+        series.row(&row).map_err(io_err(&series_path))
+    };
+    write_row(&sim, 0.0, &m0)?;
+    write_frame(&sim)?;
+    let start = Instant::now();
+    let mut pairs = 0.0;
+    let mut next_frame = if case.output_interval > 0.0 {
+        case.output_interval
+    } else {
+        f64::INFINITY
+    };
+    let t_end = case.t_end;
+    let mut metrics = m0;
+    while sim.t < t_end * (1.0 - 1e-12) {
+        let mut dt = sim.time_step().min(t_end - sim.t);
+        if next_frame < t_end && sim.t + dt > next_frame {
+            dt = (next_frame - sim.t).max(1e-12 * dt);
+        }
+        if let Err(e) = sim.advance(dt) {
+            // Keep the last good state for inspection.
+            write_frame(&sim)?;
+            return Err(e.into());
+        }
+        pairs += 3.0 * sim.pairs_last_stage as f64;
+        let last = sim.t >= t_end * (1.0 - 1e-12);
+        let due = sim.step % case.series_every == 0 || last;
+        if due {
+            metrics = obs.metrics(&sim);
+            write_row(&sim, dt, &metrics)?;
+        }
+        if sim.t >= next_frame * (1.0 - 1e-12) && !last {
+            write_frame(&sim)?;
+            next_frame += case.output_interval;
+        }
+        progress(&Progress {
+            t: sim.t,
+            t_end,
+            step: sim.step,
+            dt,
+            wall: start.elapsed().as_secs_f64(),
+            metrics: if due { &metrics } else { &[] },
+        });
+    }
+    write_frame(&sim)?;
+    let summary = Summary {
+        case: case.case,
+        case_file: case_file.to_string(),
+        dimension: D,
+        particles: sim.particles.len(),
+        steps: sim.step,
+        t_end: sim.t,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        pair_interactions: pairs,
+        threads: rayon::current_num_threads(),
+        metrics: metrics.into_iter().collect(),
+        resolved_case: case.clone(),
+    };
+    let sp = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(&sp, text + "\n").map_err(io_err(&sp))?;
+    Ok(summary)
+}
+
+/// Taylor–Green metrics (paper §7.1): L2 norms of u and p normalised by the analytic maxima,
+/// the mid-point pressure error Eq. (24) with p(L/2, L/2) from a quadratic MLS fit of the
+/// particle pressures, the volume error Eq. (25), and the kinetic energy against its decay.
+struct TgvObserver {
+    tg: TaylorGreen,
+    ke0: f64,
+}
+
+impl Observer<2> for TgvObserver {
+    fn metrics(&self, sim: &Simulation<2>) -> Vec<(String, f64)> {
+        let (_, vel, p) = sim.primitives();
+        let lo = sim.domain.lo;
+        let (mut eu, mut ep) = (0.0, 0.0);
+        for (i, x) in sim.particles.pos.iter().enumerate() {
+            let (va, pa) = self.tg.solution(*x - lo, sim.t);
+            eu += (vel[i].0[0] - va.0[0]).powi(2);
+            ep += (p[i] - pa).powi(2);
+        }
+        let n = vel.len() as f64;
+        let l2_u = (eu / n).sqrt() / self.tg.u_max(sim.t);
+        let l2_p = (ep / n).sqrt() / self.tg.p_max(sim.t);
+        let mid = Vector([0.5 * self.tg.l, 0.5 * self.tg.l]);
+        let k = WendlandC6::<2>::new(sim.params.h);
+        let p_mid =
+            mls_quadratic(&sim.domain, &k, &sim.particles.pos, &p, lo + mid).unwrap_or(f64::NAN);
+        let p_an = self.tg.solution(mid, sim.t).1;
+        let d = sim.diagnostics();
+        vec![
+            ("l2_u".into(), l2_u),
+            ("l2_p".into(), l2_p),
+            ("p_mid".into(), p_mid),
+            (
+                "p_mid_error_pct".into(),
+                ((p_mid - p_an) / p_an).abs() * 100.0,
+            ),
+            (
+                "volume_error_pct".into(),
+                (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
+            ),
+            ("kinetic_energy_ratio".into(), d.kinetic_energy / self.ke0),
+            (
+                "kinetic_energy_ratio_exact".into(),
+                self.tg.energy_ratio(sim.t),
+            ),
+        ]
+    }
+}
+
+/// ABC-flow metrics: L2 of the x-velocity and of the pressure (normalised by `U F` and the
+/// largest analytic |p|, `1.5 ρ0 A² F²`), volume error, kinetic energy against its decay.
+struct BeltramiObserver {
+    b: Beltrami,
+    ke0: f64,
+}
+
+impl Observer<3> for BeltramiObserver {
+    fn metrics(&self, sim: &Simulation<3>) -> Vec<(String, f64)> {
+        let (_, vel, p) = sim.primitives();
+        let lo = sim.domain.lo;
+        let (mut eu, mut ep) = (0.0, 0.0);
+        for (i, x) in sim.particles.pos.iter().enumerate() {
+            let (va, pa) = self.b.solution(*x - lo, sim.t);
+            eu += (vel[i].0[0] - va.0[0]).powi(2);
+            ep += (p[i] - pa).powi(2);
+        }
+        let n = vel.len() as f64;
+        let f = self.b.decay(sim.t);
+        let p_max = 1.5 * self.b.rho0 * 0.5 * self.b.u * self.b.u * f * f;
+        let d = sim.diagnostics();
+        vec![
+            ("l2_u".into(), (eu / n).sqrt() / self.b.u_max(sim.t)),
+            ("l2_p".into(), (ep / n).sqrt() / p_max),
+            (
+                "volume_error_pct".into(),
+                (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
+            ),
+            ("kinetic_energy_ratio".into(), d.kinetic_energy / self.ke0),
+            (
+                "kinetic_energy_ratio_exact".into(),
+                self.b.energy_ratio(sim.t),
+            ),
+        ]
+    }
+}
+
+/// Free-stream metrics: largest deviation of velocity and density from the uniform state.
+struct UniformObserver<const D: usize> {
+    state: Uniform<D>,
+    rho: f64,
+}
+
+impl<const D: usize> Observer<D> for UniformObserver<D> {
+    fn metrics(&self, sim: &Simulation<D>) -> Vec<(String, f64)> {
+        let (rho, vel, _) = sim.primitives();
+        let dv = vel
+            .iter()
+            .map(|v| (*v - self.state.velocity).norm())
+            .fold(0.0, f64::max);
+        let dr = rho.iter().map(|r| (r - self.rho).abs()).fold(0.0, f64::max);
+        let d = sim.diagnostics();
+        vec![
+            ("max_velocity_deviation".into(), dv),
+            ("max_density_deviation".into(), dr),
+            (
+                "volume_error_pct".into(),
+                (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
+            ),
+        ]
+    }
+}

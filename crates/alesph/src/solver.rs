@@ -1,0 +1,488 @@
+//! One time step of the flow solver, phase by phase:
+//! neighbours → gradients (MUSCL slopes) → fluxes → update → integration.
+//! (Shifting and the ACS run after the step once they are enabled.)
+
+use crate::domain::Domain;
+use crate::eos::Tait;
+use crate::fluxes::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams};
+use crate::integrate::{time_step, SSP_RK3};
+use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
+use crate::math::{Matrix, Vector};
+use crate::neighbors::{self, CellGrid, NeighborList};
+use crate::parallel::{Communicator, SerialComm};
+use crate::particles::Particles;
+use crate::reconstruct::{
+    renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada,
+};
+use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
+use rayon::prelude::*;
+
+/// Spatial scheme: kernel, interface solver and reconstruction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scheme {
+    /// Kernel.
+    pub kernel: KernelChoice,
+    /// Interface solver.
+    pub riemann: RiemannChoice,
+    /// Slope of the low-dissipation limiter `β` (Zhang, Hu & Adams use 3).
+    pub eta: f64,
+    /// MUSCL limiter.
+    pub limiter: LimiterChoice,
+    /// Volume equation.
+    pub volume: VolumeRate,
+}
+
+/// Which discrete divergence drives the volume equation (case key `scheme.volume`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeRate {
+    /// Paper Eq. (1): `dω_i/dt = ω_i Σ_j (v_j − v_i)·∇W_ij ω_j`.
+    Paper,
+    /// `dω_i/dt = ω_i tr(∇v_i)` with the renormalised velocity gradient.
+    Renormalised,
+}
+
+impl Scheme {
+    /// The paper's scheme as printed: Wendland C6, PVRS, minmod MUSCL.
+    pub fn paper() -> Self {
+        Self {
+            kernel: KernelChoice::WendlandC6,
+            riemann: RiemannChoice::Pvrs,
+            eta: 3.0,
+            limiter: LimiterChoice::Minmod,
+            volume: VolumeRate::Paper,
+        }
+    }
+}
+
+impl Default for Scheme {
+    /// alesph's default: the paper's kernel and limiter with the low-dissipation PVRS
+    /// (METHOD.md §2b; measured in docs/validation.md).
+    fn default() -> Self {
+        Self {
+            riemann: RiemannChoice::LowDissipation,
+            ..Self::paper()
+        }
+    }
+}
+
+/// Physical and numerical constants of a flow run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowParams<const D: usize> {
+    /// Equation of state (ρ0, c0, γ).
+    pub eos: Tait,
+    /// Kinematic viscosity `ν` (0: inviscid).
+    pub nu: f64,
+    /// Gravity.
+    pub gravity: Vector<D>,
+    /// Smoothing length `h`.
+    pub h: f64,
+    /// CFL number of Eq. (3).
+    pub cfl: f64,
+    /// Spatial scheme.
+    pub scheme: Scheme,
+    /// Allowed band of `ρ/ρ0`; leaving it stops the run.
+    pub density_band: (f64, f64),
+    /// Verlet skin as a fraction of the support radius: candidate pairs are binned within
+    /// `(1 + skin)·support` and rebinned once a particle has moved by half the skin.
+    pub skin: f64,
+}
+
+/// Why a step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Neighbour search failed.
+    #[error(transparent)]
+    Neighbors(#[from] neighbors::Error),
+    /// The solution left the admissible set; the state is the last good one.
+    #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
+    Unstable {
+        /// Time of the last good state.
+        t: f64,
+        /// Step that failed.
+        step: usize,
+        /// Persistent id of the first offending particle.
+        id: u32,
+        /// Its position in the last good state.
+        pos: Vec<f64>,
+        /// What went wrong.
+        what: String,
+    },
+}
+
+/// Whole-domain diagnostics (reduced over ranks).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Diagnostics<const D: usize> {
+    /// Total mass `Σ m_i`.
+    pub mass: f64,
+    /// Total volume `Σ ω_i`.
+    pub volume: f64,
+    /// Kinetic energy `Σ ½ m_i |v_i|²`.
+    pub kinetic_energy: f64,
+    /// Total momentum.
+    pub momentum: Vector<D>,
+    /// `Σ m_i |v_i|`, the scale for momentum conservation.
+    pub momentum_scale: f64,
+    /// Largest speed.
+    pub max_speed: f64,
+}
+
+/// Wall seconds spent in each phase since the simulation started.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timings {
+    /// Cell binning, reordering and neighbour lists.
+    pub neighbors: f64,
+    /// Primitives and renormalised gradients.
+    pub gradients: f64,
+    /// Pair fluxes (MUSCL, Riemann, viscosity) and gravity.
+    pub fluxes: f64,
+    /// Runge–Kutta updates and the validity check.
+    pub update: f64,
+}
+
+/// Scratch arrays reused from stage to stage.
+#[derive(Default)]
+struct Workspace<const D: usize> {
+    candidates: NeighborList<D>,
+    candidates_pos: Vec<Vector<D>>,
+    nl: NeighborList<D>,
+    rho: Vec<f64>,
+    vel: Vec<Vector<D>>,
+    grad_rho: Vec<Vector<D>>,
+    grad_vel: Vec<Matrix<D>>,
+    dvol: Vec<f64>,
+    dmass: Vec<f64>,
+    dmom: Vec<Vector<D>>,
+    pos0: Vec<Vector<D>>,
+    vol0: Vec<f64>,
+    mass0: Vec<f64>,
+    mom0: Vec<Vector<D>>,
+    disp: Vec<Vector<D>>,
+}
+
+/// A running flow simulation.
+pub struct Simulation<const D: usize> {
+    /// The box and its periodicity.
+    pub domain: Domain<D>,
+    /// The fluid particles.
+    pub particles: Particles<D>,
+    /// Constants.
+    pub params: FlowParams<D>,
+    /// Simulated time.
+    pub t: f64,
+    /// Steps taken.
+    pub step: usize,
+    /// Ordered pairs in the neighbour list of the last stage.
+    pub pairs_last_stage: usize,
+    /// Time spent per phase.
+    pub timings: Timings,
+    comm: Box<dyn Communicator>,
+    ws: Workspace<D>,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// A simulation on one rank.
+    pub fn new(domain: Domain<D>, particles: Particles<D>, params: FlowParams<D>) -> Self {
+        Self {
+            domain,
+            particles,
+            params,
+            t: 0.0,
+            step: 0,
+            pairs_last_stage: 0,
+            timings: Timings::default(),
+            comm: Box::new(SerialComm),
+            ws: Workspace::default(),
+        }
+    }
+
+    /// Kernel support radius.
+    pub fn support(&self) -> f64 {
+        2.0 * self.params.h
+    }
+
+    /// Largest displacement since the candidate list was built (infinite without a list).
+    fn max_drift(&self) -> f64 {
+        let ws = &self.ws;
+        if ws.candidates_pos.len() != self.particles.len() {
+            return f64::INFINITY;
+        }
+        let dom = self.domain;
+        let d2 = self
+            .particles
+            .pos
+            .par_iter()
+            .zip(ws.candidates_pos.par_iter())
+            .map(|(x, x0)| dom.min_image(*x - *x0).norm2())
+            .reduce(|| 0.0, f64::max);
+        d2.sqrt()
+    }
+
+    /// Rebins the candidate (Verlet) list; at the start of a step also reorders the
+    /// particles by cell first, for memory locality.
+    fn rebuild_candidates(&mut self, reorder: bool) -> Result<(), Error> {
+        let radius = self.support() * (1.0 + self.params.skin);
+        if reorder {
+            let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
+            let order = grid.cell_order().to_vec();
+            self.particles.permute(&order);
+        }
+        let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
+        self.ws.candidates = NeighborList::build(&grid, &self.domain, &self.particles.pos, radius);
+        self.ws.candidates_pos.clone_from(&self.particles.pos);
+        Ok(())
+    }
+
+    fn skin_exceeded(&self) -> bool {
+        self.max_drift() > 0.5 * self.params.skin * self.support()
+    }
+
+    /// The time step Eq. (3) for the current state.
+    pub fn time_step(&self) -> f64 {
+        let p = &self.particles;
+        let vmax2 = (0..p.len())
+            .map(|i| p.vel(i).norm2())
+            .fold(0.0f64, f64::max);
+        let vmax = self.comm.all_reduce_max(vmax2.sqrt());
+        time_step(
+            self.params.cfl,
+            self.params.h,
+            self.params.eos.c0,
+            vmax,
+            self.params.nu,
+        )
+    }
+
+    /// Whole-domain sums, in a fixed order so that they do not depend on the thread count.
+    pub fn diagnostics(&self) -> Diagnostics<D> {
+        let p = &self.particles;
+        let mut d = Diagnostics::<D>::default();
+        for i in 0..p.len() {
+            let v = p.vel(i);
+            d.mass += p.mass[i];
+            d.volume += p.vol[i];
+            d.kinetic_energy += 0.5 * p.mass[i] * v.norm2();
+            d.momentum += p.mom[i];
+            d.momentum_scale += p.mom[i].norm();
+            d.max_speed = d.max_speed.max(v.norm());
+        }
+        let mut v = vec![d.mass, d.volume, d.kinetic_energy, d.momentum_scale];
+        v.extend_from_slice(&d.momentum.0);
+        self.comm.all_reduce_sum(&mut v);
+        d.mass = v[0];
+        d.volume = v[1];
+        d.kinetic_energy = v[2];
+        d.momentum_scale = v[3];
+        d.momentum.0.copy_from_slice(&v[4..4 + D]);
+        d.max_speed = self.comm.all_reduce_max(d.max_speed);
+        d
+    }
+
+    /// Density, velocity and pressure of every particle.
+    pub fn primitives(&self) -> (Vec<f64>, Vec<Vector<D>>, Vec<f64>) {
+        let p = &self.particles;
+        let rho: Vec<f64> = (0..p.len()).map(|i| p.rho(i)).collect();
+        let vel = (0..p.len()).map(|i| p.vel(i)).collect();
+        let pr = rho.iter().map(|&r| self.params.eos.pressure(r)).collect();
+        (rho, vel, pr)
+    }
+
+    /// Advances by one SSP-RK3 step of length `dt`. On failure the particles are restored to
+    /// the state before the step.
+    pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
+        let t0 = std::time::Instant::now();
+        if self.skin_exceeded() {
+            self.rebuild_candidates(true)?;
+        }
+        let n = self.particles.len();
+        let ws = &mut self.ws;
+        ws.pos0.clone_from(&self.particles.pos);
+        ws.vol0.clone_from(&self.particles.vol);
+        ws.mass0.clone_from(&self.particles.mass);
+        ws.mom0.clone_from(&self.particles.mom);
+        ws.disp.clear();
+        ws.disp.resize(n, Vector::ZERO);
+        self.timings.neighbors += t0.elapsed().as_secs_f64();
+        for (a, b) in SSP_RK3 {
+            if let Err(e) = self.rhs() {
+                self.restore();
+                return Err(e);
+            }
+            let t1 = std::time::Instant::now();
+            let ws = &mut self.ws;
+            let p = &mut self.particles;
+            let dom = self.domain;
+            p.pos
+                .par_iter_mut()
+                .zip(ws.disp.par_iter_mut())
+                .zip(ws.vel.par_iter())
+                .zip(ws.pos0.par_iter())
+                .for_each(|(((x, d), v), x0)| {
+                    *d = (*d + *v * dt) * b;
+                    *x = dom.wrap(*x0 + *d);
+                });
+            p.vol
+                .par_iter_mut()
+                .zip(ws.dvol.par_iter().zip(ws.vol0.par_iter()))
+                .for_each(|(w, (dw, w0))| *w = a * w0 + b * (*w + dt * dw));
+            p.mass
+                .par_iter_mut()
+                .zip(ws.dmass.par_iter().zip(ws.mass0.par_iter()))
+                .for_each(|(m, (dm, m0))| *m = a * m0 + b * (*m + dt * dm));
+            p.mom
+                .par_iter_mut()
+                .zip(ws.dmom.par_iter().zip(ws.mom0.par_iter()))
+                .for_each(|(q, (dq, q0))| *q = *q0 * a + (*q + *dq * dt) * b);
+            self.timings.update += t1.elapsed().as_secs_f64();
+        }
+        let t2 = std::time::Instant::now();
+        if let Some((i, what)) = self.first_invalid() {
+            let err = Error::Unstable {
+                t: self.t,
+                step: self.step + 1,
+                id: self.particles.id[i],
+                pos: self.ws.pos0[i].0.to_vec(),
+                what,
+            };
+            self.restore();
+            return Err(err);
+        }
+        self.timings.update += t2.elapsed().as_secs_f64();
+        self.t += dt;
+        self.step += 1;
+        Ok(())
+    }
+
+    fn restore(&mut self) {
+        let p = &mut self.particles;
+        p.pos.clone_from(&self.ws.pos0);
+        p.vol.clone_from(&self.ws.vol0);
+        p.mass.clone_from(&self.ws.mass0);
+        p.mom.clone_from(&self.ws.mom0);
+    }
+
+    /// The first particle whose state is not finite or whose density left the band.
+    fn first_invalid(&self) -> Option<(usize, String)> {
+        let p = &self.particles;
+        let (lo, hi) = self.params.density_band;
+        let rho0 = self.params.eos.rho0;
+        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
+            let r = p.rho(i) / rho0;
+            !(p.pos[i].is_finite() && p.mom[i].is_finite() && p.vol[i] > 0.0 && r >= lo && r <= hi)
+        })?;
+        let r = p.rho(bad) / rho0;
+        let what = if !(p.pos[bad].is_finite() && p.mom[bad].is_finite() && r.is_finite()) {
+            "non-finite position, momentum or density".to_string()
+        } else if p.vol[bad] <= 0.0 {
+            format!("non-positive volume {:.3e}", p.vol[bad])
+        } else {
+            format!("density ratio ρ/ρ0 = {r:.4} outside the band [{lo}, {hi}]")
+        };
+        Some((bad, what))
+    }
+
+    /// Evaluates the right-hand side at the current particle state into the workspace:
+    /// neighbours, primitives, gradients, fluxes, gravity.
+    fn rhs(&mut self) -> Result<(), Error> {
+        let t0 = std::time::Instant::now();
+        if self.skin_exceeded() {
+            self.rebuild_candidates(false)?;
+        }
+        let support = self.support();
+        let p = &self.particles;
+        let ws = &mut self.ws;
+        ws.nl.refine(&ws.candidates, &self.domain, &p.pos, support);
+        self.pairs_last_stage = ws.nl.pairs();
+        self.timings.neighbors += t0.elapsed().as_secs_f64();
+        let n = p.len();
+        ws.rho.resize(n, 0.0);
+        ws.vel.resize(n, Vector::ZERO);
+        ws.rho
+            .par_iter_mut()
+            .zip(ws.vel.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (r, v))| {
+                *r = p.rho(i);
+                *v = p.vel(i);
+            });
+        ws.grad_rho.resize(n, Vector::ZERO);
+        ws.grad_vel.resize(n, Matrix::ZERO);
+        ws.dvol.resize(n, 0.0);
+        ws.dmass.resize(n, 0.0);
+        ws.dmom.resize(n, Vector::ZERO);
+        let s = self.params.scheme;
+        match s.kernel {
+            KernelChoice::WendlandC6 => self.rhs_kernel(&WendlandC6::<D>::new(self.params.h)),
+            KernelChoice::WendlandC2 => self.rhs_kernel(&WendlandC2::<D>::new(self.params.h)),
+        }
+        let g = self.params.gravity;
+        if g.norm2() > 0.0 {
+            let p = &self.particles;
+            self.ws
+                .dmom
+                .par_iter_mut()
+                .zip(p.mass.par_iter())
+                .for_each(|(q, m)| *q += g * *m);
+        }
+        Ok(())
+    }
+
+    fn rhs_kernel<K: Kernel<D>>(&mut self, k: &K) {
+        let s = self.params.scheme;
+        match s.riemann {
+            RiemannChoice::Pvrs => self.rhs_riemann(k, &Pvrs),
+            RiemannChoice::LowDissipation => {
+                self.rhs_riemann(k, &LowDissipationPvrs { eta: s.eta })
+            }
+        }
+    }
+
+    fn rhs_riemann<K: Kernel<D>, R: RiemannSolver>(&mut self, k: &K, r: &R) {
+        match self.params.scheme.limiter {
+            LimiterChoice::Minmod => self.rhs_full(k, r, &Minmod),
+            LimiterChoice::VanAlbada => self.rhs_full(k, r, &VanAlbada),
+            LimiterChoice::None => self.rhs_full(k, r, &Unlimited),
+            LimiterChoice::FirstOrder => self.rhs_full(k, r, &FirstOrder),
+        }
+    }
+
+    fn rhs_full<K: Kernel<D>, R: RiemannSolver, L: Limiter>(&mut self, k: &K, r: &R, l: &L) {
+        let t0 = std::time::Instant::now();
+        let ws = &mut self.ws;
+        let vol = &self.particles.vol;
+        let s = self.params.scheme;
+        if s.limiter != LimiterChoice::FirstOrder || s.volume == VolumeRate::Renormalised {
+            renormalised_gradients(
+                &ws.nl,
+                k,
+                vol,
+                &ws.rho,
+                &ws.vel,
+                &mut ws.grad_rho,
+                &mut ws.grad_vel,
+            );
+        }
+        let t1 = std::time::Instant::now();
+        self.timings.gradients += (t1 - t0).as_secs_f64();
+        let params = FluxParams {
+            eos: self.params.eos,
+            mu: self.params.eos.rho0 * self.params.nu,
+            h: self.params.h,
+            renormalised_divergence: s.volume == VolumeRate::Renormalised,
+        };
+        let fields = FluxFields {
+            vol,
+            rho: &ws.rho,
+            vel: &ws.vel,
+            grad_rho: &ws.grad_rho,
+            grad_vel: &ws.grad_vel,
+        };
+        let out = FluxOutput {
+            dvol: &mut ws.dvol,
+            dmass: &mut ws.dmass,
+            dmom: &mut ws.dmom,
+        };
+        ale_fluid_fluxes(&ws.nl, k, r, l, &params, &fields, out);
+        self.timings.fluxes += t1.elapsed().as_secs_f64();
+    }
+}
