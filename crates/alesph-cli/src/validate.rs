@@ -252,7 +252,7 @@ pub fn write_section(path: &str, name: &str, body: &str) -> std::io::Result<()> 
             block,
             &old[b + end.len()..].trim_start_matches('\n')
         ),
-        _ => format!("{}\n{}", old.trim_end(), format!("\n{block}")),
+        _ => format!("{}\n\n{block}", old.trim_end()),
     };
     std::fs::write(path, new)
 }

@@ -9,6 +9,9 @@
 //! [`integrate`] (SSP-RK3, CFL). [`solver::Simulation`] chains them; [`run`] drives a whole case
 //! from a [`config::Case`] and writes the outputs of [`io`].
 #![warn(missing_docs)]
+// Loops over the D axes index several arrays at once (`a.0[k]`, `b.0[k]`); iterator
+// chains would obscure the component formulas.
+#![allow(clippy::needless_range_loop)]
 
 pub mod cases;
 pub mod config;

@@ -133,7 +133,7 @@ impl<const D: usize> Matrix<D> {
     pub fn inverse(&self) -> Option<Self> {
         let d = self.det();
         let scale = self.0.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
-        if !(d.abs() > 1e-12 * scale.powi(D as i32)) || !d.is_finite() {
+        if d.abs() <= 1e-12 * scale.powi(D as i32) || !d.is_finite() {
             return None;
         }
         let m = &self.0;

@@ -305,6 +305,18 @@ impl<const D: usize> Simulation<D> {
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         for (a, b) in SSP_RK3 {
             if let Err(e) = self.rhs() {
+                let e = match e {
+                    Error::Neighbors(neighbors::Error::NonFinitePosition { index }) => {
+                        Error::Unstable {
+                            t: self.t,
+                            step: self.step + 1,
+                            id: self.particles.id[index],
+                            pos: self.ws.pos0[index].0.to_vec(),
+                            what: "non-finite position within the step".into(),
+                        }
+                    }
+                    e => e,
+                };
                 self.restore();
                 return Err(e);
             }

@@ -67,8 +67,26 @@ pub struct FluxParams {
     pub renormalised_divergence: bool,
 }
 
-/// Evaluates the fluid–fluid fluxes of Eq. (1) for every particle (threaded gather over
-/// the neighbour list; the result does not depend on the number of threads).
+/// Rows per block of the pair loop. Fixed (not derived from the thread count) so that the
+/// summation order, and hence every bit of the result, is the same on any number of threads.
+const BLOCK: usize = 2048;
+
+/// Per-block accumulators over the index range `lo..lo + len` that the block touches.
+struct Acc<const D: usize> {
+    lo: usize,
+    vol: Vec<f64>,
+    mass: Vec<f64>,
+    mom: Vec<Vector<D>>,
+}
+
+/// Evaluates the fluid–fluid fluxes of Eq. (1) for every particle.
+///
+/// Each unordered pair is solved once (from its lower index `i < j`) and its flux added to
+/// `i` and, with the opposite sign (the volume term with the same sign), to `j`: half the
+/// Riemann problems of a gather loop, and mass and momentum conserved pair by pair. Rows are
+/// split into fixed blocks, each scattering into its own buffer over the index range it
+/// touches (compact, since particles are stored in cell order); buffers are summed in block
+/// order, so the result does not depend on the number of threads.
 pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     nl: &NeighborList<D>,
     kernel: &K,
@@ -78,81 +96,129 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
     f: &FluxFields<D>,
     out: FluxOutput<D>,
 ) {
+    let n = nl.len();
     let eos = params.eos;
     let two_mu = 2.0 * params.mu;
     let eta2 = 0.01 * params.h * params.h;
+    let blocks: Vec<Acc<D>> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let rows = b * BLOCK..((b + 1) * BLOCK).min(n);
+            let mut hi = rows.end;
+            for i in rows.clone() {
+                for p in nl.range(i) {
+                    hi = hi.max(nl.j[p] as usize + 1);
+                }
+            }
+            let lo = rows.start;
+            let len = hi - lo;
+            let mut acc = Acc {
+                lo,
+                vol: vec![0.0; len],
+                mass: vec![0.0; len],
+                mom: vec![Vector::ZERO; len],
+            };
+            for i in rows {
+                let (rho_i, v_i, gr_i, gv_i) = (f.rho[i], f.vel[i], f.grad_rho[i], &f.grad_vel[i]);
+                let w_i = f.vol[i];
+                let mut sv = 0.0;
+                let mut sm = 0.0;
+                let mut sq = Vector::<D>::ZERO;
+                for p in nl.range(i) {
+                    let j = nl.j[p] as usize;
+                    if j < i {
+                        continue;
+                    }
+                    let r = nl.r[p];
+                    let dr = nl.dr[p];
+                    let fw = kernel.dw_over_r(r);
+                    // e points from i to j; ∇W_ij = g e with g = −W'(r) ≥ 0; a = ω_i ω_j g.
+                    let inv_r = 1.0 / r;
+                    let e = dr * (-inv_r);
+                    let w_j = f.vol[j];
+                    let a = -fw * r * w_i * w_j;
+                    let (rho_j, v_j) = (f.rho[j], f.vel[j]);
+                    // MUSCL along r_ji = r e.
+                    let d_rho = rho_j - rho_i;
+                    let rho_l = rho_i + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho);
+                    let rho_r = rho_j - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho);
+                    let gv_j = &f.grad_vel[j];
+                    let mut v_l = v_i;
+                    let mut v_r = v_j;
+                    for c in 0..D {
+                        let dv = v_j.0[c] - v_i.0[c];
+                        v_l.0[c] += 0.5 * limiter.limit(Vector(gv_i.0[c]).dot(&e) * r, dv);
+                        v_r.0[c] -= 0.5 * limiter.limit(Vector(gv_j.0[c]).dot(&e) * r, dv);
+                    }
+                    let v0 = (v_i + v_j) * 0.5;
+                    let v0n = v0.dot(&e);
+                    let left = Side {
+                        rho: rho_l,
+                        p: eos.pressure(rho_l),
+                        u: v_l.dot(&e) - v0n,
+                        c: eos.sound_speed(rho_l),
+                    };
+                    let right = Side {
+                        rho: rho_r,
+                        p: eos.pressure(rho_r),
+                        u: v_r.dot(&e) - v0n,
+                        c: eos.sound_speed(rho_r),
+                    };
+                    let star = riemann.solve(&left, &right);
+                    // Contact upwinding: density and tangential velocity from the side the
+                    // interface flow comes from (the average when it is exactly still).
+                    let wl =
+                        0.5 + 0.5 * ((star.u > 0.0) as u8 as f64 - (star.u < 0.0) as u8 as f64);
+                    let wr = 1.0 - wl;
+                    let rho_e = wl * star.rho_l + wr * star.rho_r;
+                    let v_side = v_l * wl + v_r * wr;
+                    let v_e = v_side + e * (v0n + star.u - v_side.dot(&e));
+                    // 2 ρ^E (v^E − v0)·∇W_ij ω_i ω_j = 2 ρ^E u* a
+                    let mflux = 2.0 * rho_e * star.u * a;
+                    let mut q = v_e * mflux + e * (2.0 * star.p * a);
+                    if two_mu != 0.0 {
+                        // (r_ij·∇W_ij) = W'(r) r = fw r²
+                        let visc = two_mu * w_i * w_j * fw * r * r / (r * r + eta2);
+                        q -= (v_i - v_j) * visc;
+                    }
+                    let dv = (v_j - v_i).dot(&e) * a;
+                    sm -= mflux;
+                    sq -= q;
+                    sv += dv;
+                    let k = j - lo;
+                    acc.mass[k] += mflux;
+                    acc.mom[k] += q;
+                    acc.vol[k] += dv;
+                }
+                let k = i - lo;
+                acc.mass[k] += sm;
+                acc.mom[k] += sq;
+                acc.vol[k] += sv;
+            }
+            acc
+        })
+        .collect();
     out.dvol
         .par_iter_mut()
         .zip(out.dmass.par_iter_mut())
         .zip(out.dmom.par_iter_mut())
         .enumerate()
         .for_each(|(i, ((dvol, dmass), dmom))| {
-            let (rho_i, v_i, gr_i, gv_i) = (f.rho[i], f.vel[i], f.grad_rho[i], &f.grad_vel[i]);
-            let mut sv = 0.0;
-            let mut sm = 0.0;
-            let mut sq = Vector::<D>::ZERO;
-            for p in nl.range(i) {
-                let j = nl.j[p] as usize;
-                let r = nl.r[p];
-                let dr = nl.dr[p];
-                let fw = kernel.dw_over_r(r);
-                // e points from i to j; ∇W_ij = g e with g = −W'(r) ≥ 0 times ω_j.
-                let inv_r = 1.0 / r;
-                let e = dr * (-inv_r);
-                let a = -fw * r * f.vol[j];
-                let (rho_j, v_j) = (f.rho[j], f.vel[j]);
-                // MUSCL along r_ji = r e.
-                let d_rho = rho_j - rho_i;
-                let rho_l = rho_i + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho);
-                let rho_r = rho_j - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho);
-                let gv_j = &f.grad_vel[j];
-                let mut v_l = v_i;
-                let mut v_r = v_j;
-                for c in 0..D {
-                    let dv = v_j.0[c] - v_i.0[c];
-                    v_l.0[c] += 0.5 * limiter.limit(Vector(gv_i.0[c]).dot(&e) * r, dv);
-                    v_r.0[c] -= 0.5 * limiter.limit(Vector(gv_j.0[c]).dot(&e) * r, dv);
-                }
-                let v0 = (v_i + v_j) * 0.5;
-                let v0n = v0.dot(&e);
-                let left = Side {
-                    rho: rho_l,
-                    p: eos.pressure(rho_l),
-                    u: v_l.dot(&e) - v0n,
-                    c: eos.sound_speed(rho_l),
-                };
-                let right = Side {
-                    rho: rho_r,
-                    p: eos.pressure(rho_r),
-                    u: v_r.dot(&e) - v0n,
-                    c: eos.sound_speed(rho_r),
-                };
-                let star = riemann.solve(&left, &right);
-                // Contact upwinding: density and tangential velocity from the side the
-                // interface flow comes from (the average when it is exactly still).
-                let wl = 0.5 + 0.5 * ((star.u > 0.0) as u8 as f64 - (star.u < 0.0) as u8 as f64);
-                let wr = 1.0 - wl;
-                let rho_e = wl * star.rho_l + wr * star.rho_r;
-                let v_side = v_l * wl + v_r * wr;
-                let v_e = v_side + e * (v0n + star.u - v_side.dot(&e));
-                // 2 ρ^E (v^E − v0)·∇W_ij ω_j = 2 ρ^E u* a
-                let mflux = 2.0 * rho_e * star.u * a;
-                sm -= mflux;
-                sq -= v_e * mflux + e * (2.0 * star.p * a);
-                sv += (v_j - v_i).dot(&e) * a;
-                if two_mu != 0.0 {
-                    // (r_ij·∇W_ij) = W'(r) r = fw r²
-                    let visc = two_mu * f.vol[j] * fw * r * r / (r * r + eta2);
-                    sq += (v_i - v_j) * visc;
+            let (mut sv, mut sm, mut sq) = (0.0, 0.0, Vector::<D>::ZERO);
+            for b in &blocks {
+                if i >= b.lo && i < b.lo + b.vol.len() {
+                    let k = i - b.lo;
+                    sv += b.vol[k];
+                    sm += b.mass[k];
+                    sq += b.mom[k];
                 }
             }
-            let w_i = f.vol[i];
             *dvol = if params.renormalised_divergence {
-                w_i * gv_i.trace()
+                f.vol[i] * f.grad_vel[i].trace()
             } else {
-                w_i * sv
+                sv
             };
-            *dmass = w_i * sm;
-            *dmom = sq * w_i;
+            *dmass = sm;
+            *dmom = sq;
         });
 }

@@ -160,13 +160,16 @@ pub struct NeighborList<const D: usize> {
 
 const CHUNK: usize = 512;
 
+/// One chunk's pairs while building: counts per row, j, dr, r.
+type ChunkPairs<const D: usize> = (Vec<u32>, Vec<u32>, Vec<Vector<D>>, Vec<f64>);
+
 impl<const D: usize> NeighborList<D> {
     /// Every ordered pair `(i, j)`, `j ≠ i`, with `|r_i − r_j| < radius`, found through `grid`.
     /// Neighbours of a particle come in cell order, so the result does not depend on the
     /// number of threads.
     pub fn build(grid: &CellGrid<D>, domain: &Domain<D>, pos: &[Vector<D>], radius: f64) -> Self {
         let r2max = radius * radius;
-        let parts: Vec<(Vec<u32>, Vec<u32>, Vec<Vector<D>>, Vec<f64>)> = pos
+        let parts: Vec<ChunkPairs<D>> = pos
             .par_chunks(CHUNK)
             .enumerate()
             .map(|(ci, chunk)| {

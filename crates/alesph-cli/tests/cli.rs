@@ -1,0 +1,226 @@
+//! End-to-end runs of the `alesph` binary: the documented commands, the output contract
+//! (`summary.json`, `series.csv`, VTK frames), and clear errors on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn alesph() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_alesph"));
+    c.current_dir(repo());
+    c
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("alesph-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Coarse Taylor–Green vortex, Δ/L = 0.05 to tU/L = 0.2, default scheme, no shifting.
+///
+/// Tolerance on L2(u): at this resolution the support (4Δ = 0.2) is a fifth of the box and
+/// the pressure mode cos(4πx) has k·h = 1.26, so the run is under-resolved; without
+/// shifting the dominant error is the drift of the total volume (Eq. 25 error ≈ 3 % at
+/// t = 0.2, docs/validation.md), which the stiff equation of state turns into a mean
+/// pressure error. With this commit L2(u) = 0.24 (and 0.21 at Δ/L = 0.025): the bound 0.30
+/// guards against regressions; it will tighten when shifting keeps the volume.
+/// The kinetic energy must decay (no spurious energy production) and mass be conserved.
+#[test]
+fn coarse_taylor_green_meets_its_tolerance() {
+    let out = scratch("tgv");
+    let st = alesph()
+        .args([
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--set",
+            "t_end=0.2",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s = json(&out.join("summary.json"));
+    for k in ["particles", "steps", "t_end", "wall_seconds", "metrics"] {
+        assert!(s.get(k).is_some(), "summary.json lacks {k}");
+    }
+    assert_eq!(s["particles"], 400);
+    assert!((s["t_end"].as_f64().unwrap() - 0.2).abs() < 1e-12);
+    let m = &s["metrics"];
+    for k in ["l2_u", "l2_p", "p_mid_error_pct", "volume_error_pct"] {
+        assert!(m[k].as_f64().unwrap().is_finite(), "metric {k}");
+    }
+    let l2u = m["l2_u"].as_f64().unwrap();
+    assert!(l2u < 0.30, "L2(u) = {l2u}");
+    let ke = m["kinetic_energy_ratio"].as_f64().unwrap();
+    assert!(ke < 1.0 && ke > 0.5, "kinetic energy ratio {ke}");
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    for k in [
+        "t",
+        "dt",
+        "mass",
+        "volume",
+        "kinetic_energy",
+        "max_speed",
+        "l2_u",
+        "l2_p",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == k),
+            "series.csv lacks {k}: {header}"
+        );
+    }
+    let rows: Vec<Vec<f64>> = series
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let m0 = rows[0][2];
+    for r in &rows {
+        assert!(((r[2] - m0) / m0).abs() < 1e-12, "mass drift {}", r[2] - m0);
+    }
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    assert!(pvd.matches("<DataSet").count() >= 3, "{pvd}");
+    let vtu = std::fs::read_to_string(out.join("frames/frame_00000.vtu")).unwrap();
+    assert!(vtu.contains("NumberOfPoints=\"400\"") && vtu.contains("Name=\"pressure\""));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn three_dimensional_case_runs() {
+    let out = scratch("abc");
+    let st = alesph()
+        .args([
+            "run",
+            "cases/beltrami3d.toml",
+            "--set",
+            "dx=0.0625",
+            "--set",
+            "t_end=0.01",
+            "--no-frames",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["dimension"], 3);
+    assert_eq!(s["particles"], 4096);
+    // A smooth exact solution over a few steps: the velocity error must stay small.
+    let l2u = s["metrics"]["l2_u"].as_f64().unwrap();
+    assert!(l2u < 0.02, "L2(u) = {l2u}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bench_prints_the_contract_keys() {
+    let st = alesph()
+        .args([
+            "bench",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--steps",
+            "2",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    for k in ["particle_steps_per_second", "pair_interactions_per_second"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    assert_eq!(v["threads"], 1);
+}
+
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let st = alesph().args(args).output().unwrap();
+    assert!(!st.status.success(), "{args:?} should fail");
+    let err = String::from_utf8_lossy(&st.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks {n:?}: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_input_gets_a_clear_error() {
+    fails_with(
+        &["run", "cases/tgv2d.toml", "--set", "cfl=5"],
+        &["cases/tgv2d.toml", "cfl", "≤ 1"],
+    );
+    fails_with(
+        &["run", "cases/tgv2d.toml", "--set", "shifting.tresh=1"],
+        &["tresh"],
+    );
+    fails_with(
+        &["run", "cases/tgv2d.toml", "--set", "scheme.riemann=hllc"],
+        &["hllc", "pvrs"],
+    );
+    fails_with(
+        &["run", "cases/tgv2d.toml", "--set", "dx=0.03"],
+        &["dx", "whole multiple"],
+    );
+    fails_with(&["run", "no/such/case.toml"], &["no/such/case.toml"]);
+    fails_with(&["run"], &["missing the case file", "usage"]);
+    fails_with(&["frobnicate"], &["unknown command"]);
+    fails_with(
+        &["bench", "cases/tgv2d.toml", "--threads", "0"],
+        &["--threads"],
+    );
+}
+
+#[test]
+fn unstable_run_stops_with_where_and_when() {
+    let out = scratch("unstable");
+    let st = alesph()
+        .args([
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--set",
+            "cfl=1.0",
+            "--set",
+            "fluid.c0=0.5",
+            "--set",
+            "t_end=5",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("unstable at t =") && err.contains("particle"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
