@@ -7,6 +7,7 @@
 use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
+use crate::shifting::{self, MatrixChoice};
 use crate::solver::{Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -108,29 +109,84 @@ impl Default for SchemeSpec {
     }
 }
 
-/// Shifting method (key `[shifting]`).
+/// Shifting method (key `shifting.method`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ShiftingMethod {
     /// No shifting.
     None,
+    /// L-NIIPS with the ACS (paper §3, §6).
+    Lniips,
 }
 
-/// Particle shifting (key `[shifting]`).
+/// A shift limit: a fraction of Δ, or the word `"none"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Limit {
+    /// Fraction of Δ.
+    Fraction(f64),
+    /// `"none"`: no limit.
+    Word(String),
+}
+
+/// Particle shifting (key `[shifting]`); defaults are the paper's calibrated pair.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShiftingSpec {
-    /// Method; only `"none"` so far.
+    /// `"none"` (default) or `"lniips"`.
     #[serde(default = "default_shifting")]
     pub method: ShiftingMethod,
+    /// Threshold on `h|∇C|` (0.004).
+    #[serde(default = "default_threshold")]
+    pub threshold: f64,
+    /// Limit of the shift per step, fraction of Δ (0.02), or `"none"`.
+    #[serde(default = "default_max_shift")]
+    pub max_shift: Limit,
+    /// Newton–Raphson iterations per step at most.
+    #[serde(default = "default_max_newton")]
+    pub max_newton: usize,
+    /// `"paper"` (Eq. 14 as printed) or `"newton"` (exact Jacobian).
+    #[serde(default = "default_matrix")]
+    pub matrix: MatrixChoice,
+    /// BiCGSTAB relative tolerance (0.01).
+    #[serde(default = "default_tol")]
+    pub tol: f64,
+    /// BiCGSTAB iterations at most (100).
+    #[serde(default = "default_max_iter")]
+    pub max_iter: usize,
 }
 
 impl Default for ShiftingSpec {
     fn default() -> Self {
         Self {
             method: ShiftingMethod::None,
+            threshold: default_threshold(),
+            max_shift: default_max_shift(),
+            max_newton: default_max_newton(),
+            matrix: default_matrix(),
+            tol: default_tol(),
+            max_iter: default_max_iter(),
         }
     }
+}
+
+fn default_threshold() -> f64 {
+    shifting::Params::default().threshold
+}
+fn default_max_shift() -> Limit {
+    Limit::Fraction(shifting::Params::default().max_shift.unwrap_or(0.02))
+}
+fn default_max_newton() -> usize {
+    shifting::Params::default().max_newton
+}
+fn default_matrix() -> MatrixChoice {
+    shifting::Params::default().matrix
+}
+fn default_tol() -> f64 {
+    shifting::Params::default().solver.tol
+}
+fn default_max_iter() -> usize {
+    shifting::Params::default().solver.max_iter
 }
 
 /// Initial state of the uniform case (key `[initial]`).
@@ -277,9 +333,16 @@ impl Case {
         for o in overrides {
             apply_override(&mut table, o).map_err(|m| err(format!("--set {o}: {m}")))?;
         }
-        let case: Case = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        // Deserialise from text so that errors quote the offending line and key; with
+        // overrides, the text is the case re-written with them applied.
+        let case: Case = if overrides.is_empty() {
+            toml::from_str(text).map_err(|e: toml::de::Error| err(format!("{e}")))?
+        } else {
+            let merged = toml::to_string(&table).map_err(|e| err(format!("{e}")))?;
+            toml::from_str(&merged).map_err(|e: toml::de::Error| {
+                err(format!("(with the --set overrides applied) {e}"))
+            })?
+        };
         case.validate().map_err(err)?;
         Ok(case)
     }
@@ -365,6 +428,17 @@ impl Case {
         }
         range("fluid.gamma", self.fluid.gamma, 1.0, 15.0)?;
         positive("scheme.eta", self.scheme.eta)?;
+        let sh = &self.shifting;
+        range("shifting.threshold", sh.threshold, 0.0, 10.0)?;
+        match &sh.max_shift {
+            Limit::Fraction(f) => range("shifting.max_shift", *f, 1e-6, 1.0)?,
+            Limit::Word(w) if w == "none" => {}
+            Limit::Word(w) => return Err(format!("key `shifting.max_shift` = \"{w}\": allowed is a fraction of dx in (0, 1] or \"none\"")),
+        }
+        if sh.max_newton == 0 || sh.max_iter == 0 {
+            return Err("keys `shifting.max_newton` and `shifting.max_iter` must be ≥ 1".into());
+        }
+        range("shifting.tol", sh.tol, 1e-14, 1.0)?;
         let [lo, hi] = self.guard.density_band;
         if !(lo > 0.0 && lo < 1.0 && hi > 1.0 && hi.is_finite()) {
             return Err(format!(
@@ -424,6 +498,24 @@ impl Case {
             _ if self.re > 0.0 => self.fluid.u_ref * self.l_ref() / self.re,
             _ => 0.0,
         }
+    }
+
+    /// L-NIIPS parameters, or `None` without shifting.
+    pub fn shifting_params(&self) -> Option<shifting::Params> {
+        let sh = &self.shifting;
+        (sh.method == ShiftingMethod::Lniips).then_some(shifting::Params {
+            threshold: sh.threshold,
+            max_shift: match sh.max_shift {
+                Limit::Fraction(f) => Some(f),
+                Limit::Word(_) => None,
+            },
+            max_newton: sh.max_newton,
+            matrix: sh.matrix,
+            solver: crate::linalg::Params {
+                tol: sh.tol,
+                max_iter: sh.max_iter,
+            },
+        })
     }
 
     /// The spatial scheme.

@@ -156,6 +156,8 @@ fn params_of<const D: usize>(case: &Case) -> FlowParams<D> {
         nu: case.nu(),
         gravity: g,
         h: case.h_over_dx * case.dx,
+        h_over_dx: case.h_over_dx,
+        shifting: case.shifting_params(),
         cfl: case.cfl,
         scheme: case.scheme(),
         density_band: (case.guard.density_band[0], case.guard.density_band[1]),
@@ -301,12 +303,30 @@ fn run_dim<const D: usize>(
         .map(|s| s.to_string())
         .collect();
     columns.extend(m0.iter().map(|(k, _)| k.clone()));
+    let shifting = sim.params.shifting.is_some();
+    if shifting {
+        columns.extend(SHIFT_COLUMNS.iter().map(|s| s.to_string()));
+    }
     let series_path = out.join("series.csv");
     let mut series = SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?;
     let mut write_row = |sim: &Simulation<D>, dt: f64, m: &[(String, f64)]| -> Result<(), Error> {
         let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
         row.extend(m.iter().map(|(_, v)| *v));
+        if shifting {
+            let i = sim.last_shift.clone().unwrap_or_default();
+            row.extend([
+                i.linf_before,
+                i.linf_after,
+                i.flagged as f64,
+                i.newton_iterations as f64,
+                i.bicgstab_iterations as f64,
+                i.last_residual,
+                i.clamped as f64,
+                (i.unconverged_solves + i.failed_solves) as f64,
+                i.seconds.iter().sum::<f64>(),
+            ]);
+        }
         series.row(&row).map_err(io_err(&series_path))
     };
     write_row(&sim, 0.0, &m0)?;
@@ -351,6 +371,11 @@ fn run_dim<const D: usize>(
         });
     }
     write_frame(&sim)?;
+    metrics.push(("linf_gradc".into(), sim.linf_gradc()?));
+    if shifting {
+        metrics.push(("newton_iterations".into(), sim.newton_iterations as f64));
+        metrics.push(("shifting_seconds".into(), sim.shifting_seconds));
+    }
     let summary = Summary {
         case: case.case,
         case_file: case_file.to_string(),
@@ -369,6 +394,19 @@ fn run_dim<const D: usize>(
     std::fs::write(&sp, text + "\n").map_err(io_err(&sp))?;
     Ok(summary)
 }
+
+/// Per-step shifting diagnostics in `series.csv` (the last step's L-NIIPS call).
+const SHIFT_COLUMNS: [&str; 9] = [
+    "linf_gradc_before",
+    "linf_gradc_after",
+    "flagged",
+    "newton_iterations",
+    "bicgstab_iterations",
+    "bicgstab_residual",
+    "clamped",
+    "solver_failures",
+    "shifting_step_seconds",
+];
 
 /// Taylor–Green metrics (paper §7.1): L2 norms of u and p normalised by the analytic maxima,
 /// the mid-point pressure error Eq. (24) with p(L/2, L/2) from a quadratic MLS fit of the

@@ -15,6 +15,7 @@ use crate::reconstruct::{
     renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada,
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
+use crate::shifting;
 use rayon::prelude::*;
 
 /// Spatial scheme: kernel, interface solver and reconstruction.
@@ -77,12 +78,16 @@ pub struct FlowParams<const D: usize> {
     pub gravity: Vector<D>,
     /// Smoothing length `h`.
     pub h: f64,
+    /// `h/Δ`, so that Δ = h/h_over_dx.
+    pub h_over_dx: f64,
     /// CFL number of Eq. (3).
     pub cfl: f64,
     /// Spatial scheme.
     pub scheme: Scheme,
     /// Allowed band of `ρ/ρ0`; leaving it stops the run.
     pub density_band: (f64, f64),
+    /// L-NIIPS shifting after every step, with the ACS (`None`: no shifting).
+    pub shifting: Option<shifting::Params>,
     /// Verlet skin as a fraction of the support radius: candidate pairs are binned within
     /// `(1 + skin)·support` and rebinned once a particle has moved by half the skin.
     pub skin: f64,
@@ -94,6 +99,9 @@ pub enum Error {
     /// Neighbour search failed.
     #[error(transparent)]
     Neighbors(#[from] neighbors::Error),
+    /// Shifting failed.
+    #[error(transparent)]
+    Shifting(#[from] shifting::Error),
     /// The solution left the admissible set; the state is the last good one.
     #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
     Unstable {
@@ -176,6 +184,12 @@ pub struct Simulation<const D: usize> {
     pub pairs_last_stage: usize,
     /// Time spent per phase.
     pub timings: Timings,
+    /// What the shifting of the last step did.
+    pub last_shift: Option<shifting::Info>,
+    /// Newton–Raphson iterations of the shifting, summed over the run.
+    pub newton_iterations: usize,
+    /// Wall seconds spent in shifting and the ACS over the run.
+    pub shifting_seconds: f64,
     comm: Box<dyn Communicator>,
     ws: Workspace<D>,
 }
@@ -191,6 +205,9 @@ impl<const D: usize> Simulation<D> {
             step: 0,
             pairs_last_stage: 0,
             timings: Timings::default(),
+            last_shift: None,
+            newton_iterations: 0,
+            shifting_seconds: 0.0,
             comm: Box::new(SerialComm),
             ws: Workspace::default(),
         }
@@ -218,10 +235,22 @@ impl<const D: usize> Simulation<D> {
         d2.sqrt()
     }
 
+    /// Radius of the candidate (Verlet) list: `(1 + skin)·support`, reduced where a periodic
+    /// axis could not hold three bins of it (never below the support).
+    fn candidate_radius(&self) -> f64 {
+        let mut r = self.support() * (1.0 + self.params.skin);
+        for a in 0..D {
+            if self.domain.periodic[a] {
+                r = r.min((self.domain.hi.0[a] - self.domain.lo.0[a]) / 3.0);
+            }
+        }
+        r.max(self.support())
+    }
+
     /// Rebins the candidate (Verlet) list; at the start of a step also reorders the
     /// particles by cell first, for memory locality.
     fn rebuild_candidates(&mut self, reorder: bool) -> Result<(), Error> {
-        let radius = self.support() * (1.0 + self.params.skin);
+        let radius = self.candidate_radius();
         if reorder {
             let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
             let order = grid.cell_order().to_vec();
@@ -234,7 +263,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn skin_exceeded(&self) -> bool {
-        self.max_drift() > 0.5 * self.params.skin * self.support()
+        self.max_drift() > 0.5 * (self.candidate_radius() - self.support())
     }
 
     /// The time step Eq. (3) for the current state.
@@ -360,9 +389,105 @@ impl<const D: usize> Simulation<D> {
             return Err(err);
         }
         self.timings.update += t2.elapsed().as_secs_f64();
+        if let Some(sp) = self.params.shifting {
+            let t3 = std::time::Instant::now();
+            let info = self.shift(&sp, true)?;
+            self.newton_iterations += info.newton_iterations;
+            self.last_shift = Some(info);
+            self.shifting_seconds += t3.elapsed().as_secs_f64();
+        }
         self.t += dt;
         self.step += 1;
         Ok(())
+    }
+
+    /// L-NIIPS on the current arrangement (paper §3), then, with `acs`, the advection
+    /// correction of volume, mass and momentum by the total shift (§6).
+    pub fn shift(&mut self, sp: &shifting::Params, acs: bool) -> Result<shifting::Info, Error> {
+        match self.params.scheme.kernel {
+            KernelChoice::WendlandC6 => {
+                self.shift_with(&WendlandC6::<D>::new(self.params.h), sp, acs)
+            }
+            KernelChoice::WendlandC2 => {
+                self.shift_with(&WendlandC2::<D>::new(self.params.h), sp, acs)
+            }
+        }
+    }
+
+    fn shift_with<K: Kernel<D>>(
+        &mut self,
+        k: &K,
+        sp: &shifting::Params,
+        acs: bool,
+    ) -> Result<shifting::Info, Error> {
+        let (rho, vel, _) = self.primitives();
+        let dx = self.params.h / self.params.h_over_dx;
+        let support = self.support();
+        let radius = self.candidate_radius();
+        let domain = self.domain;
+        let ws = &mut self.ws;
+        let mut refresh =
+            |pos: &[Vector<D>], out: &mut NeighborList<D>| -> Result<(), neighbors::Error> {
+                let drift = pos
+                    .par_iter()
+                    .zip(ws.candidates_pos.par_iter())
+                    .map(|(x, x0)| domain.min_image(*x - *x0).norm2())
+                    .reduce(|| 0.0, f64::max)
+                    .sqrt();
+                if ws.candidates_pos.len() != pos.len() || drift > 0.5 * (radius - support) {
+                    let grid = CellGrid::build(&domain, pos, radius)?;
+                    ws.candidates = NeighborList::build(&grid, &domain, pos, radius);
+                    ws.candidates_pos = pos.to_vec();
+                }
+                out.refine(&ws.candidates, &domain, pos, support);
+                Ok(())
+            };
+        let p = &mut self.particles;
+        let (info, total, before) = shifting::lniips(
+            k,
+            &domain,
+            dx,
+            &mut p.pos,
+            &p.vol,
+            &mut refresh,
+            sp,
+            self.comm.as_ref(),
+        )?;
+        if acs {
+            shifting::advection_correction(&before, k, &total, &rho, &vel, p);
+        }
+        Ok(info)
+    }
+
+    /// `L∞(∇C) = max h|∇C_i|` of the current arrangement.
+    pub fn linf_gradc(&mut self) -> Result<f64, Error> {
+        if self.skin_exceeded() {
+            self.rebuild_candidates(false)?;
+        }
+        let mut nl = NeighborList::default();
+        nl.refine(
+            &self.ws.candidates,
+            &self.domain,
+            &self.particles.pos,
+            self.support(),
+        );
+        let mut g = vec![Vector::ZERO; self.particles.len()];
+        let h = self.params.h;
+        match self.params.scheme.kernel {
+            KernelChoice::WendlandC6 => shifting::concentration_gradient(
+                &nl,
+                &WendlandC6::<D>::new(h),
+                &self.particles.vol,
+                &mut g,
+            ),
+            KernelChoice::WendlandC2 => shifting::concentration_gradient(
+                &nl,
+                &WendlandC2::<D>::new(h),
+                &self.particles.vol,
+                &mut g,
+            ),
+        }
+        Ok(self.comm.all_reduce_max(shifting::linf(h, &g)))
     }
 
     fn restore(&mut self) {

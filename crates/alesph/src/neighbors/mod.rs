@@ -11,7 +11,7 @@ pub use naive::naive_neighbors;
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum Error {
     /// A periodic axis shorter than three cells cannot use minimum images safely.
-    #[error("periodic axis {axis} has length {length}, less than 3 kernel supports ({support}): enlarge the domain or reduce dx/h")]
+    #[error("periodic axis {axis} has length {length}, less than 3 times the search radius {support} (the kernel support 2h): enlarge the domain or reduce dx or h/dx")]
     PeriodicAxisTooShort {
         /// The axis.
         axis: usize,

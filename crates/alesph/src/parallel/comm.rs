@@ -19,6 +19,11 @@ pub trait Communicator: Send + Sync {
         self.all_reduce_sum(&mut v);
         v[0]
     }
+    /// Concatenates every rank's `local` slice, in rank order, into `global` (MPI AllGatherv).
+    fn all_gather(&self, local: &[f64], global: &mut Vec<f64>) {
+        global.clear();
+        global.extend_from_slice(local);
+    }
 }
 
 /// The one-rank communicator: every reduction is the identity.

@@ -1,0 +1,647 @@
+//! The parallel BiCGSTAB of the paper's Algorithm 1 (van der Vorst 1992).
+//!
+//! Differences from the algorithm as printed, all deliberate:
+//! - **Line 8 misprint fixed**: the printed `β = (ρ − α)/(ρ_old ω)` is a misprint; this is
+//!   van der Vorst's `β = (ρ/ρ_old)(α/ω)`.
+//! - **Relative tolerance**: convergence is `‖s‖ ≤ tol·‖b‖` (line 15) and `‖r‖ ≤ tol·‖b‖`
+//!   (line 24) instead of the printed absolute `‖s‖ < tol`. This is our choice, so that the
+//!   tolerance means the same at every resolution and system size. The L-NIIPS caller scales
+//!   the unknowns as `δr/Δ` and the right-hand side as `h∇C`, so both are O(1) quantities.
+//! - The loop makes at most `max_iter` passes (the printed `for i = 0 to maxIter` reads as
+//!   `maxIter + 1`), and breakdowns and non-finite values are reported, not hidden.
+//!
+//! Distributed form as in Algorithm 1: `x`, `b` and every work vector hold this rank's rows
+//! only; every dot product is summed over ranks with [`Communicator::all_reduce_sum`] (the two
+//! of `ω` in one call), and before each product the local vector is gathered into the global
+//! one with [`Communicator::all_gather`]. Local dot products are summed in chunks of fixed
+//! size, in a fixed order, so the result does not depend on the number of threads.
+
+use rayon::prelude::*;
+
+use super::LinOp;
+use crate::parallel::Communicator;
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Relative tolerance: converged when the residual norm is at most `tol · ‖b‖`.
+    pub tol: f64,
+    /// Maximum number of iterations (loop passes of Algorithm 1).
+    pub max_iter: usize,
+}
+
+impl Default for Params {
+    /// The paper's Algorithm 1: `tol = 0.01`, `maxIter = 100`.
+    fn default() -> Self {
+        Params {
+            tol: 0.01,
+            max_iter: 100,
+        }
+    }
+}
+
+/// What a solve did.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Info {
+    /// Loop passes made (Algorithm 1's `i`, counted from 1; 0 when `b = 0`).
+    pub iterations: usize,
+    /// Final relative residual `‖r‖/‖b‖` of the recurrence (`‖s‖/‖b‖` on an early exit at
+    /// line 15; 0 when `b = 0`).
+    pub residual: f64,
+    /// `‖b‖`, the norm of the initial residual for `x₀ = 0`.
+    pub initial_residual: f64,
+    /// Operator applications (two per full pass, one on an exit at line 15).
+    pub matvecs: usize,
+}
+
+/// Why a solve failed. In every case `x` holds the last finite iterate (for
+/// [`Error::NoConvergence`] and [`Error::Breakdown`] the caller may still use it; the
+/// residual it reached is in the `info`).
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum Error {
+    /// A quantity the next step divides by is exactly zero.
+    #[error("BiCGSTAB breakdown in iteration {iteration}: {quantity} = 0 (relative residual {})", info.residual)]
+    Breakdown {
+        /// The loop pass (from 1) in which it happened.
+        iteration: usize,
+        /// `"rho"` (`ρ = r̂ᵀr`), `"rhat_v"` (`r̂ᵀv`), `"t_t"` (`tᵀt` with `s` not converged)
+        /// or `"omega"` (`ω = tᵀs/tᵀt`).
+        quantity: &'static str,
+        /// State at the breakdown.
+        info: Info,
+    },
+    /// `max_iter` passes without reaching the tolerance.
+    #[error("BiCGSTAB did not converge in {} iterations (relative residual {})", info.iterations, info.residual)]
+    NoConvergence {
+        /// State after the last pass.
+        info: Info,
+    },
+    /// A NaN or infinity appeared in `b` or in a reduced quantity.
+    #[error("BiCGSTAB met a non-finite value in iteration {iteration}")]
+    NonFinite {
+        /// The loop pass (from 1; 0 for the right-hand side) in which it appeared.
+        iteration: usize,
+        /// State before it appeared.
+        info: Info,
+    },
+}
+
+/// Chunk length of the local dot products and vector updates: fixed, so that the summation
+/// order (and hence every bit of the result) is independent of the thread count.
+const CHUNK: usize = 4096;
+
+fn dot_serial(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        s += x * y;
+    }
+    s
+}
+
+/// Local `aᵀb`: chunk sums in parallel, then added in chunk order.
+fn dot_local(a: &[f64], b: &[f64]) -> f64 {
+    let partial: Vec<f64> = a
+        .par_chunks(CHUNK)
+        .zip(b.par_chunks(CHUNK))
+        .map(|(a, b)| dot_serial(a, b))
+        .collect();
+    partial.iter().sum()
+}
+
+/// Local `(tᵀs, tᵀt)` in one pass, in the same fixed order as [`dot_local`].
+fn dot2_local(t: &[f64], s: &[f64]) -> [f64; 2] {
+    let partial: Vec<[f64; 2]> = t
+        .par_chunks(CHUNK)
+        .zip(s.par_chunks(CHUNK))
+        .map(|(t, s)| {
+            let mut ts = 0.0;
+            let mut tt = 0.0;
+            for (x, y) in t.iter().zip(s) {
+                ts += x * y;
+                tt += x * x;
+            }
+            [ts, tt]
+        })
+        .collect();
+    partial
+        .iter()
+        .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]])
+}
+
+/// Global `aᵀb`.
+fn dot(comm: &dyn Communicator, a: &[f64], b: &[f64]) -> f64 {
+    let mut v = [dot_local(a, b)];
+    comm.all_reduce_sum(&mut v);
+    v[0]
+}
+
+/// `out[k] = f(k-th elements)` over three equal-length slices, threaded in fixed chunks.
+fn zip3(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64, f64) -> f64 + Sync) {
+    out.par_iter_mut()
+        .with_min_len(CHUNK)
+        .zip(a.par_iter())
+        .zip(b.par_iter())
+        .for_each(|((o, &a), &b)| *o = f(*o, a, b));
+}
+
+/// Solves `A x = b` with BiCGSTAB (paper Algorithm 1, van der Vorst 1992), starting from
+/// `x₀ = 0` (whatever `x` holds on entry is overwritten).
+///
+/// `op` holds this rank's rows; `b` and `x` have `op.nrows()` entries; the global vector that
+/// `op.apply` reads (`op.ncols()` entries) is gathered with `comm.all_gather` before each
+/// product. Convergence is relative, `‖s‖ ≤ tol·‖b‖` or `‖r‖ ≤ tol·‖b‖` (see the module
+/// docs for why). `b = 0` returns `x = 0` after 0 iterations.
+///
+/// Every rank takes the same branches, because every decision is made on reduced values.
+///
+/// # Errors
+/// [`Error::Breakdown`] when `ρ`, `r̂ᵀv`, `tᵀt` (with `s` not yet converged) or `ω` is zero;
+/// [`Error::NonFinite`] when a reduced quantity is NaN or infinite; [`Error::NoConvergence`]
+/// after `max_iter` passes. In all three `x` keeps the last finite iterate.
+///
+/// # Panics
+/// If `b` or `x` does not have `op.nrows()` entries, or the gathered vector does not have
+/// `op.ncols()` entries.
+pub fn bicgstab(
+    op: &dyn LinOp,
+    b: &[f64],
+    x: &mut [f64],
+    params: &Params,
+    comm: &dyn Communicator,
+) -> Result<Info, Error> {
+    let n = op.nrows();
+    assert_eq!(b.len(), n, "bicgstab: b has the wrong length");
+    assert_eq!(x.len(), n, "bicgstab: x has the wrong length");
+
+    // Lines 1–4 with x₀ = 0: r₀ = b, r̂ = r₀, p₀ = r₀, v₀ = 0, ρ_old = α = ω = 1.
+    x.fill(0.0);
+    let mut info = Info {
+        iterations: 0,
+        residual: 1.0,
+        initial_residual: 0.0,
+        matvecs: 0,
+    };
+    let bnorm = dot(comm, b, b).sqrt();
+    info.initial_residual = bnorm;
+    if !bnorm.is_finite() {
+        return Err(Error::NonFinite { iteration: 0, info });
+    }
+    if bnorm == 0.0 {
+        info.residual = 0.0;
+        return Ok(info);
+    }
+    let target = params.tol * bnorm;
+
+    let mut r = b.to_vec();
+    let rhat = b.to_vec();
+    let mut p = b.to_vec();
+    let mut v = vec![0.0; n];
+    let mut s = vec![0.0; n];
+    let mut t = vec![0.0; n];
+    let mut global = Vec::with_capacity(op.ncols());
+    let (mut rho_old, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+
+    let mut gather_apply = |local: &[f64], out: &mut [f64], info: &mut Info| {
+        comm.all_gather(local, &mut global);
+        assert_eq!(
+            global.len(),
+            op.ncols(),
+            "bicgstab: gathered vector has the wrong length"
+        );
+        op.apply(&global, out);
+        info.matvecs += 1;
+    };
+
+    for i in 0..params.max_iter {
+        let iteration = i + 1;
+        // Line 6.
+        let rho = dot(comm, &rhat, &r);
+        if !rho.is_finite() {
+            return Err(Error::NonFinite { iteration, info });
+        }
+        if rho == 0.0 {
+            info.iterations = iteration;
+            return Err(Error::Breakdown {
+                iteration,
+                quantity: "rho",
+                info,
+            });
+        }
+        // Lines 7–10, with the misprint of line 8 fixed.
+        if i > 0 {
+            let beta = (rho / rho_old) * (alpha / omega);
+            zip3(&mut p, &r, &v, |p, r, v| r + beta * (p - omega * v));
+        }
+        // Lines 11–13.
+        gather_apply(&p, &mut v, &mut info);
+        let rhat_v = dot(comm, &rhat, &v);
+        if !rhat_v.is_finite() {
+            return Err(Error::NonFinite { iteration, info });
+        }
+        if rhat_v == 0.0 {
+            info.iterations = iteration;
+            return Err(Error::Breakdown {
+                iteration,
+                quantity: "rhat_v",
+                info,
+            });
+        }
+        alpha = rho / rhat_v;
+        // Lines 14–18.
+        zip3(&mut s, &r, &v, |_, r, v| r - alpha * v);
+        let snorm = dot(comm, &s, &s).sqrt();
+        if !snorm.is_finite() || !alpha.is_finite() {
+            return Err(Error::NonFinite { iteration, info });
+        }
+        info.iterations = iteration;
+        if snorm <= target {
+            zip3(x, &p, &p, |x, p, _| x + alpha * p);
+            info.residual = snorm / bnorm;
+            return Ok(info);
+        }
+        // Lines 19–21; the two reductions of ω in one call.
+        gather_apply(&s, &mut t, &mut info);
+        let mut ts_tt = dot2_local(&t, &s);
+        comm.all_reduce_sum(&mut ts_tt);
+        let [ts, tt] = ts_tt;
+        if !ts.is_finite() || !tt.is_finite() {
+            return Err(Error::NonFinite { iteration, info });
+        }
+        if tt == 0.0 {
+            return Err(Error::Breakdown {
+                iteration,
+                quantity: "t_t",
+                info,
+            });
+        }
+        omega = ts / tt;
+        if omega == 0.0 {
+            // r_{i+1} = s: keep the half step, whose residual is s.
+            zip3(x, &p, &p, |x, p, _| x + alpha * p);
+            info.residual = snorm / bnorm;
+            return Err(Error::Breakdown {
+                iteration,
+                quantity: "omega",
+                info,
+            });
+        }
+        // Lines 22–26.
+        zip3(x, &p, &s, |x, p, s| x + alpha * p + omega * s);
+        zip3(&mut r, &s, &t, |_, s, t| s - omega * t);
+        let rnorm = dot(comm, &r, &r).sqrt();
+        if !rnorm.is_finite() {
+            return Err(Error::NonFinite { iteration, info });
+        }
+        info.residual = rnorm / bnorm;
+        if rnorm <= target {
+            return Ok(info);
+        }
+        // Line 27.
+        rho_old = rho;
+    }
+    Err(Error::NoConvergence { info })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::test_util::{dense_solve, norm, random_matrix, random_vec};
+    use crate::linalg::BlockCsr;
+    use crate::parallel::{with_threads, SerialComm};
+    use std::sync::{Arc, Barrier, Mutex};
+
+    fn rel_err(x: &[f64], y: &[f64]) -> f64 {
+        let d: Vec<f64> = x.iter().zip(y).map(|(a, b)| a - b).collect();
+        norm(&d) / norm(y)
+    }
+
+    /// ‖b − A x‖/‖b‖ computed directly.
+    fn residual_of<const D: usize>(a: &BlockCsr<D>, b: &[f64], x: &[f64]) -> f64 {
+        let mut ax = vec![0.0; b.len()];
+        a.apply(x, &mut ax);
+        let r: Vec<f64> = b.iter().zip(&ax).map(|(b, ax)| b - ax).collect();
+        norm(&r) / norm(b)
+    }
+
+    fn matches_direct<const D: usize>(seed: u64) -> Info {
+        let a = random_matrix::<D>(30, 3, 1.0, seed);
+        let b = random_vec(a.nrows(), seed + 1);
+        let exact = dense_solve(&a.to_dense(), &b);
+        let mut x = vec![f64::NAN; a.nrows()];
+        let params = Params {
+            tol: 1e-10,
+            max_iter: 200,
+        };
+        let info = bicgstab(&a, &b, &mut x, &params, &SerialComm).unwrap();
+        assert!(rel_err(&x, &exact) < 1e-8, "{}", rel_err(&x, &exact));
+        assert!(info.residual <= 1e-10);
+        assert!((info.initial_residual - norm(&b)).abs() <= 1e-14 * norm(&b));
+        assert!(info.iterations >= 1);
+        assert!(info.matvecs <= 2 * info.iterations && info.matvecs >= 2 * info.iterations - 1);
+        // The recurrence's residual is the true one (up to rounding).
+        assert!(residual_of(&a, &b, &x) < 1e-9);
+        info
+    }
+
+    #[test]
+    fn matches_direct_solve_2x2_blocks() {
+        for seed in [1, 2, 3] {
+            matches_direct::<2>(seed);
+        }
+    }
+
+    #[test]
+    fn matches_direct_solve_3x3_blocks() {
+        for seed in [4, 5, 6] {
+            matches_direct::<3>(seed);
+        }
+    }
+
+    #[test]
+    fn default_tolerance_is_relative_and_met() {
+        assert_eq!(
+            Params::default(),
+            Params {
+                tol: 0.01,
+                max_iter: 100
+            }
+        );
+        for scale in [1e-6, 1.0, 1e6] {
+            let a = random_matrix::<3>(30, 3, 1.0, 8);
+            let b: Vec<f64> = random_vec(a.nrows(), 9).iter().map(|v| v * scale).collect();
+            let mut x = vec![0.0; a.nrows()];
+            let info = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap();
+            assert!(info.iterations >= 1);
+            assert!(info.residual <= 0.01, "{}", info.residual);
+            assert!(residual_of(&a, &b, &x) <= 0.01 * (1.0 + 1e-10));
+            assert!(
+                (info.initial_residual / (scale * norm(&random_vec(90, 9))) - 1.0).abs() < 1e-12
+            );
+        }
+    }
+
+    /// van der Vorst's β on non-symmetric systems far from diagonal dominance (dominance 0.3,
+    /// so the non-symmetric off-diagonal part matters; 80 unknowns): converges to 1e-10 within
+    /// n = 80 passes (48–55 observed) and agrees with the direct solve. With the misprinted
+    /// β = (ρ − α)/(ρ_old ω) the same systems took 289 and 492 passes or overflowed to NaN.
+    #[test]
+    fn fixed_beta_converges_on_nonsymmetric_system() {
+        for seed in [77, 78, 79] {
+            let a = random_matrix::<2>(40, 4, 0.3, seed);
+            let dense = a.to_dense();
+            let n = a.nrows();
+            let asym: f64 = (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .map(|(i, j)| (dense[i * n + j] - dense[j * n + i]).abs())
+                .fold(0.0, f64::max);
+            assert!(asym > 0.5, "test matrix should be clearly non-symmetric");
+            let b = random_vec(n, seed + 1);
+            let exact = dense_solve(&dense, &b);
+            let mut x = vec![0.0; n];
+            let params = Params {
+                tol: 1e-10,
+                max_iter: n,
+            };
+            let info = bicgstab(&a, &b, &mut x, &params, &SerialComm)
+                .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            assert!(rel_err(&x, &exact) < 1e-7, "{}", rel_err(&x, &exact));
+            assert!(residual_of(&a, &b, &x) < 1e-9);
+            assert!(info.iterations > 10, "{info:?}");
+        }
+    }
+
+    #[test]
+    fn zero_rhs_returns_zero() {
+        let a = random_matrix::<2>(10, 2, 1.0, 3);
+        let b = vec![0.0; a.nrows()];
+        let mut x = vec![7.0; a.nrows()];
+        let info = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap();
+        assert_eq!(info, Info::default());
+        assert!(x.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn zero_operator_is_breakdown() {
+        let a = BlockCsr::<3>::from_parts(vec![0; 11], vec![], vec![], 10).unwrap();
+        let b = random_vec(30, 1);
+        let mut x = vec![1.0; 30];
+        let err = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap_err();
+        match err {
+            Error::Breakdown {
+                iteration,
+                quantity,
+                ref info,
+            } => {
+                assert_eq!((iteration, quantity), (1, "rhat_v"));
+                assert_eq!(info.matvecs, 1);
+                assert_eq!(info.residual, 1.0);
+            }
+            e => panic!("expected a breakdown, got {e:?}"),
+        }
+        assert!(x.iter().all(|&v| v == 0.0));
+    }
+
+    /// A singular operator: A = diag(1, 0), b = (1, 1). Pass 1: v = (1, 0), α = 2,
+    /// s = (−1, 1), t = (−1, 0), ω = 1, x = (1, 3), r = (0, 1). Pass 2: ρ = 1, β = 1,
+    /// p = (0, 2), v = A p = 0, so r̂ᵀv = 0: a breakdown, reported with the residual reached.
+    #[test]
+    fn singular_operator_is_breakdown() {
+        let mut blk = crate::math::Matrix::<2>::ZERO;
+        blk.0[0][0] = 1.0;
+        let a = BlockCsr::<2>::from_parts(vec![0, 1], vec![0], vec![blk], 1).unwrap();
+        let b = vec![1.0, 1.0];
+        let mut x = vec![0.0; 2];
+        let err = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap_err();
+        let Error::Breakdown {
+            iteration,
+            quantity,
+            info,
+        } = err
+        else {
+            panic!("expected a breakdown, got {err:?}");
+        };
+        assert_eq!((iteration, quantity), (2, "rhat_v"));
+        assert_eq!(info.matvecs, 3);
+        assert!((info.residual - 1.0 / 2f64.sqrt()).abs() < 1e-15);
+        assert_eq!(x, vec![1.0, 3.0]);
+    }
+
+    #[test]
+    fn max_iter_one_is_no_convergence_with_info() {
+        let a = random_matrix::<3>(30, 3, 0.3, 12);
+        let b = random_vec(a.nrows(), 13);
+        let mut x = vec![0.0; a.nrows()];
+        let params = Params {
+            tol: 1e-12,
+            max_iter: 1,
+        };
+        let err = bicgstab(&a, &b, &mut x, &params, &SerialComm).unwrap_err();
+        let Error::NoConvergence { info } = err else {
+            panic!("expected NoConvergence, got {err:?}");
+        };
+        assert_eq!(info.iterations, 1);
+        assert_eq!(info.matvecs, 2);
+        assert!(info.residual > 1e-12 && info.residual < 1.0, "{info:?}");
+        assert_eq!(info.initial_residual, norm(&b));
+        // x is the iterate reached, and info.residual is its residual.
+        assert!((residual_of(&a, &b, &x) - info.residual).abs() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_rhs_is_reported() {
+        let a = random_matrix::<2>(5, 1, 1.0, 3);
+        let mut b = random_vec(10, 4);
+        b[3] = f64::NAN;
+        let mut x = vec![0.0; 10];
+        let err = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap_err();
+        assert!(
+            matches!(err, Error::NonFinite { iteration: 0, .. }),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn non_finite_operator_is_reported() {
+        let mut a = random_matrix::<2>(5, 1, 1.0, 3);
+        a.blocks_mut()[2].0[1][0] = f64::INFINITY;
+        let b = random_vec(10, 4);
+        let mut x = vec![0.0; 10];
+        let err = bicgstab(&a, &b, &mut x, &Params::default(), &SerialComm).unwrap_err();
+        assert!(
+            matches!(err, Error::NonFinite { iteration: 1, .. }),
+            "{err:?}"
+        );
+        assert!(x.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn bitwise_thread_independent() {
+        // Longer than several CHUNKs so the chunked dot products really split.
+        let a = random_matrix::<3>(6000, 4, 0.6, 31);
+        let b = random_vec(a.nrows(), 32);
+        let params = Params {
+            tol: 1e-8,
+            max_iter: 100,
+        };
+        let run = |threads| {
+            with_threads(threads, || {
+                let mut x = vec![0.0; a.nrows()];
+                let info = bicgstab(&a, &b, &mut x, &params, &SerialComm).unwrap();
+                (x, info)
+            })
+        };
+        let (x1, i1) = run(1);
+        let (x3, i3) = run(3);
+        assert_eq!(i1, i3);
+        assert!(x1.iter().zip(&x3).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(i1.iterations > 2);
+    }
+
+    /// A communicator for ranks run as threads of one process: every collective meets at a
+    /// barrier and combines the ranks' contributions in rank order.
+    struct ThreadComm {
+        rank: usize,
+        size: usize,
+        barrier: Arc<Barrier>,
+        slots: Arc<Mutex<Vec<Vec<f64>>>>,
+    }
+
+    impl ThreadComm {
+        fn exchange(&self, local: &[f64]) -> Vec<Vec<f64>> {
+            self.slots.lock().unwrap()[self.rank] = local.to_vec();
+            self.barrier.wait();
+            let all = self.slots.lock().unwrap().clone();
+            self.barrier.wait();
+            all
+        }
+    }
+
+    impl Communicator for ThreadComm {
+        fn rank(&self) -> usize {
+            self.rank
+        }
+        fn size(&self) -> usize {
+            self.size
+        }
+        fn all_reduce_sum(&self, x: &mut [f64]) {
+            let all = self.exchange(x);
+            for (k, v) in x.iter_mut().enumerate() {
+                *v = all.iter().map(|r| r[k]).sum();
+            }
+        }
+        fn all_reduce_min(&self, x: f64) -> f64 {
+            self.exchange(&[x])
+                .iter()
+                .map(|r| r[0])
+                .fold(f64::INFINITY, f64::min)
+        }
+        fn all_reduce_max(&self, x: f64) -> f64 {
+            self.exchange(&[x])
+                .iter()
+                .map(|r| r[0])
+                .fold(f64::NEG_INFINITY, f64::max)
+        }
+        fn all_gather(&self, local: &[f64], global: &mut Vec<f64>) {
+            global.clear();
+            for r in self.exchange(local) {
+                global.extend_from_slice(&r);
+            }
+        }
+    }
+
+    /// Rows split over three "ranks" (threads): each holds its rows and reads the gathered
+    /// vector. Same iterations as the serial solve and the same solution up to rounding.
+    #[test]
+    fn distributed_rows_match_serial() {
+        const D: usize = 2;
+        let a = random_matrix::<D>(30, 3, 0.8, 41);
+        let b = random_vec(a.nrows(), 42);
+        let params = Params {
+            tol: 1e-10,
+            max_iter: 100,
+        };
+        let mut xs = vec![0.0; a.nrows()];
+        let serial = bicgstab(&a, &b, &mut xs, &params, &SerialComm).unwrap();
+
+        let splits = [0usize, 7, 19, 30];
+        let size = splits.len() - 1;
+        let barrier = Arc::new(Barrier::new(size));
+        let slots = Arc::new(Mutex::new(vec![Vec::new(); size]));
+        let results: Vec<(Vec<f64>, Info)> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..size)
+                .map(|rank| {
+                    let (lo, hi) = (splits[rank], splits[rank + 1]);
+                    let rs = a.row_start();
+                    let (k0, k1) = (rs[lo], rs[hi]);
+                    let local = BlockCsr::<D>::from_parts(
+                        rs[lo..=hi].iter().map(|k| k - k0).collect(),
+                        a.cols()[k0..k1].to_vec(),
+                        a.blocks()[k0..k1].to_vec(),
+                        a.nblock_cols(),
+                    )
+                    .unwrap();
+                    let comm = ThreadComm {
+                        rank,
+                        size,
+                        barrier: barrier.clone(),
+                        slots: slots.clone(),
+                    };
+                    let bl = b[lo * D..hi * D].to_vec();
+                    scope.spawn(move || {
+                        let mut x = vec![0.0; bl.len()];
+                        let info = bicgstab(&local, &bl, &mut x, &params, &comm).unwrap();
+                        (x, info)
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let xd: Vec<f64> = results.iter().flat_map(|(x, _)| x.clone()).collect();
+        for (_, info) in &results {
+            assert_eq!(info.iterations, serial.iterations);
+            assert_eq!(info.matvecs, serial.matvecs);
+            assert!((info.residual - serial.residual).abs() <= 1e-6 * serial.residual);
+        }
+        assert!(rel_err(&xd, &xs) < 1e-12, "{}", rel_err(&xd, &xs));
+    }
+}

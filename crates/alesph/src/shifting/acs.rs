@@ -1,0 +1,55 @@
+//! Advection Correction Step (paper §6, Eq. 16; Rastelli et al.), fluid terms, with the signs
+//! derived in METHOD.md §4 from the ALE equations with the fluid frozen and `v0 = δr/Δt*`
+//! (the printed signs are not mutually consistent; the tests of METHOD.md §4 decide):
+//!
+//! - volume: `ω̄_i − ω_i = ω_i Σ_j (δr_j − δr_i)·∇W_ij ω_j`
+//! - mass: `m̄_i − m_i = ω_i Σ_j (ρ_i δr_i + ρ_j δr_j)·∇W_ij ω_j`
+//! - momentum: `m̄_i v̄_i − m_i v_i = ω_i Σ_j (ρ_i v_i (δr_i·∇W_ij) + ρ_j v_j (δr_j·∇W_ij)) ω_j`
+//!
+//! evaluated on the particle arrangement before the shift. The mass and momentum terms are
+//! antisymmetric in `(i, j)`, so a periodic box keeps its totals. Wall terms (Eq. 20) join with
+//! the walls.
+
+use crate::kernel::Kernel;
+use crate::math::Vector;
+use crate::neighbors::NeighborList;
+use crate::particles::Particles;
+use rayon::prelude::*;
+
+/// Applies the ACS for the total shifts `shift` to the particles' volumes, masses and momenta,
+/// using the pre-shift neighbour list `nl` and pre-shift densities and velocities (positions are
+/// not touched: the shifting has moved them already).
+pub fn advection_correction<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    kernel: &K,
+    shift: &[Vector<D>],
+    rho: &[f64],
+    vel: &[Vector<D>],
+    particles: &mut Particles<D>,
+) {
+    let vol0 = particles.vol.clone();
+    let p = particles;
+    p.vol
+        .par_iter_mut()
+        .zip(p.mass.par_iter_mut())
+        .zip(p.mom.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, ((w, m), q))| {
+            let (di, ri, vi) = (shift[i], rho[i], vel[i]);
+            let (mut dw, mut dm, mut dq) = (0.0, 0.0, Vector::<D>::ZERO);
+            for p in nl.range(i) {
+                let j = nl.j[p] as usize;
+                // ω_j ∇W_ij
+                let g = nl.dr[p] * (vol0[j] * kernel.dw_over_r(nl.r[p]));
+                let dj = shift[j];
+                let (si, sj) = (di.dot(&g), dj.dot(&g));
+                dw += sj - si;
+                dm += ri * si + rho[j] * sj;
+                dq += vi * (ri * si) + vel[j] * (rho[j] * sj);
+            }
+            let wi = vol0[i];
+            *w += wi * dw;
+            *m += wi * dm;
+            *q += dq * wi;
+        });
+}

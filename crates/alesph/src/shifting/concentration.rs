@@ -1,0 +1,29 @@
+//! Particle concentration gradient, paper Eq. (9) and METHOD.md §3:
+//! `∇C_i = Σ_j ω_j ∇W_ij` (+ `Σ_k s_k W_ik n_k` from wall elements, once walls exist), and the
+//! regularity indicator `L∞(∇C) = max_i h |∇C_i|`.
+
+use crate::kernel::Kernel;
+use crate::math::Vector;
+use crate::neighbors::NeighborList;
+use rayon::prelude::*;
+
+/// `∇C_i` of every particle into `out`.
+pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    kernel: &K,
+    vol: &[f64],
+    out: &mut [Vector<D>],
+) {
+    out.par_iter_mut().enumerate().for_each(|(i, g)| {
+        let mut s = Vector::ZERO;
+        for p in nl.range(i) {
+            s += nl.dr[p] * (vol[nl.j[p] as usize] * kernel.dw_over_r(nl.r[p]));
+        }
+        *g = s;
+    });
+}
+
+/// `L∞(∇C) = max_i h|∇C_i|` over this rank's particles (reduce over ranks separately).
+pub fn linf<const D: usize>(h: f64, grad_c: &[Vector<D>]) -> f64 {
+    h * grad_c.par_iter().map(|g| g.norm()).reduce(|| 0.0, f64::max)
+}

@@ -1,0 +1,201 @@
+//! The L-NIIPS Newton–Raphson loop (paper §3; Ghazi et al. 2025) with the stopping rules of
+//! METHOD.md §3: each iteration computes `∇C`; stops when `L∞(∇C) ≤ threshold`; flags the
+//! particles above the threshold and their neighbours (minus those clamped at the shifting
+//! limit); assembles Eq. (14) for them; solves it with BiCGSTAB; and moves them. The shift of a
+//! particle accumulated within the call may not exceed `max_shift·Δ`: a particle reaching it is
+//! put on the limit and leaves the unknowns. It also stops when nothing is left to move or
+//! after `max_newton` iterations.
+
+use super::concentration::{concentration_gradient, linf};
+use super::jacobian::{assemble, right_hand_side, MatrixChoice};
+use super::localisation::{flag, NOT_FLAGGED};
+use crate::domain::Domain;
+use crate::kernel::Kernel;
+use crate::linalg::{self, bicgstab, BlockCsr};
+use crate::math::Vector;
+use crate::neighbors::{self, NeighborList};
+use crate::parallel::Communicator;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Fills its second argument with the pairs within the kernel support at the positions given.
+pub type NeighborFn<'a, const D: usize> =
+    dyn FnMut(&[Vector<D>], &mut NeighborList<D>) -> Result<(), neighbors::Error> + 'a;
+
+/// Parameters of L-NIIPS; `Default` is the paper's calibrated pair (Table 1, Case 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Threshold on `h|∇C|` (paper: 0.004).
+    pub threshold: f64,
+    /// Limit of the shift accumulated in one call, as a fraction of Δ (paper: 0.02); `None`:
+    /// no limit.
+    pub max_shift: Option<f64>,
+    /// Largest number of Newton–Raphson iterations per call.
+    pub max_newton: usize,
+    /// Matrix of the Newton step.
+    pub matrix: MatrixChoice,
+    /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
+    pub solver: linalg::Params,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            threshold: 0.004,
+            max_shift: Some(0.02),
+            max_newton: 10,
+            matrix: MatrixChoice::Paper,
+            solver: linalg::Params::default(),
+        }
+    }
+}
+
+/// What one call did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Info {
+    /// `L∞(∇C)` before shifting.
+    pub linf_before: f64,
+    /// `L∞(∇C)` after shifting.
+    pub linf_after: f64,
+    /// `L∞(∇C)` at the start of every iteration, then the final value.
+    pub history: Vec<f64>,
+    /// Newton–Raphson iterations (linear solves).
+    pub newton_iterations: usize,
+    /// BiCGSTAB iterations summed over the solves.
+    pub bicgstab_iterations: usize,
+    /// Relative residual of the last solve.
+    pub last_residual: f64,
+    /// Largest number of flagged particles in one iteration.
+    pub flagged: usize,
+    /// Particles clamped at the shifting limit.
+    pub clamped: usize,
+    /// Solves that did not reach the tolerance (their iterate was still used).
+    pub unconverged_solves: usize,
+    /// Solves that broke down (the iteration stopped there).
+    pub failed_solves: usize,
+    /// The last breakdown, if any.
+    pub last_failure: Option<String>,
+    /// Wall seconds in ∇C, assembly and BiCGSTAB.
+    pub seconds: [f64; 3],
+}
+
+/// Why shifting failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The neighbour search failed (a non-finite position).
+    #[error(transparent)]
+    Neighbors(#[from] neighbors::Error),
+    /// The assembled matrix was inconsistent (a bug, reported rather than hidden).
+    #[error("shifting system: {0}")]
+    Matrix(String),
+}
+
+/// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle and
+/// the neighbour list of the arrangement before the shift (for the ACS).
+///
+/// `neighbors(pos, out)` must fill `out` with the pairs within the kernel support at `pos`.
+#[allow(clippy::too_many_arguments)]
+pub fn lniips<const D: usize, K: Kernel<D>>(
+    kernel: &K,
+    domain: &Domain<D>,
+    dx: f64,
+    pos: &mut [Vector<D>],
+    vol: &[f64],
+    neighbors: &mut NeighborFn<D>,
+    params: &Params,
+    comm: &dyn Communicator,
+) -> Result<(Info, Vec<Vector<D>>, NeighborList<D>), Error> {
+    let n = pos.len();
+    let h = kernel.h();
+    let limit = params.max_shift.map(|f| f * dx);
+    let mut info = Info::default();
+    let mut total = vec![Vector::<D>::ZERO; n];
+    let mut frozen = vec![false; n];
+    let mut grad_c = vec![Vector::<D>::ZERO; n];
+    let mut nl = NeighborList::default();
+    let mut before = None;
+    let mut it = 0;
+    loop {
+        let t0 = Instant::now();
+        neighbors(pos, &mut nl)?;
+        concentration_gradient(&nl, kernel, vol, &mut grad_c);
+        let l = comm.all_reduce_max(linf(h, &grad_c));
+        info.history.push(l);
+        if before.is_none() {
+            info.linf_before = l;
+            before = Some(nl.clone());
+        }
+        info.linf_after = l;
+        info.seconds[0] += t0.elapsed().as_secs_f64();
+        if l <= params.threshold || it >= params.max_newton {
+            break;
+        }
+        let t1 = Instant::now();
+        let (index, flagged) = flag(&nl, h, params.threshold, &grad_c, &frozen);
+        if comm.sum(flagged.len() as f64) == 0.0 {
+            break;
+        }
+        info.flagged = info.flagged.max(flagged.len());
+        let (start, cols, blocks) = assemble(&nl, kernel, vol, &index, &flagged, params.matrix, dx);
+        let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
+            .map_err(|e| Error::Matrix(e.to_string()))?;
+        let b = right_hand_side(h, &grad_c, &flagged);
+        info.seconds[1] += t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        let mut x = vec![0.0; b.len()];
+        let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
+        info.seconds[2] += t2.elapsed().as_secs_f64();
+        it += 1;
+        info.newton_iterations = it;
+        match solved {
+            Ok(s) => {
+                info.bicgstab_iterations += s.iterations;
+                info.last_residual = s.residual;
+            }
+            Err(linalg::Error::NoConvergence { info: s }) => {
+                info.bicgstab_iterations += s.iterations;
+                info.last_residual = s.residual;
+                info.unconverged_solves += 1;
+            }
+            Err(e) => {
+                info.failed_solves += 1;
+                info.last_failure = Some(e.to_string());
+                break;
+            }
+        }
+        // Move the flagged particles: δr = Δ x, clamped onto the limit of the accumulated shift.
+        let moved: Vec<(usize, Vector<D>, bool)> = flagged
+            .par_iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                let i = i as usize;
+                let mut d = Vector::<D>::ZERO;
+                d.0.copy_from_slice(&x[k * D..(k + 1) * D]);
+                let d = d * dx;
+                let mut s = total[i] + d;
+                let mut clamp = false;
+                if let Some(lim) = limit {
+                    let m = s.norm();
+                    if m > lim {
+                        s *= lim / m;
+                        clamp = true;
+                    }
+                }
+                (i, s, clamp)
+            })
+            .collect();
+        for (i, s, clamp) in moved {
+            pos[i] = domain.wrap(pos[i] + (s - total[i]));
+            total[i] = s;
+            if clamp && !frozen[i] {
+                frozen[i] = true;
+                info.clamped += 1;
+            }
+        }
+        debug_assert!(
+            index.len() == n
+                && index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
+        );
+    }
+    Ok((info, total, before.unwrap_or(nl)))
+}

@@ -1,0 +1,223 @@
+//! Global conservation and thread-count determinism of the flow solver.
+//!
+//! The fluid–fluid fluxes are pairwise antisymmetric (each pair's interface state is the same
+//! seen from either particle, and the weight `ω_i ω_j ∇W_ij` is odd), and SSP-RK3 combines
+//! stages linearly, so on a periodic box total mass and momentum change only by rounding.
+//! Runs: the inviscid 2D Taylor–Green vortex (dx = 0.05, 200 steps) with the paper's scheme,
+//! alesph's default and the default with the renormalised volume rate, and the inviscid 3D
+//! Beltrami (ABC) flow (dx = 1/14, see [`DX_3D`], 30 steps) with the paper's scheme and the
+//! default, all with Verlet lists (skin 0.1) and the reordering at their rebuilds.
+//!
+//! Tolerances: 1e-12 relative to the total mass, and to `Σ m|v|` for the momentum (the total
+//! momentum is zero to start with, so only an absolute scale is meaningful). Rounding of one
+//! step is about `ε · Σ |flux| · Δt` ≈ 1e-16 of these scales per particle sum; a few hundred
+//! steps stay orders of magnitude below 1e-12 (measured: mass ≤ 1.1e-14, momentum
+//! ≤ 7e-16), while a flux that is not antisymmetric (a wrong weight on one side of a pair,
+//! say) changes them by O(Δt · |flux|), ≈ 1e-3 per step for an O(1) asymmetry (an asymmetry
+//! of 1e-6 in the pressure term alone already fails).
+//!
+//! Determinism: the neighbour list, the gradients and the fluxes are gathers in a fixed order
+//! and the sums are serial, so one and two threads must give bit-identical particles.
+
+use alesph::cases::{lattice, Beltrami, TaylorGreen};
+use alesph::domain::Domain;
+use alesph::eos::Tait;
+use alesph::math::Vector;
+use alesph::parallel::with_threads;
+use alesph::particles::Particles;
+use alesph::solver::{FlowParams, Scheme, Simulation, VolumeRate};
+
+/// Verlet skin (fraction of the support), as the CLI uses: candidate lists are then reused
+/// over several stages, and reordered at rebuilds, which the checks must survive.
+const SKIN: f64 = 0.1;
+
+fn params<const D: usize>(eos: Tait, dx: f64, scheme: Scheme) -> FlowParams<D> {
+    FlowParams {
+        eos,
+        nu: 0.0,
+        gravity: Vector::ZERO,
+        h: 2.0 * dx,
+        h_over_dx: 2.0,
+        shifting: None,
+        cfl: 0.2,
+        scheme,
+        density_band: (0.5, 2.0),
+        skin: SKIN,
+    }
+}
+
+fn unit_box<const D: usize>() -> Domain<D> {
+    Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(1.0),
+        periodic: [true; D],
+    }
+}
+
+/// Inviscid Taylor–Green vortex on the periodic unit square (c0 = 10, Ma = 0.1).
+fn taylor_green(dx: f64, scheme: Scheme) -> Simulation<2> {
+    let domain = unit_box::<2>();
+    let (pos, vol) = lattice(&domain, dx).expect("lattice");
+    let eos = Tait::new(1.0, 10.0, 7.0);
+    let tg = TaylorGreen {
+        l: 1.0,
+        u: 1.0,
+        rho0: 1.0,
+        c0: 10.0,
+        nu: 0.0,
+    };
+    let (vel, rho): (Vec<_>, Vec<_>) = pos
+        .iter()
+        .map(|x| {
+            let (v, p) = tg.solution(*x, 0.0);
+            (v, eos.density(p))
+        })
+        .unzip();
+    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+    Simulation::new(domain, particles, params(eos, dx, scheme))
+}
+
+/// 3D spacing: the Verlet radius `(1 + SKIN)·4dx` must fit 3 times in the periodic unit
+/// cube, so 1/12 (exactly 3 supports) is refused with `PeriodicAxisTooShort`; 1/14 is the
+/// coarsest lattice allowed.
+const DX_3D: f64 = 1.0 / 14.0;
+
+/// Inviscid ABC flow on the periodic unit cube (c0 = 10, U = 1).
+fn beltrami(dx: f64, scheme: Scheme) -> Simulation<3> {
+    let domain = unit_box::<3>();
+    let (pos, vol) = lattice(&domain, dx).expect("lattice");
+    let eos = Tait::new(1.0, 10.0, 7.0);
+    let b = Beltrami {
+        l: 1.0,
+        u: 1.0,
+        rho0: 1.0,
+        nu: 0.0,
+    };
+    let (vel, rho): (Vec<_>, Vec<_>) = pos
+        .iter()
+        .map(|x| {
+            let (v, p) = b.solution(*x, 0.0);
+            (v, eos.density(p))
+        })
+        .unzip();
+    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+    Simulation::new(domain, particles, params(eos, dx, scheme))
+}
+
+fn run<const D: usize>(sim: &mut Simulation<D>, steps: usize) {
+    for _ in 0..steps {
+        let dt = sim.time_step();
+        sim.advance(dt).expect("stable step");
+    }
+}
+
+/// Advances `steps` steps and checks mass and momentum after every step.
+fn check_conservation<const D: usize>(mut sim: Simulation<D>, steps: usize, what: &str) {
+    let d0 = sim.diagnostics();
+    let pos0 = sim.particles.pos.clone();
+    assert!(d0.momentum_scale > 0.0);
+    let (mut worst_mass, mut worst_mom) = (0.0f64, 0.0f64);
+    for _ in 0..steps {
+        let dt = sim.time_step();
+        sim.advance(dt).expect("stable step");
+        let d = sim.diagnostics();
+        let e_mass = (d.mass - d0.mass).abs() / d0.mass;
+        let e_mom = (d.momentum - d0.momentum).max_abs() / d0.momentum_scale;
+        worst_mass = worst_mass.max(e_mass);
+        worst_mom = worst_mom.max(e_mom);
+        assert!(
+            e_mass < 1e-12,
+            "{what}: step {}: mass error {e_mass:.3e}",
+            sim.step
+        );
+        assert!(
+            e_mom < 1e-12,
+            "{what}: step {}: momentum error {e_mom:.3e}",
+            sim.step
+        );
+    }
+    // The particles must really have moved (by far more than rounding), otherwise
+    // conservation would be trivial. Ids index the initial arrays (the store is reordered).
+    let d = sim.diagnostics();
+    let p = &sim.particles;
+    let moved = (0..p.len())
+        .map(|i| {
+            sim.domain
+                .min_image(p.pos[i] - pos0[p.id[i] as usize])
+                .norm()
+        })
+        .fold(0.0f64, f64::max);
+    assert!(
+        moved > 0.1 * sim.params.h,
+        "{what}: largest displacement {moved:.3e}"
+    );
+    eprintln!(
+        "{what}: {} steps to t = {:.4}: worst mass error {worst_mass:.2e}, momentum error \
+         {worst_mom:.2e}, KE ratio {:.6}",
+        sim.step,
+        sim.t,
+        d.kinetic_energy / d0.kinetic_energy
+    );
+}
+
+#[test]
+fn taylor_green_2d_conserves_mass_and_momentum_paper_scheme() {
+    check_conservation(taylor_green(0.05, Scheme::paper()), 200, "TG 2D paper");
+}
+
+#[test]
+fn taylor_green_2d_conserves_mass_and_momentum_default_scheme() {
+    check_conservation(taylor_green(0.05, Scheme::default()), 200, "TG 2D default");
+}
+
+#[test]
+fn taylor_green_2d_conserves_mass_and_momentum_renormalised_volume_rate() {
+    let scheme = Scheme {
+        volume: VolumeRate::Renormalised,
+        ..Scheme::default()
+    };
+    check_conservation(taylor_green(0.05, scheme), 200, "TG 2D renormalised volume");
+}
+
+#[test]
+fn beltrami_3d_conserves_mass_and_momentum() {
+    check_conservation(beltrami(DX_3D, Scheme::default()), 30, "ABC 3D default");
+    check_conservation(beltrami(DX_3D, Scheme::paper()), 30, "ABC 3D paper");
+}
+
+fn bits<const D: usize>(p: &Particles<D>) -> Vec<u64> {
+    let mut b = Vec::new();
+    for i in 0..p.len() {
+        b.extend(p.pos[i].0.iter().map(|x| x.to_bits()));
+        b.extend(p.mom[i].0.iter().map(|x| x.to_bits()));
+        b.push(p.vol[i].to_bits());
+        b.push(p.mass[i].to_bits());
+        b.push(p.id[i] as u64);
+    }
+    b
+}
+
+#[test]
+fn one_and_two_threads_give_identical_particles() {
+    let tg = |threads| {
+        with_threads(threads, || {
+            let mut sim = taylor_green(0.05, Scheme::default());
+            run(&mut sim, 20);
+            sim.particles
+        })
+    };
+    let (a, b) = (tg(1), tg(2));
+    assert_eq!(a, b);
+    assert_eq!(bits(&a), bits(&b));
+
+    let abc = |threads| {
+        with_threads(threads, || {
+            let mut sim = beltrami(DX_3D, Scheme::paper());
+            run(&mut sim, 12);
+            sim.particles
+        })
+    };
+    let (a, b) = (abc(1), abc(2));
+    assert_eq!(a, b);
+    assert_eq!(bits(&a), bits(&b));
+}

@@ -1,0 +1,384 @@
+//! L-NIIPS and the ACS: the assembled matrix against finite differences of ∇C, the
+//! Newton–Raphson recovery of perturbed periodic lattices (METHOD.md §3 calibration), and the
+//! ACS consistency tests 1, 2 and 4 of METHOD.md §4 that decide its signs.
+
+use alesph::domain::Domain;
+use alesph::kernel::{Kernel, WendlandC6};
+use alesph::math::{Matrix, Vector};
+use alesph::neighbors::{CellGrid, NeighborList};
+use alesph::parallel::{with_threads, SerialComm};
+use alesph::particles::Particles;
+use alesph::shifting::{
+    advection_correction, assemble, concentration_gradient, lniips, MatrixChoice, Params,
+};
+
+/// Deterministic uniform numbers in [0, 1).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A periodic lattice of `n^D` particles of spacing `dx`, perturbed uniformly by ±amp·dx per
+/// component.
+fn perturbed<const D: usize>(
+    n: usize,
+    dx: f64,
+    amp: f64,
+    seed: u64,
+) -> (Domain<D>, Vec<Vector<D>>, Vec<f64>) {
+    let domain = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(n as f64 * dx),
+        periodic: [true; D],
+    };
+    let (pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
+    let mut rng = Rng(seed);
+    let pos = pos
+        .into_iter()
+        .map(|x| {
+            let mut y = x;
+            for a in 0..D {
+                y.0[a] += (2.0 * rng.next() - 1.0) * amp * dx;
+            }
+            domain.wrap(y)
+        })
+        .collect::<Vec<_>>();
+    let n = pos.len();
+    (domain, pos, vec![vol; n])
+}
+
+fn neighbours<const D: usize>(
+    domain: &Domain<D>,
+    pos: &[Vector<D>],
+    radius: f64,
+) -> NeighborList<D> {
+    let grid = CellGrid::build(domain, pos, radius).unwrap();
+    NeighborList::build(&grid, domain, pos, radius)
+}
+
+/// ∇C_i by direct summation over all particles (the finite-difference oracle).
+fn grad_c_direct<const D: usize>(
+    k: &WendlandC6<D>,
+    domain: &Domain<D>,
+    pos: &[Vector<D>],
+    vol: &[f64],
+    i: usize,
+) -> Vector<D> {
+    let mut s = Vector::ZERO;
+    for j in 0..pos.len() {
+        if j != i {
+            s += k.gradient(domain.min_image(pos[i] - pos[j])) * vol[j];
+        }
+    }
+    s
+}
+
+fn check_jacobian<const D: usize>(n: usize) {
+    let dx = 0.1;
+    let (domain, pos, vol) = perturbed::<D>(n, dx, 0.1, 7);
+    let k = WendlandC6::<D>::new(2.0 * dx);
+    let nl = neighbours(&domain, &pos, k.support());
+    let all: Vec<u32> = (0..pos.len() as u32).collect();
+    let h0 = k.d2w(0.0);
+    for choice in [MatrixChoice::Paper, MatrixChoice::Newton] {
+        let (start, cols, blocks) = assemble(&nl, &k, &vol, &all, &all, choice, dx);
+        let scale = k.h() * dx;
+        for &i in &[0usize, 17, pos.len() / 2] {
+            for b in start[i]..start[i + 1] {
+                let j = cols[b] as usize;
+                let a = blocks[b] * (1.0 / scale);
+                // −∂(∇C_i)/∂r_j by central differences.
+                let eps = 1e-6 * dx;
+                let mut fd = Matrix::<D>::ZERO;
+                for c in 0..D {
+                    let mut p = pos.clone();
+                    p[j].0[c] += eps;
+                    let gp = grad_c_direct(&k, &domain, &p, &vol, i);
+                    p[j].0[c] -= 2.0 * eps;
+                    let gm = grad_c_direct(&k, &domain, &p, &vol, i);
+                    for r in 0..D {
+                        fd.0[r][c] = -(gp.0[r] - gm.0[r]) / (2.0 * eps);
+                    }
+                }
+                if i == j && choice == MatrixChoice::Paper {
+                    fd += Matrix::identity() * (h0 * vol[i]);
+                }
+                let tol = 1e-6 * h0.abs() * vol[i];
+                for r in 0..D {
+                    for c in 0..D {
+                        assert!(
+                            (a.0[r][c] - fd.0[r][c]).abs() < tol,
+                            "{choice:?} D={D} block ({i},{j})[{r}][{c}]: {} vs {}",
+                            a.0[r][c],
+                            fd.0[r][c]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn matrix_blocks_match_finite_differences_of_grad_c() {
+    check_jacobian::<2>(14);
+    check_jacobian::<3>(14);
+}
+
+/// Runs L-NIIPS with every particle eligible (threshold 0), no limit, and returns the
+/// L∞(∇C) history.
+fn recover<const D: usize>(n: usize, iterations: usize) -> Vec<f64> {
+    let dx = 1.0 / n as f64;
+    let (domain, mut pos, vol) = perturbed::<D>(n, dx, 0.1, 42);
+    let k = WendlandC6::<D>::new(2.0 * dx);
+    let params = Params {
+        threshold: 0.0,
+        max_shift: None,
+        max_newton: iterations,
+        ..Params::default()
+    };
+    let support = k.support();
+    let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>| {
+        *out = neighbours(&domain, p, support);
+        Ok(())
+    };
+    let (info, _, _) = lniips(
+        &k,
+        &domain,
+        dx,
+        &mut pos,
+        &vol,
+        &mut refresh,
+        &params,
+        &SerialComm,
+    )
+    .unwrap();
+    assert_eq!(info.failed_solves, 0, "{:?}", info.last_failure);
+    eprintln!(
+        "D={D} n={n}: L∞ history {:?}, BiCGSTAB iterations {} over {} solves",
+        info.history, info.bicgstab_iterations, info.newton_iterations
+    );
+    info.history
+}
+
+fn check_recovery(h: &[f64], start_range: (f64, f64)) {
+    assert!(
+        h[0] > start_range.0 && h[0] < start_range.1,
+        "start L∞ = {}",
+        h[0]
+    );
+    let first_below = |thr: f64| h.iter().position(|&x| x < thr);
+    let k4 = first_below(0.004).expect("never below 0.004");
+    assert!(k4 <= 10, "below 0.004 only after {k4} iterations: {h:?}");
+    let k1 = first_below(0.001).expect("never below 0.001");
+    assert!(k1 <= 60, "below 0.001 only after {k1} iterations");
+}
+
+/// METHOD.md §3: 3D 16³ at ±0.1Δ starts at about 0.145 and reaches 0.0038 in 4 iterations and
+/// 0.0005 in 30 with the paper's matrix; the issue asks for < 0.004 within 10 and < 0.001
+/// within 60. One and two threads give the same history.
+#[test]
+fn perturbed_periodic_lattices_recover_regularity() {
+    let h3 = with_threads(2, || recover::<3>(16, 60));
+    check_recovery(&h3, (0.1, 0.25));
+    let h3s = with_threads(1, || recover::<3>(16, 12));
+    assert_eq!(&h3s[..], &h3[..h3s.len()], "1 and 2 threads differ");
+    let h2 = with_threads(2, || recover::<2>(40, 60));
+    check_recovery(&h2, (0.1, 0.3));
+    let h2s = with_threads(1, || recover::<2>(40, 12));
+    assert_eq!(&h2s[..], &h2[..h2s.len()]);
+}
+
+/// A regular (non-periodic) patch with a linear density and velocity field; the interior
+/// particles (two supports from the edge) are checked.
+fn patch<const D: usize>(n: usize, dx: f64) -> (Domain<D>, Vec<Vector<D>>, Vec<f64>, Vec<bool>) {
+    let domain = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(n as f64 * dx),
+        periodic: [false; D],
+    };
+    let (pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
+    let margin = 8.0 * dx;
+    let inner = pos
+        .iter()
+        .map(|x| {
+            x.0.iter()
+                .all(|&c| c > margin && c < n as f64 * dx - margin)
+        })
+        .collect();
+    let n = pos.len();
+    (domain, pos, vec![vol; n], inner)
+}
+
+fn acs_translation<const D: usize>(n: usize) {
+    let dx = 0.05;
+    let (domain, pos, vol, inner) = patch::<D>(n, dx);
+    let k = WendlandC6::<D>::new(2.0 * dx);
+    let nl = neighbours(&domain, &pos, k.support());
+    let grad_rho = Vector::<D>::unit(0) * 0.3 + Vector::unit(D - 1) * 0.2;
+    let gv = |x: Vector<D>| {
+        let mut v = Vector::<D>::splat(0.1);
+        v.0[0] += 0.5 * x.0[D - 1];
+        v.0[D - 1] -= 0.4 * x.0[0];
+        v
+    };
+    let rho_f = |x: Vector<D>| 1.0 + grad_rho.dot(&x);
+    let rho: Vec<f64> = pos.iter().map(|x| rho_f(*x)).collect();
+    let vel: Vec<Vector<D>> = pos.iter().map(|x| gv(*x)).collect();
+    let d = (Vector::<D>::unit(0) * 0.8 + Vector::unit(1) * 0.6) * (0.01 * dx);
+    let shift = vec![d; pos.len()];
+    let (mut w, mut m, mut q) = (
+        vol.clone(),
+        vec![0.0; pos.len()],
+        vec![Vector::ZERO; pos.len()],
+    );
+    for i in 0..pos.len() {
+        m[i] = vol[i] * rho[i];
+        q[i] = vel[i] * m[i];
+    }
+    let mut parts = Particles {
+        pos: pos.clone(),
+        vol: w,
+        mass: m,
+        mom: q,
+        id: vec![0; pos.len()],
+    };
+    advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+    let (w, m, q) = (parts.vol, parts.mass, parts.mom);
+    let change = grad_rho.dot(&d).abs();
+    let mut checked = 0;
+    for i in (0..pos.len()).filter(|&i| inner[i]) {
+        let r = m[i] / w[i];
+        let v = q[i] * (1.0 / m[i]);
+        let want_r = rho_f(pos[i] + d);
+        let want_v = gv(pos[i] + d);
+        assert!(
+            (r - want_r).abs() < 0.01 * change,
+            "D={D} ρ̄ error {} vs change {change}",
+            r - want_r
+        );
+        let dv = (gv(pos[i] + d) - gv(pos[i])).norm();
+        assert!(
+            (v - want_v).norm() < 0.01 * dv,
+            "D={D} v̄ error {} vs change {dv}",
+            (v - want_v).norm()
+        );
+        checked += 1;
+    }
+    assert!(checked > 0);
+}
+
+/// METHOD.md §4 test 1: a uniform translation of a regular lattice carrying linear fields
+/// gives the fields at the translated positions, to within 1 % of the change (the printed
+/// mass sign would make the change go the wrong way: an error of 200 %).
+#[test]
+fn acs_translation_transports_linear_fields() {
+    acs_translation::<2>(30);
+    acs_translation::<3>(20);
+}
+
+/// METHOD.md §4 test 2: a uniform expansion δr = ε r keeps a uniform density uniform and grows
+/// the volumes by ε D.
+#[test]
+fn acs_expansion_keeps_density_uniform() {
+    fn run<const D: usize>(n: usize) {
+        let dx = 0.05;
+        let (domain, pos, vol, inner) = patch::<D>(n, dx);
+        let k = WendlandC6::<D>::new(2.0 * dx);
+        let nl = neighbours(&domain, &pos, k.support());
+        let eps = 1e-4;
+        let shift: Vec<Vector<D>> = pos.iter().map(|x| *x * eps).collect();
+        let rho = vec![1.3; pos.len()];
+        let vel = vec![Vector::<D>::splat(0.2); pos.len()];
+        let w = vol.clone();
+        let m: Vec<f64> = vol.iter().map(|v| v * 1.3).collect();
+        let q: Vec<Vector<D>> = m.iter().map(|mi| Vector::splat(0.2) * *mi).collect();
+        let mut parts = Particles {
+            pos: pos.clone(),
+            vol: w,
+            mass: m,
+            mom: q,
+            id: vec![0; pos.len()],
+        };
+        advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+        let (w, m, q) = (parts.vol, parts.mass, parts.mom);
+        for i in (0..pos.len()).filter(|&i| inner[i]) {
+            let growth = w[i] / vol[i] - 1.0;
+            assert!(
+                (growth - eps * D as f64).abs() < 1e-3 * eps * D as f64,
+                "D={D} growth {growth}"
+            );
+            assert!(
+                (m[i] / w[i] - 1.3).abs() < 1e-10,
+                "D={D} density {}",
+                m[i] / w[i]
+            );
+            assert!((q[i] * (1.0 / m[i]) - Vector::splat(0.2)).norm() < 1e-12);
+        }
+    }
+    run::<2>(30);
+    run::<3>(20);
+}
+
+/// METHOD.md §4 test 4: the ACS leaves total mass and momentum of a periodic box unchanged.
+#[test]
+fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
+    fn run<const D: usize>(n: usize) {
+        let dx = 0.1;
+        let (domain, pos, vol) = perturbed::<D>(n, dx, 0.1, 3);
+        let k = WendlandC6::<D>::new(2.0 * dx);
+        let nl = neighbours(&domain, &pos, k.support());
+        let mut rng = Rng(11);
+        let rho: Vec<f64> = (0..pos.len()).map(|_| 1.0 + 0.01 * rng.next()).collect();
+        let vel: Vec<Vector<D>> = (0..pos.len())
+            .map(|_| Vector::splat(rng.next() - 0.5))
+            .collect();
+        let shift: Vec<Vector<D>> = (0..pos.len())
+            .map(|_| Vector::splat(0.02 * dx * (rng.next() - 0.5)))
+            .collect();
+        let w = vol.clone();
+        let m: Vec<f64> = (0..pos.len()).map(|i| vol[i] * rho[i]).collect();
+        let q: Vec<Vector<D>> = (0..pos.len()).map(|i| vel[i] * m[i]).collect();
+        let (m0, q0): (f64, Vector<D>) =
+            (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
+        let scale: f64 = q.iter().map(|x| x.norm()).sum();
+        let mut parts = Particles {
+            pos: pos.clone(),
+            vol: w,
+            mass: m,
+            mom: q,
+            id: vec![0; pos.len()],
+        };
+        advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+        let (w, m, q) = (parts.vol, parts.mass, parts.mom);
+        let (m1, q1): (f64, Vector<D>) =
+            (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
+        assert!(((m1 - m0) / m0).abs() < 1e-13, "mass {}", (m1 - m0) / m0);
+        assert!(
+            (q1 - q0).norm() < 1e-13 * scale,
+            "momentum {}",
+            (q1 - q0).norm() / scale
+        );
+        // The shift did change the fields (the test is not vacuous).
+        let moved: f64 = (0..pos.len()).map(|i| (m[i] - vol[i] * rho[i]).abs()).sum();
+        assert!(moved > 1e-9 * m0);
+    }
+    run::<2>(20);
+    run::<3>(14);
+}
+
+/// Concentration gradients of a regular periodic lattice vanish.
+#[test]
+fn regular_lattice_has_zero_concentration_gradient() {
+    let (domain, pos, vol) = perturbed::<2>(16, 0.1, 0.0, 1);
+    let k = WendlandC6::<2>::new(0.2);
+    let nl = neighbours(&domain, &pos, k.support());
+    let mut g = vec![Vector::ZERO; pos.len()];
+    concentration_gradient(&nl, &k, &vol, &mut g);
+    assert!(g.iter().all(|x| x.norm() * k.h() < 1e-12));
+}
