@@ -232,7 +232,7 @@ fn acs_translation<const D: usize>(n: usize) {
     let vel: Vec<Vector<D>> = pos.iter().map(|x| gv(*x)).collect();
     let d = (Vector::<D>::unit(0) * 0.8 + Vector::unit(1) * 0.6) * (0.01 * dx);
     let shift = vec![d; pos.len()];
-    let (mut w, mut m, mut q) = (
+    let (w, mut m, mut q) = (
         vol.clone(),
         vec![0.0; pos.len()],
         vec![Vector::ZERO; pos.len()],
@@ -355,7 +355,7 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
             id: vec![0; pos.len()],
         };
         advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
-        let (w, m, q) = (parts.vol, parts.mass, parts.mom);
+        let (m, q) = (parts.mass, parts.mom);
         let (m1, q1): (f64, Vector<D>) =
             (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
         assert!(((m1 - m0) / m0).abs() < 1e-13, "mass {}", (m1 - m0) / m0);
