@@ -6,7 +6,7 @@ use crate::cli::{Args, CliError};
 use alesph::config::Case;
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 struct Row {
     group: &'static str,
@@ -104,6 +104,10 @@ fn rows(quick: bool) -> Vec<Row> {
                 "scheme.volume=renormalised",
             ][..],
         ),
+        (
+            "default + L-NIIPS + ACS (paper Case 1 parameters)",
+            &["scheme.riemann=low_dissipation", "shifting.method=lniips"][..],
+        ),
     ] {
         let mut sets = s(&["t_end=1.0", "re=100"]);
         sets.push(format!("dx={re_dx}"));
@@ -118,22 +122,28 @@ fn rows(quick: bool) -> Vec<Row> {
 }
 
 pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
-    if what != "core" {
-        return Err(CliError::Usage(format!(
-            "unknown validation `{what}`: available: core"
-        )));
+    match what {
+        "core" => {}
+        "tgv" => return validate_tgv(&a),
+        _ => {
+            return Err(CliError::Usage(format!(
+                "unknown validation `{what}`: available: core, tgv"
+            )))
+        }
     }
     let quick = a.quick;
     let case_file = "cases/tgv2d.toml";
-    let mut results: Vec<(Row, Summary)> = Vec::new();
+    let mut results: Vec<(Row, Result<Summary, String>)> = Vec::new();
     for row in rows(quick) {
-        let case = Case::load(Path::new(case_file), &row.sets)
-            .map_err(|e| CliError::Run(e.to_string()))?;
+        let case = Case::load(Path::new(case_file), &row.sets).map_err(|e| CliError::Run(e.to_string()))?;
         let out = Path::new("runs/validate-core").join(row.sets.join("_").replace(['=', '.'], "-"));
         eprintln!("validate core: {} [{}]", row.label, row.sets.join(" "));
         let opts = RunOptions { out, frames: false };
-        let s = run(&case, case_file, &opts, &mut |_| {})
-            .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
+        // A run that goes unstable is a result too: record it and go on.
+        let s = run(&case, case_file, &opts, &mut |_| {}).map_err(|e| e.to_string());
+        if let Err(e) = &s {
+            eprintln!("  {e}");
+        }
         results.push((row, s));
     }
     let md = render(&results, quick);
@@ -157,7 +167,7 @@ fn command(row: &Row) -> String {
     format!("alesph run cases/tgv2d.toml {}", sets.join(" "))
 }
 
-fn render(results: &[(Row, Summary)], quick: bool) -> String {
+fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
     let mut o = String::new();
     let host = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -190,6 +200,14 @@ fn render(results: &[(Row, Summary)], quick: bool) -> String {
         let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|");
         let mut cmds = String::new();
         for (row, s) in results.iter().filter(|(r, _)| r.group == g) {
+            let _ = writeln!(cmds, "- {}: `{}`", row.label, command(row));
+            let s = match s {
+                Ok(s) => s,
+                Err(e) => {
+                    let _ = writeln!(o, "| {} | — | — | stopped: {} |||||||", row.label, e.replace('|', "/"));
+                    continue;
+                }
+            };
             let dx = s.resolved_case.dx;
             let _ = writeln!(
                 o,
@@ -205,16 +223,19 @@ fn render(results: &[(Row, Summary)], quick: bool) -> String {
                 m(s, "volume_error_pct"),
                 s.wall_seconds
             );
-            let _ = writeln!(cmds, "- {}: `{}`", row.label, command(row));
         }
         let _ = writeln!(o, "\n{cmds}");
     }
     o
 }
 
-fn render_csv(results: &[(Row, Summary)]) -> String {
+fn render_csv(results: &[(Row, Result<Summary, String>)]) -> String {
     let mut o = String::from("group,label,dx,t_end,re,particles,steps,wall_seconds,ke_ratio,ke_ratio_exact,l2_u,l2_p,p_mid_error_pct,volume_error_pct,overrides\n");
     for (row, s) in results {
+        let Ok(s) = s else {
+            let _ = writeln!(o, "{},\"{}\",,,,,,,,,,,,,\"{}\"", row.group, row.label, row.sets.join(" "));
+            continue;
+        };
         let c = &s.resolved_case;
         let _ = writeln!(
             o,
@@ -255,4 +276,132 @@ pub fn write_section(path: &str, name: &str, body: &str) -> std::io::Result<()> 
         _ => format!("{}\n\n{block}", old.trim_end()),
     };
     std::fs::write(path, new)
+}
+
+/// Paper Table 1: (threshold, limit as a fraction of Δ, pressure error %, L2(p), L2(u)).
+const TABLE1: [(f64, f64, f64, f64, f64); 6] = [
+    (0.004, 0.02, 2.7, 0.0298, 0.0037),
+    (0.004, 0.05, 5.2, 0.0341, 0.0039),
+    (0.004, 0.10, 6.6, 0.0365, 0.0038),
+    (0.001, 0.02, 3.1, 0.0303, 0.0033),
+    (0.016, 0.02, 10.2, 0.0539, 0.0052),
+    (0.064, 0.02, 15.1, 0.1638, 0.0107),
+];
+
+/// Paper Fig. 5: CPU time relative to no shifting, Cases 1–4 (Case 1 and 4 given in the text).
+const FIG5: [Option<f64>; 4] = [Some(1.42), None, None, Some(1.61)];
+
+/// `alesph validate tgv`: paper Table 1 (six shifting set-ups, inviscid, tU/L = 1), the CPU
+/// time relative to a run without shifting made in the same invocation (Fig. 5), and the
+/// L∞(∇C) histories of Cases 1–4 (Fig. 6) as CSV.
+pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
+    let case_file = "cases/tgv2d.toml";
+    let dx = if a.quick { "0.02" } else { "0.01" };
+    let base = vec![format!("dx={dx}"), "t_end=1.0".into(), "re=0".into()];
+    let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
+        let mut sets = base.clone();
+        sets.extend_from_slice(extra);
+        let case = Case::load(Path::new(case_file), &sets).map_err(|e| CliError::Run(e.to_string()))?;
+        let out = Path::new("runs/validate-tgv").join(label);
+        eprintln!("validate tgv: {label} [{}]", sets.join(" "));
+        let opts = RunOptions { out: out.clone(), frames: false };
+        let s = run(&case, case_file, &opts, &mut |_| {}).map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
+        Ok((sets, s, out))
+    };
+    let (base_sets, none, _) = go("no-shifting", &[])?;
+    let mut rows = Vec::new();
+    for (k, (thr, lim, ..)) in TABLE1.iter().enumerate() {
+        let extra = vec![
+            "shifting.method=lniips".to_string(),
+            format!("shifting.threshold={thr}"),
+            format!("shifting.max_shift={lim}"),
+        ];
+        rows.push(go(&format!("case{}", k + 1), &extra)?);
+    }
+    let mut o = String::new();
+    let _ = writeln!(o, "## Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6\n");
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = 1, default scheme \
+         (low-dissipation PVRS + minmod). Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
+         the run over the run without shifting made in the same invocation.\n",
+        if a.quick { " --quick" } else { "" },
+        cpu_name(),
+        rayon::current_num_threads()
+    );
+    let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | CPU ratio |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        o,
+        "| no shifting | — | — | {:.2} | {:.4} | {:.4} | {:.4} | — | 1 ({:.0} s) |",
+        m(&none, "p_mid_error_pct"),
+        m(&none, "l2_p"),
+        m(&none, "l2_u"),
+        m(&none, "linf_gradc"),
+        none.wall_seconds
+    );
+    let mut csv = String::from("case,threshold,max_shift,p_mid_error_pct,l2_p,l2_u,linf_gradc,newton_iterations,steps,wall_seconds,cpu_ratio,paper_p_error_pct,paper_l2_p,paper_l2_u\n");
+    for (k, ((_, s, _), (thr, lim, pe, lp, lu))) in rows.iter().zip(TABLE1).enumerate() {
+        let ratio = s.wall_seconds / none.wall_seconds;
+        let paper_ratio = FIG5.get(k).copied().flatten().map(|r| format!(" ({r})")).unwrap_or_default();
+        let _ = writeln!(
+            o,
+            "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {:.2}{} |",
+            k + 1,
+            lim * 100.0,
+            m(s, "p_mid_error_pct"),
+            m(s, "l2_p"),
+            m(s, "l2_u"),
+            m(s, "linf_gradc"),
+            m(s, "newton_iterations") / s.steps as f64,
+            ratio,
+            paper_ratio
+        );
+        let _ = writeln!(
+            csv,
+            "{},{thr},{lim},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.3},{:.4},{pe},{lp},{lu}",
+            k + 1,
+            m(s, "p_mid_error_pct"),
+            m(s, "l2_p"),
+            m(s, "l2_u"),
+            m(s, "linf_gradc"),
+            m(s, "newton_iterations"),
+            s.steps,
+            s.wall_seconds,
+            ratio
+        );
+    }
+    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", base_sets.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" "));
+    let _ = writeln!(o, "L∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n");
+    // Fig. 6 data: L∞ after shifting per series row of Cases 1–4.
+    let mut fig6 = String::from("case,t,linf_gradc_after\n");
+    for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
+        let text = std::fs::read_to_string(out.join("series.csv")).map_err(|e| CliError::Run(format!("{}: {e}", out.display())))?;
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+        let (Some(ti), Some(li)) = (header.iter().position(|c| *c == "t"), header.iter().position(|c| *c == "linf_gradc_after")) else {
+            continue;
+        };
+        for l in lines.skip(1) {
+            let f: Vec<&str> = l.split(',').collect();
+            let _ = writeln!(fig6, "{},{},{}", k + 1, f[ti], f[li]);
+        }
+    }
+    write_section("docs/validation.md", "tgv", &o).map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
+    std::fs::create_dir_all("docs/results").map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    std::fs::write("docs/results/tgv_table1.csv", csv).map_err(|e| CliError::Run(format!("docs/results/tgv_table1.csv: {e}")))?;
+    std::fs::write("docs/results/tgv_linf.csv", fig6).map_err(|e| CliError::Run(format!("docs/results/tgv_linf.csv: {e}")))?;
+    println!("wrote docs/validation.md (section tgv), docs/results/tgv_table1.csv and docs/results/tgv_linf.csv");
+    Ok(())
+}
+
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into())
 }

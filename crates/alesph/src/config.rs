@@ -32,6 +32,9 @@ pub enum CaseKind {
     Beltrami,
     /// Uniform flow (free-stream preservation).
     Uniform,
+    /// A randomly perturbed periodic lattice recovered by L-NIIPS alone (no flow solve):
+    /// the paper's §5 shifting test without walls, and the shifting benchmark.
+    PerturbedLattice,
 }
 
 /// The box (key `[domain]`).
@@ -145,6 +148,9 @@ pub struct ShiftingSpec {
     /// Newton–Raphson iterations per step at most.
     #[serde(default = "default_max_newton")]
     pub max_newton: usize,
+    /// End the Newton–Raphson loop of a step once a particle reaches the limit.
+    #[serde(default = "default_stop_at_limit")]
+    pub stop_at_limit: bool,
     /// `"paper"` (Eq. 14 as printed) or `"newton"` (exact Jacobian).
     #[serde(default = "default_matrix")]
     pub matrix: MatrixChoice,
@@ -163,6 +169,7 @@ impl Default for ShiftingSpec {
             threshold: default_threshold(),
             max_shift: default_max_shift(),
             max_newton: default_max_newton(),
+            stop_at_limit: default_stop_at_limit(),
             matrix: default_matrix(),
             tol: default_tol(),
             max_iter: default_max_iter(),
@@ -178,6 +185,9 @@ fn default_max_shift() -> Limit {
 }
 fn default_max_newton() -> usize {
     shifting::Params::default().max_newton
+}
+fn default_stop_at_limit() -> bool {
+    shifting::Params::default().stop_at_limit
 }
 fn default_matrix() -> MatrixChoice {
     shifting::Params::default().matrix
@@ -199,6 +209,35 @@ pub struct InitialSpec {
     /// Uniform pressure (uniform case).
     #[serde(default)]
     pub pressure: f64,
+}
+
+/// Perturbed lattice (key `[lattice]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    /// Uniform random perturbation per component, ± this fraction of Δ (METHOD.md §3 reads the
+    /// paper's "20 % of Δ" as a range of 0.2Δ, i.e. ±0.1Δ).
+    #[serde(default = "default_perturbation")]
+    pub perturbation: f64,
+    /// Seed of the perturbation.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+impl Default for LatticeSpec {
+    fn default() -> Self {
+        Self {
+            perturbation: default_perturbation(),
+            seed: default_seed(),
+        }
+    }
+}
+
+fn default_perturbation() -> f64 {
+    0.1
+}
+fn default_seed() -> u64 {
+    1
 }
 
 /// Run guard (key `[guard]`).
@@ -234,7 +273,8 @@ pub struct Case {
     /// Kernel.
     #[serde(default = "default_kernel")]
     pub kernel: KernelChoice,
-    /// End time.
+    /// End time (every flow case; unused by `perturbed_lattice`).
+    #[serde(default)]
     pub t_end: f64,
     /// CFL number of Eq. (3).
     #[serde(default = "default_cfl")]
@@ -271,6 +311,9 @@ pub struct Case {
     /// Run guard.
     #[serde(default)]
     pub guard: GuardSpec,
+    /// Perturbed-lattice case.
+    #[serde(default)]
+    pub lattice: LatticeSpec,
 }
 
 fn one() -> f64 {
@@ -355,7 +398,7 @@ impl Case {
         let need = match self.case {
             CaseKind::TaylorGreen => Some(2),
             CaseKind::Beltrami => Some(3),
-            CaseKind::Uniform => None,
+            CaseKind::Uniform | CaseKind::PerturbedLattice => None,
         };
         if let Some(n) = need {
             if n != d {
@@ -386,7 +429,14 @@ impl Case {
         }
         positive("dx", self.dx)?;
         range("h_over_dx", self.h_over_dx, 1.0, 4.0)?;
-        positive("t_end", self.t_end)?;
+        if self.case == CaseKind::PerturbedLattice {
+            range("lattice.perturbation", self.lattice.perturbation, 0.0, 0.5)?;
+            if self.shifting.method != ShiftingMethod::Lniips {
+                return Err("key `shifting.method`: case `perturbed_lattice` needs \"lniips\"".into());
+            }
+        } else {
+            positive("t_end", self.t_end)?;
+        }
         if !(self.cfl > 0.0 && self.cfl <= 1.0) {
             return Err(format!("key `cfl` = {}: allowed is 0 < cfl ≤ 1", self.cfl));
         }
@@ -458,7 +508,7 @@ impl Case {
         if !self.initial.pressure.is_finite() {
             return Err("key `initial.pressure` must be finite".into());
         }
-        if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami) {
+        if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami | CaseKind::PerturbedLattice) {
             if self.domain.periodic.iter().any(|p| !p) {
                 return Err(format!(
                     "key `domain.periodic`: case `{:?}` needs every axis periodic",
@@ -510,6 +560,7 @@ impl Case {
                 Limit::Word(_) => None,
             },
             max_newton: sh.max_newton,
+            stop_at_limit: sh.stop_at_limit,
             matrix: sh.matrix,
             solver: crate::linalg::Params {
                 tol: sh.tol,

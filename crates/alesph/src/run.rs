@@ -109,6 +109,12 @@ pub fn run(
     opts: &RunOptions,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Summary, Error> {
+    if case.case == CaseKind::PerturbedLattice {
+        return match case.dimension {
+            2 => run_lattice::<2>(case, case_file, opts),
+            _ => run_lattice::<3>(case, case_file, opts),
+        };
+    }
     match case.dimension {
         2 => {
             let (sim, obs) = setup_2d(case, case_file)?;
@@ -395,6 +401,95 @@ fn run_dim<const D: usize>(
     Ok(summary)
 }
 
+/// The perturbed-lattice case: a periodic lattice perturbed by ±`lattice.perturbation`·Δ per
+/// component (xorshift64 with `lattice.seed`), recovered by L-NIIPS alone for
+/// `shifting.max_newton` iterations. `series.csv` holds L∞(∇C) per iteration; the summary holds
+/// the start and end values, the iterations to reach 0.004 and 0.001, and the cost split.
+fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) -> Result<Summary, Error> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let (domain, pos, vol, params) = base::<D>(case, case_file)?;
+    let mut state = case.lattice.seed.max(1);
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let amp = case.lattice.perturbation * case.dx;
+    let pos: Vec<Vector<D>> = pos
+        .into_iter()
+        .map(|mut x| {
+            for a in 0..D {
+                x.0[a] += (2.0 * uniform() - 1.0) * amp;
+            }
+            domain.wrap(x)
+        })
+        .collect();
+    let n = pos.len();
+    let rho = vec![case.fluid.rho0; n];
+    let vel = vec![Vector::ZERO; n];
+    let parts = Particles::new(pos, vec![vol; n], &rho, &vel);
+    let sp = params.shifting.expect("validated: perturbed_lattice needs lniips");
+    let mut sim = Simulation::new(domain, parts, params);
+    let start = Instant::now();
+    let info = sim.shift(&sp, false)?;
+    let wall = start.elapsed().as_secs_f64();
+    let series_path = out.join("series.csv");
+    let mut series = SeriesWriter::create(&series_path, &["iteration".to_string(), "linf_gradc".to_string()]).map_err(io_err(&series_path))?;
+    for (k, l) in info.history.iter().enumerate() {
+        series.row(&[k as f64, *l]).map_err(io_err(&series_path))?;
+    }
+    if opts.frames {
+        let frames = out.join("frames");
+        std::fs::create_dir_all(&frames).map_err(io_err(&frames))?;
+        let path = frames.join("frame_00000.vtu");
+        write_vtu(&path, &sim.particles.pos, &[("volume", &sim.particles.vol)], &[]).map_err(io_err(&path))?;
+    }
+    let first_below = |thr: f64| info.history.iter().position(|&l| l < thr).map(|k| k as f64).unwrap_or(-1.0);
+    let its = info.newton_iterations.max(1) as f64;
+    let [sg, sa, ss] = info.seconds;
+    let mut metrics: BTreeMap<String, f64> = BTreeMap::new();
+    for (k, v) in [
+        ("linf_gradc_initial", info.linf_before),
+        ("linf_gradc", info.linf_after),
+        ("iterations_to_0.004", first_below(0.004)),
+        ("iterations_to_0.001", first_below(0.001)),
+        ("newton_iterations", info.newton_iterations as f64),
+        ("bicgstab_iterations_per_solve", info.bicgstab_iterations as f64 / its),
+        ("unconverged_solves", info.unconverged_solves as f64),
+        ("failed_solves", info.failed_solves as f64),
+        ("flagged", info.flagged as f64),
+        ("matrix_blocks", info.matrix_blocks as f64),
+        ("matrix_bytes", info.matrix_bytes as f64),
+        ("seconds_per_iteration_gradc", sg / its),
+        ("seconds_per_iteration_assembly", sa / its),
+        ("seconds_per_iteration_bicgstab", ss / its),
+        // Matrix bytes streamed per product over the solve time: a lower bound on the
+        // achieved bandwidth of the matrix–vector product (vector traffic not counted).
+        ("matvec_bandwidth_gb_per_s", info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9),
+    ] {
+        metrics.insert(k.to_string(), v);
+    }
+    let summary = Summary {
+        case: case.case,
+        case_file: case_file.to_string(),
+        dimension: D,
+        particles: n,
+        steps: info.newton_iterations,
+        t_end: 0.0,
+        wall_seconds: wall,
+        pair_interactions: 0.0,
+        threads: rayon::current_num_threads(),
+        metrics,
+        resolved_case: case.clone(),
+    };
+    let sp = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(&sp, text + "\n").map_err(io_err(&sp))?;
+    Ok(summary)
+}
+
 /// Per-step shifting diagnostics in `series.csv` (the last step's L-NIIPS call).
 const SHIFT_COLUMNS: [&str; 9] = [
     "linf_gradc_before",
@@ -420,15 +515,18 @@ impl Observer<2> for TgvObserver {
     fn metrics(&self, sim: &Simulation<2>) -> Vec<(String, f64)> {
         let (_, vel, p) = sim.primitives();
         let lo = sim.domain.lo;
-        let (mut eu, mut ep) = (0.0, 0.0);
+        let (mut eu, mut ep, mut em) = (0.0, 0.0, 0.0);
         for (i, x) in sim.particles.pos.iter().enumerate() {
             let (va, pa) = self.tg.solution(*x - lo, sim.t);
             eu += (vel[i].0[0] - va.0[0]).powi(2);
             ep += (p[i] - pa).powi(2);
+            em += p[i] - pa;
         }
         let n = vel.len() as f64;
         let l2_u = (eu / n).sqrt() / self.tg.u_max(sim.t);
         let l2_p = (ep / n).sqrt() / self.tg.p_max(sim.t);
+        // The mean pressure error, mostly the volume drift seen through the stiff EOS.
+        let p_mean_error = em / n / self.tg.p_max(sim.t);
         let mid = Vector([0.5 * self.tg.l, 0.5 * self.tg.l]);
         let k = WendlandC6::<2>::new(sim.params.h);
         let p_mid =
@@ -438,6 +536,7 @@ impl Observer<2> for TgvObserver {
         vec![
             ("l2_u".into(), l2_u),
             ("l2_p".into(), l2_p),
+            ("p_mean_error".into(), p_mean_error),
             ("p_mid".into(), p_mid),
             (
                 "p_mid_error_pct".into(),

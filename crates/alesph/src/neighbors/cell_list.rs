@@ -267,16 +267,18 @@ impl<const D: usize> NeighborList<D> {
                     let pi = pos[i];
                     let row = candidates.start[i] - base;
                     let mut w = row;
+                    let row_end = row + candidates.len[i] as usize;
                     for p in candidates.range(i) {
                         let j = candidates.j[p];
                         let dr = domain.min_image(pi - pos[j as usize]);
                         let d2 = dr.norm2();
-                        if d2 < r2max {
-                            js[w] = j;
-                            drs[w] = dr;
-                            rs[w] = d2.sqrt();
-                            w += 1;
-                        }
+                        // Branch-free compaction: write every candidate, advance past the
+                        // ones inside the radius (the slot after the last is overwritten).
+                        let k = w.min(row_end - 1);
+                        js[k] = j;
+                        drs[k] = dr;
+                        rs[k] = d2.sqrt();
+                        w += (d2 < r2max) as usize;
                     }
                     *l = (w - row) as u32;
                 }

@@ -32,6 +32,11 @@ pub struct Params {
     pub max_shift: Option<f64>,
     /// Largest number of Newton–Raphson iterations per call.
     pub max_newton: usize,
+    /// End the call as soon as a particle reaches the shift limit (the paper's wording: "the
+    /// process continues until this condition is no longer met or the prescribed maximum
+    /// shifting magnitude is reached"); otherwise clamped particles leave the unknowns and
+    /// the others go on.
+    pub stop_at_limit: bool,
     /// Matrix of the Newton step.
     pub matrix: MatrixChoice,
     /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
@@ -44,6 +49,7 @@ impl Default for Params {
             threshold: 0.004,
             max_shift: Some(0.02),
             max_newton: 10,
+            stop_at_limit: false,
             matrix: MatrixChoice::Paper,
             solver: linalg::Params::default(),
         }
@@ -73,6 +79,12 @@ pub struct Info {
     pub unconverged_solves: usize,
     /// Solves that broke down (the iteration stopped there).
     pub failed_solves: usize,
+    /// Matrix–vector products over the solves.
+    pub matvecs: usize,
+    /// Largest assembled matrix, bytes.
+    pub matrix_bytes: usize,
+    /// Block non-zeros of the largest assembled matrix.
+    pub matrix_blocks: usize,
     /// The last breakdown, if any.
     pub last_failure: Option<String>,
     /// Wall seconds in ∇C, assembly and BiCGSTAB.
@@ -140,6 +152,8 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
+        info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
+        info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
         info.seconds[1] += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let mut x = vec![0.0; b.len()];
@@ -150,10 +164,12 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         match solved {
             Ok(s) => {
                 info.bicgstab_iterations += s.iterations;
+                info.matvecs += s.matvecs;
                 info.last_residual = s.residual;
             }
             Err(linalg::Error::NoConvergence { info: s }) => {
                 info.bicgstab_iterations += s.iterations;
+                info.matvecs += s.matvecs;
                 info.last_residual = s.residual;
                 info.unconverged_solves += 1;
             }
@@ -184,13 +200,23 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
                 (i, s, clamp)
             })
             .collect();
+        let mut reached = false;
         for (i, s, clamp) in moved {
             pos[i] = domain.wrap(pos[i] + (s - total[i]));
             total[i] = s;
             if clamp && !frozen[i] {
                 frozen[i] = true;
                 info.clamped += 1;
+                reached = true;
             }
+        }
+        if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
+            neighbors(pos, &mut nl)?;
+            concentration_gradient(&nl, kernel, vol, &mut grad_c);
+            let l = comm.all_reduce_max(linf(h, &grad_c));
+            info.history.push(l);
+            info.linf_after = l;
+            break;
         }
         debug_assert!(
             index.len() == n
