@@ -4,6 +4,7 @@
 
 use crate::cli::{Args, CliError};
 use alesph::config::Case;
+use alesph::io::{write_png, Curve, Plot};
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -135,7 +136,8 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
     let case_file = "cases/tgv2d.toml";
     let mut results: Vec<(Row, Result<Summary, String>)> = Vec::new();
     for row in rows(quick) {
-        let case = Case::load(Path::new(case_file), &row.sets).map_err(|e| CliError::Run(e.to_string()))?;
+        let case = Case::load(Path::new(case_file), &row.sets)
+            .map_err(|e| CliError::Run(e.to_string()))?;
         let out = Path::new("runs/validate-core").join(row.sets.join("_").replace(['=', '.'], "-"));
         eprintln!("validate core: {} [{}]", row.label, row.sets.join(" "));
         let opts = RunOptions { out, frames: false };
@@ -146,7 +148,53 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
         }
         results.push((row, s));
     }
-    let md = render(&results, quick);
+    let mut md = render(&results, quick);
+    let mut plot = Plot {
+        title: "TGV kinetic energy, no shifting unless said".into(),
+        xlabel: "t U/L".into(),
+        ylabel: "E/E0".into(),
+        log_y: false,
+        curves: Vec::new(),
+    };
+    let finest = results
+        .iter()
+        .filter_map(|(r, s)| s.as_ref().ok().map(|s| (r, s)))
+        .filter(|(r, _)| r.group != "2b");
+    let mut exact_added = false;
+    for (row, s) in finest {
+        if s.resolved_case.dx > 0.015 && !quick {
+            continue;
+        }
+        let dir = Path::new("runs/validate-core").join(row.sets.join("_").replace(['=', '.'], "-"));
+        let (t, e) = read_columns(&dir.join("series.csv"), "t", "kinetic_energy_ratio")?;
+        if row.group == "re100" && !exact_added {
+            let (t2, ex) =
+                read_columns(&dir.join("series.csv"), "t", "kinetic_energy_ratio_exact")?;
+            plot.curves.push(Curve {
+                label: "exact, Re = 100".into(),
+                x: t2,
+                y: ex,
+                markers: true,
+            });
+            exact_added = true;
+        }
+        let re = if row.group == "re100" {
+            "Re=100"
+        } else {
+            "inviscid"
+        };
+        plot.curves.push(Curve {
+            label: format!("{re}: {}", short(row.label)),
+            x: t,
+            y: e,
+            markers: false,
+        });
+    }
+    std::fs::create_dir_all("docs/results")
+        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    write_png(Path::new("docs/results/core_energy.png"), &plot)
+        .map_err(|e| CliError::Run(format!("docs/results/core_energy.png: {e}")))?;
+    md.push_str("![Kinetic energy over time](results/core_energy.png)\n\n");
     write_section("docs/validation.md", "core", &md)
         .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
     let csv = render_csv(&results);
@@ -204,7 +252,12 @@ fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
             let s = match s {
                 Ok(s) => s,
                 Err(e) => {
-                    let _ = writeln!(o, "| {} | — | — | stopped: {} |||||||", row.label, e.replace('|', "/"));
+                    let _ = writeln!(
+                        o,
+                        "| {} | — | — | stopped: {} |||||||",
+                        row.label,
+                        e.replace('|', "/")
+                    );
                     continue;
                 }
             };
@@ -233,7 +286,13 @@ fn render_csv(results: &[(Row, Result<Summary, String>)]) -> String {
     let mut o = String::from("group,label,dx,t_end,re,particles,steps,wall_seconds,ke_ratio,ke_ratio_exact,l2_u,l2_p,p_mid_error_pct,volume_error_pct,overrides\n");
     for (row, s) in results {
         let Ok(s) = s else {
-            let _ = writeln!(o, "{},\"{}\",,,,,,,,,,,,,\"{}\"", row.group, row.label, row.sets.join(" "));
+            let _ = writeln!(
+                o,
+                "{},\"{}\",,,,,,,,,,,,,\"{}\"",
+                row.group,
+                row.label,
+                row.sets.join(" ")
+            );
             continue;
         };
         let c = &s.resolved_case;
@@ -301,11 +360,16 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
     let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
         let mut sets = base.clone();
         sets.extend_from_slice(extra);
-        let case = Case::load(Path::new(case_file), &sets).map_err(|e| CliError::Run(e.to_string()))?;
+        let case =
+            Case::load(Path::new(case_file), &sets).map_err(|e| CliError::Run(e.to_string()))?;
         let out = Path::new("runs/validate-tgv").join(label);
         eprintln!("validate tgv: {label} [{}]", sets.join(" "));
-        let opts = RunOptions { out: out.clone(), frames: false };
-        let s = run(&case, case_file, &opts, &mut |_| {}).map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
+        let opts = RunOptions {
+            out: out.clone(),
+            frames: false,
+        };
+        let s = run(&case, case_file, &opts, &mut |_| {})
+            .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
         Ok((sets, s, out))
     };
     let (base_sets, none, _) = go("no-shifting", &[])?;
@@ -319,7 +383,10 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
         rows.push(go(&format!("case{}", k + 1), &extra)?);
     }
     let mut o = String::new();
-    let _ = writeln!(o, "## Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6\n");
+    let _ = writeln!(
+        o,
+        "## Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6\n"
+    );
     let _ = writeln!(
         o,
         "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = 1, default scheme \
@@ -343,7 +410,12 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
     let mut csv = String::from("case,threshold,max_shift,p_mid_error_pct,l2_p,l2_u,linf_gradc,newton_iterations,steps,wall_seconds,cpu_ratio,paper_p_error_pct,paper_l2_p,paper_l2_u\n");
     for (k, ((_, s, _), (thr, lim, pe, lp, lu))) in rows.iter().zip(TABLE1).enumerate() {
         let ratio = s.wall_seconds / none.wall_seconds;
-        let paper_ratio = FIG5.get(k).copied().flatten().map(|r| format!(" ({r})")).unwrap_or_default();
+        let paper_ratio = FIG5
+            .get(k)
+            .copied()
+            .flatten()
+            .map(|r| format!(" ({r})"))
+            .unwrap_or_default();
         let _ = writeln!(
             o,
             "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {:.2}{} |",
@@ -372,14 +444,21 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
         );
     }
     let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", base_sets.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" "));
-    let _ = writeln!(o, "L∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n");
+    let _ = writeln!(
+        o,
+        "L∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n"
+    );
     // Fig. 6 data: L∞ after shifting per series row of Cases 1–4.
     let mut fig6 = String::from("case,t,linf_gradc_after\n");
     for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
-        let text = std::fs::read_to_string(out.join("series.csv")).map_err(|e| CliError::Run(format!("{}: {e}", out.display())))?;
+        let text = std::fs::read_to_string(out.join("series.csv"))
+            .map_err(|e| CliError::Run(format!("{}: {e}", out.display())))?;
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-        let (Some(ti), Some(li)) = (header.iter().position(|c| *c == "t"), header.iter().position(|c| *c == "linf_gradc_after")) else {
+        let (Some(ti), Some(li)) = (
+            header.iter().position(|c| *c == "t"),
+            header.iter().position(|c| *c == "linf_gradc_after"),
+        ) else {
             continue;
         };
         for l in lines.skip(1) {
@@ -387,12 +466,71 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
             let _ = writeln!(fig6, "{},{},{}", k + 1, f[ti], f[li]);
         }
     }
-    write_section("docs/validation.md", "tgv", &o).map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
-    std::fs::create_dir_all("docs/results").map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
-    std::fs::write("docs/results/tgv_table1.csv", csv).map_err(|e| CliError::Run(format!("docs/results/tgv_table1.csv: {e}")))?;
-    std::fs::write("docs/results/tgv_linf.csv", fig6).map_err(|e| CliError::Run(format!("docs/results/tgv_linf.csv: {e}")))?;
+    let mut plot = Plot {
+        title: "Inviscid TGV: Linf(grad C) after shifting (paper Fig. 6)".into(),
+        xlabel: "t U/L".into(),
+        ylabel: "max h|grad C|".into(),
+        log_y: true,
+        curves: Vec::new(),
+    };
+    for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
+        let (t, l) = read_columns(&out.join("series.csv"), "t", "linf_gradc_after")?;
+        let (thr, lim, ..) = TABLE1[k];
+        plot.curves.push(Curve {
+            label: format!("Case {}: {thr}, {}%", k + 1, lim * 100.0),
+            x: t,
+            y: l,
+            markers: false,
+        });
+    }
+    std::fs::create_dir_all("docs/results")
+        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    write_png(Path::new("docs/results/tgv_linf.png"), &plot)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_linf.png: {e}")))?;
+    let _ = writeln!(o, "![L∞(∇C) over time, Cases 1–4](results/tgv_linf.png)\n");
+    write_section("docs/validation.md", "tgv", &o)
+        .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
+    std::fs::create_dir_all("docs/results")
+        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    std::fs::write("docs/results/tgv_table1.csv", csv)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_table1.csv: {e}")))?;
+    std::fs::write("docs/results/tgv_linf.csv", fig6)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_linf.csv: {e}")))?;
     println!("wrote docs/validation.md (section tgv), docs/results/tgv_table1.csv and docs/results/tgv_linf.csv");
     Ok(())
+}
+
+/// Two columns of a `series.csv`.
+fn read_columns(path: &Path, a: &str, b: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| *c == name)
+            .ok_or_else(|| CliError::Run(format!("{}: no column {name}", path.display())))
+    };
+    let (ia, ib) = (col(a)?, col(b)?);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        x.push(f[ia].parse().unwrap_or(f64::NAN));
+        y.push(f[ib].parse().unwrap_or(f64::NAN));
+    }
+    Ok((x, y))
+}
+
+/// The first words of a row label, for legends.
+fn short(label: &str) -> String {
+    label
+        .split(" (")
+        .next()
+        .unwrap_or(label)
+        .chars()
+        .take(26)
+        .collect()
 }
 
 fn cpu_name() -> String {

@@ -224,3 +224,92 @@ fn unstable_run_stops_with_where_and_when() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Issue 3: a short shifted Taylor–Green run at Δ/L = 0.05 stays stable and keeps the particle
+/// arrangement regular: L-NIIPS typically leaves L∞(∇C) 2–3 times the threshold (paper §7.1,
+/// after Ghazi et al. 2025), so the end value must stay below 3 × 0.004, where the unshifted
+/// run is far above it; series.csv carries the per-step shifting diagnostics.
+#[test]
+fn shifted_taylor_green_stays_regular() {
+    let out = scratch("tgv-shift");
+    let run = |extra: &[&str], dir: &Path| {
+        let st = alesph()
+            .args([
+                "run",
+                "cases/tgv2d.toml",
+                "--set",
+                "dx=0.05",
+                "--set",
+                "t_end=0.2",
+                "--no-frames",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        json(&dir.join("summary.json"))
+    };
+    let s = run(&["--set", "shifting.method=lniips"], &out);
+    let m = &s["metrics"];
+    let linf = m["linf_gradc"].as_f64().unwrap();
+    assert!(linf < 3.0 * 0.004, "L∞(∇C) = {linf}");
+    assert!(m["newton_iterations"].as_f64().unwrap() > 0.0);
+    assert!(m["shifting_seconds"].as_f64().unwrap() > 0.0);
+    let none = run(&[], &out.join("none"));
+    let linf_none = none["metrics"]["linf_gradc"].as_f64().unwrap();
+    assert!(
+        linf_none > 3.0 * linf,
+        "unshifted L∞ {linf_none} vs shifted {linf}"
+    );
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    for k in [
+        "linf_gradc_before",
+        "linf_gradc_after",
+        "flagged",
+        "newton_iterations",
+        "bicgstab_iterations",
+        "bicgstab_residual",
+        "clamped",
+        "shifting_step_seconds",
+    ] {
+        assert!(header.split(',').any(|c| c == k), "series.csv lacks {k}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The perturbed-lattice case (METHOD.md §3 calibration, 2D 40² at ±0.1Δ: 0.179 → 0.0040 in
+/// 6 iterations): below 0.004 within 10 iterations.
+#[test]
+fn perturbed_lattice_case_recovers() {
+    let out = scratch("lattice");
+    let st = alesph()
+        .args([
+            "run",
+            "cases/lattice2d.toml",
+            "--set",
+            "shifting.max_newton=12",
+            "--no-frames",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let m = json(&out.join("summary.json"))["metrics"].clone();
+    let start = m["linf_gradc_initial"].as_f64().unwrap();
+    assert!(start > 0.1 && start < 0.3, "{start}");
+    let k = m["iterations_to_0.004"].as_f64().unwrap();
+    assert!((0.0..=10.0).contains(&k), "iterations to 0.004: {k}");
+    let _ = std::fs::remove_dir_all(&out);
+}

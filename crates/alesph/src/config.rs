@@ -7,7 +7,7 @@
 use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
-use crate::shifting::{self, MatrixChoice};
+use crate::shifting::{self, AcsVolume, MatrixChoice};
 use crate::solver::{Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -92,6 +92,9 @@ pub struct SchemeSpec {
     /// Slope of the low-dissipation switch.
     #[serde(default = "three")]
     pub eta: f64,
+    /// Floor of the low-dissipation switch β (0: none).
+    #[serde(default)]
+    pub beta_min: f64,
     /// `"minmod"` (default, the paper's), `"van_albada"`, `"none"`, `"first_order"`.
     #[serde(default = "default_limiter")]
     pub limiter: LimiterChoice,
@@ -106,6 +109,7 @@ impl Default for SchemeSpec {
         Self {
             riemann: s.riemann,
             eta: s.eta,
+            beta_min: s.beta_min,
             limiter: s.limiter,
             volume: s.volume,
         }
@@ -148,12 +152,18 @@ pub struct ShiftingSpec {
     /// Newton–Raphson iterations per step at most.
     #[serde(default = "default_max_newton")]
     pub max_newton: usize,
+    /// Stop the Newton–Raphson loop when L∞(∇C) fell by less than this fraction (0: never).
+    #[serde(default = "default_min_decrease")]
+    pub min_decrease: f64,
     /// End the Newton–Raphson loop of a step once a particle reaches the limit.
     #[serde(default = "default_stop_at_limit")]
     pub stop_at_limit: bool,
     /// `"paper"` (Eq. 14 as printed) or `"newton"` (exact Jacobian).
     #[serde(default = "default_matrix")]
     pub matrix: MatrixChoice,
+    /// ACS volume flux: `"paper"` (Eq. 16) or `"consistent"` (the mass flux's operator).
+    #[serde(default = "default_acs_volume")]
+    pub acs_volume: AcsVolume,
     /// BiCGSTAB relative tolerance (0.01).
     #[serde(default = "default_tol")]
     pub tol: f64,
@@ -169,8 +179,10 @@ impl Default for ShiftingSpec {
             threshold: default_threshold(),
             max_shift: default_max_shift(),
             max_newton: default_max_newton(),
+            min_decrease: default_min_decrease(),
             stop_at_limit: default_stop_at_limit(),
             matrix: default_matrix(),
+            acs_volume: default_acs_volume(),
             tol: default_tol(),
             max_iter: default_max_iter(),
         }
@@ -185,6 +197,12 @@ fn default_max_shift() -> Limit {
 }
 fn default_max_newton() -> usize {
     shifting::Params::default().max_newton
+}
+fn default_acs_volume() -> AcsVolume {
+    shifting::Params::default().acs_volume
+}
+fn default_min_decrease() -> f64 {
+    shifting::Params::default().min_decrease
 }
 fn default_stop_at_limit() -> bool {
     shifting::Params::default().stop_at_limit
@@ -432,7 +450,9 @@ impl Case {
         if self.case == CaseKind::PerturbedLattice {
             range("lattice.perturbation", self.lattice.perturbation, 0.0, 0.5)?;
             if self.shifting.method != ShiftingMethod::Lniips {
-                return Err("key `shifting.method`: case `perturbed_lattice` needs \"lniips\"".into());
+                return Err(
+                    "key `shifting.method`: case `perturbed_lattice` needs \"lniips\"".into(),
+                );
             }
         } else {
             positive("t_end", self.t_end)?;
@@ -478,6 +498,7 @@ impl Case {
         }
         range("fluid.gamma", self.fluid.gamma, 1.0, 15.0)?;
         positive("scheme.eta", self.scheme.eta)?;
+        range("scheme.beta_min", self.scheme.beta_min, 0.0, 1.0)?;
         let sh = &self.shifting;
         range("shifting.threshold", sh.threshold, 0.0, 10.0)?;
         match &sh.max_shift {
@@ -489,6 +510,7 @@ impl Case {
             return Err("keys `shifting.max_newton` and `shifting.max_iter` must be ≥ 1".into());
         }
         range("shifting.tol", sh.tol, 1e-14, 1.0)?;
+        range("shifting.min_decrease", sh.min_decrease, 0.0, 1.0)?;
         let [lo, hi] = self.guard.density_band;
         if !(lo > 0.0 && lo < 1.0 && hi > 1.0 && hi.is_finite()) {
             return Err(format!(
@@ -508,7 +530,10 @@ impl Case {
         if !self.initial.pressure.is_finite() {
             return Err("key `initial.pressure` must be finite".into());
         }
-        if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami | CaseKind::PerturbedLattice) {
+        if matches!(
+            self.case,
+            CaseKind::TaylorGreen | CaseKind::Beltrami | CaseKind::PerturbedLattice
+        ) {
             if self.domain.periodic.iter().any(|p| !p) {
                 return Err(format!(
                     "key `domain.periodic`: case `{:?}` needs every axis periodic",
@@ -560,8 +585,10 @@ impl Case {
                 Limit::Word(_) => None,
             },
             max_newton: sh.max_newton,
+            min_decrease: sh.min_decrease,
             stop_at_limit: sh.stop_at_limit,
             matrix: sh.matrix,
+            acs_volume: sh.acs_volume,
             solver: crate::linalg::Params {
                 tol: sh.tol,
                 max_iter: sh.max_iter,
@@ -575,6 +602,7 @@ impl Case {
             kernel: self.kernel,
             riemann: self.scheme.riemann,
             eta: self.scheme.eta,
+            beta_min: self.scheme.beta_min,
             limiter: self.scheme.limiter,
             volume: self.scheme.volume,
         }

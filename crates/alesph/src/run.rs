@@ -405,7 +405,11 @@ fn run_dim<const D: usize>(
 /// component (xorshift64 with `lattice.seed`), recovered by L-NIIPS alone for
 /// `shifting.max_newton` iterations. `series.csv` holds L∞(∇C) per iteration; the summary holds
 /// the start and end values, the iterations to reach 0.004 and 0.001, and the cost split.
-fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) -> Result<Summary, Error> {
+fn run_lattice<const D: usize>(
+    case: &Case,
+    case_file: &str,
+    opts: &RunOptions,
+) -> Result<Summary, Error> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let (domain, pos, vol, params) = base::<D>(case, case_file)?;
@@ -430,13 +434,19 @@ fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) 
     let rho = vec![case.fluid.rho0; n];
     let vel = vec![Vector::ZERO; n];
     let parts = Particles::new(pos, vec![vol; n], &rho, &vel);
-    let sp = params.shifting.expect("validated: perturbed_lattice needs lniips");
+    let sp = params
+        .shifting
+        .expect("validated: perturbed_lattice needs lniips");
     let mut sim = Simulation::new(domain, parts, params);
     let start = Instant::now();
     let info = sim.shift(&sp, false)?;
     let wall = start.elapsed().as_secs_f64();
     let series_path = out.join("series.csv");
-    let mut series = SeriesWriter::create(&series_path, &["iteration".to_string(), "linf_gradc".to_string()]).map_err(io_err(&series_path))?;
+    let mut series = SeriesWriter::create(
+        &series_path,
+        &["iteration".to_string(), "linf_gradc".to_string()],
+    )
+    .map_err(io_err(&series_path))?;
     for (k, l) in info.history.iter().enumerate() {
         series.row(&[k as f64, *l]).map_err(io_err(&series_path))?;
     }
@@ -444,9 +454,21 @@ fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) 
         let frames = out.join("frames");
         std::fs::create_dir_all(&frames).map_err(io_err(&frames))?;
         let path = frames.join("frame_00000.vtu");
-        write_vtu(&path, &sim.particles.pos, &[("volume", &sim.particles.vol)], &[]).map_err(io_err(&path))?;
+        write_vtu(
+            &path,
+            &sim.particles.pos,
+            &[("volume", &sim.particles.vol)],
+            &[],
+        )
+        .map_err(io_err(&path))?;
     }
-    let first_below = |thr: f64| info.history.iter().position(|&l| l < thr).map(|k| k as f64).unwrap_or(-1.0);
+    let first_below = |thr: f64| {
+        info.history
+            .iter()
+            .position(|&l| l < thr)
+            .map(|k| k as f64)
+            .unwrap_or(-1.0)
+    };
     let its = info.newton_iterations.max(1) as f64;
     let [sg, sa, ss] = info.seconds;
     let mut metrics: BTreeMap<String, f64> = BTreeMap::new();
@@ -456,7 +478,10 @@ fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) 
         ("iterations_to_0.004", first_below(0.004)),
         ("iterations_to_0.001", first_below(0.001)),
         ("newton_iterations", info.newton_iterations as f64),
-        ("bicgstab_iterations_per_solve", info.bicgstab_iterations as f64 / its),
+        (
+            "bicgstab_iterations_per_solve",
+            info.bicgstab_iterations as f64 / its,
+        ),
         ("unconverged_solves", info.unconverged_solves as f64),
         ("failed_solves", info.failed_solves as f64),
         ("flagged", info.flagged as f64),
@@ -467,7 +492,10 @@ fn run_lattice<const D: usize>(case: &Case, case_file: &str, opts: &RunOptions) 
         ("seconds_per_iteration_bicgstab", ss / its),
         // Matrix bytes streamed per product over the solve time: a lower bound on the
         // achieved bandwidth of the matrix–vector product (vector traffic not counted).
-        ("matvec_bandwidth_gb_per_s", info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9),
+        (
+            "matvec_bandwidth_gb_per_s",
+            info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9,
+        ),
     ] {
         metrics.insert(k.to_string(), v);
     }

@@ -27,6 +27,8 @@ pub struct Scheme {
     pub riemann: RiemannChoice,
     /// Slope of the low-dissipation limiter `β` (Zhang, Hu & Adams use 3).
     pub eta: f64,
+    /// Floor of `β` in the low-dissipation solver (0: none).
+    pub beta_min: f64,
     /// MUSCL limiter.
     pub limiter: LimiterChoice,
     /// Volume equation.
@@ -50,6 +52,7 @@ impl Scheme {
             kernel: KernelChoice::WendlandC6,
             riemann: RiemannChoice::Pvrs,
             eta: 3.0,
+            beta_min: 0.0,
             limiter: LimiterChoice::Minmod,
             volume: VolumeRate::Paper,
         }
@@ -154,6 +157,7 @@ struct Workspace<const D: usize> {
     candidates: NeighborList<D>,
     candidates_pos: Vec<Vector<D>>,
     nl: NeighborList<D>,
+    nl_before_shift: NeighborList<D>,
     rho: Vec<f64>,
     vel: Vec<Vector<D>>,
     grad_rho: Vec<Vector<D>>,
@@ -425,25 +429,31 @@ impl<const D: usize> Simulation<D> {
         let support = self.support();
         let radius = self.candidate_radius();
         let domain = self.domain;
-        let ws = &mut self.ws;
+        let Workspace {
+            candidates,
+            candidates_pos,
+            nl,
+            nl_before_shift,
+            ..
+        } = &mut self.ws;
         let mut refresh =
             |pos: &[Vector<D>], out: &mut NeighborList<D>| -> Result<(), neighbors::Error> {
                 let drift = pos
                     .par_iter()
-                    .zip(ws.candidates_pos.par_iter())
+                    .zip(candidates_pos.par_iter())
                     .map(|(x, x0)| domain.min_image(*x - *x0).norm2())
                     .reduce(|| 0.0, f64::max)
                     .sqrt();
-                if ws.candidates_pos.len() != pos.len() || drift > 0.5 * (radius - support) {
+                if candidates_pos.len() != pos.len() || drift > 0.5 * (radius - support) {
                     let grid = CellGrid::build(&domain, pos, radius)?;
-                    ws.candidates = NeighborList::build(&grid, &domain, pos, radius);
-                    ws.candidates_pos = pos.to_vec();
+                    *candidates = NeighborList::build(&grid, &domain, pos, radius);
+                    *candidates_pos = pos.to_vec();
                 }
-                out.refine(&ws.candidates, &domain, pos, support);
+                out.refine(candidates, &domain, pos, support);
                 Ok(())
             };
         let p = &mut self.particles;
-        let (info, total, before) = shifting::lniips(
+        let (info, total) = shifting::lniips(
             k,
             &domain,
             dx,
@@ -452,9 +462,19 @@ impl<const D: usize> Simulation<D> {
             &mut refresh,
             sp,
             self.comm.as_ref(),
+            nl_before_shift,
+            nl,
         )?;
         if acs {
-            shifting::advection_correction(&before, k, &total, &rho, &vel, p);
+            shifting::advection_correction(
+                nl_before_shift,
+                k,
+                &total,
+                &rho,
+                &vel,
+                sp.acs_volume,
+                p,
+            );
         }
         Ok(info)
     }
@@ -568,9 +588,13 @@ impl<const D: usize> Simulation<D> {
         let s = self.params.scheme;
         match s.riemann {
             RiemannChoice::Pvrs => self.rhs_riemann(k, &Pvrs),
-            RiemannChoice::LowDissipation => {
-                self.rhs_riemann(k, &LowDissipationPvrs { eta: s.eta })
-            }
+            RiemannChoice::LowDissipation => self.rhs_riemann(
+                k,
+                &LowDissipationPvrs {
+                    eta: s.eta,
+                    beta_min: s.beta_min,
+                },
+            ),
         }
     }
 

@@ -9,7 +9,7 @@ use alesph::neighbors::{CellGrid, NeighborList};
 use alesph::parallel::{with_threads, SerialComm};
 use alesph::particles::Particles;
 use alesph::shifting::{
-    advection_correction, assemble, concentration_gradient, lniips, MatrixChoice, Params,
+    advection_correction, assemble, concentration_gradient, lniips, AcsVolume, MatrixChoice, Params,
 };
 
 /// Deterministic uniform numbers in [0, 1).
@@ -140,6 +140,7 @@ fn recover<const D: usize>(n: usize, iterations: usize) -> Vec<f64> {
         threshold: 0.0,
         max_shift: None,
         max_newton: iterations,
+        min_decrease: 0.0,
         ..Params::default()
     };
     let support = k.support();
@@ -147,7 +148,8 @@ fn recover<const D: usize>(n: usize, iterations: usize) -> Vec<f64> {
         *out = neighbours(&domain, p, support);
         Ok(())
     };
-    let (info, _, _) = lniips(
+    let (mut before, mut scratch) = (NeighborList::default(), NeighborList::default());
+    let (info, _) = lniips(
         &k,
         &domain,
         dx,
@@ -156,6 +158,8 @@ fn recover<const D: usize>(n: usize, iterations: usize) -> Vec<f64> {
         &mut refresh,
         &params,
         &SerialComm,
+        &mut before,
+        &mut scratch,
     )
     .unwrap();
     assert_eq!(info.failed_solves, 0, "{:?}", info.last_failure);
@@ -215,7 +219,7 @@ fn patch<const D: usize>(n: usize, dx: f64) -> (Domain<D>, Vec<Vector<D>>, Vec<f
     (domain, pos, vec![vol; n], inner)
 }
 
-fn acs_translation<const D: usize>(n: usize) {
+fn acs_translation<const D: usize>(n: usize, volume: AcsVolume) {
     let dx = 0.05;
     let (domain, pos, vol, inner) = patch::<D>(n, dx);
     let k = WendlandC6::<D>::new(2.0 * dx);
@@ -248,7 +252,7 @@ fn acs_translation<const D: usize>(n: usize) {
         mom: q,
         id: vec![0; pos.len()],
     };
-    advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+    advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
     let (w, m, q) = (parts.vol, parts.mass, parts.mom);
     let change = grad_rho.dot(&d).abs();
     let mut checked = 0;
@@ -278,15 +282,17 @@ fn acs_translation<const D: usize>(n: usize) {
 /// mass sign would make the change go the wrong way: an error of 200 %).
 #[test]
 fn acs_translation_transports_linear_fields() {
-    acs_translation::<2>(30);
-    acs_translation::<3>(20);
+    for v in [AcsVolume::Paper, AcsVolume::Consistent] {
+        acs_translation::<2>(30, v);
+        acs_translation::<3>(20, v);
+    }
 }
 
 /// METHOD.md §4 test 2: a uniform expansion δr = ε r keeps a uniform density uniform and grows
 /// the volumes by ε D.
 #[test]
 fn acs_expansion_keeps_density_uniform() {
-    fn run<const D: usize>(n: usize) {
+    fn run<const D: usize>(n: usize, volume: AcsVolume) {
         let dx = 0.05;
         let (domain, pos, vol, inner) = patch::<D>(n, dx);
         let k = WendlandC6::<D>::new(2.0 * dx);
@@ -305,7 +311,7 @@ fn acs_expansion_keeps_density_uniform() {
             mom: q,
             id: vec![0; pos.len()],
         };
-        advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
         let (w, m, q) = (parts.vol, parts.mass, parts.mom);
         for i in (0..pos.len()).filter(|&i| inner[i]) {
             let growth = w[i] / vol[i] - 1.0;
@@ -321,14 +327,16 @@ fn acs_expansion_keeps_density_uniform() {
             assert!((q[i] * (1.0 / m[i]) - Vector::splat(0.2)).norm() < 1e-12);
         }
     }
-    run::<2>(30);
-    run::<3>(20);
+    for v in [AcsVolume::Paper, AcsVolume::Consistent] {
+        run::<2>(30, v);
+        run::<3>(20, v);
+    }
 }
 
 /// METHOD.md §4 test 4: the ACS leaves total mass and momentum of a periodic box unchanged.
 #[test]
 fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
-    fn run<const D: usize>(n: usize) {
+    fn run<const D: usize>(n: usize, volume: AcsVolume) {
         let dx = 0.1;
         let (domain, pos, vol) = perturbed::<D>(n, dx, 0.1, 3);
         let k = WendlandC6::<D>::new(2.0 * dx);
@@ -354,7 +362,7 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
             mom: q,
             id: vec![0; pos.len()],
         };
-        advection_correction(&nl, &k, &shift, &rho, &vel, &mut parts);
+        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
         let (m, q) = (parts.mass, parts.mom);
         let (m1, q1): (f64, Vector<D>) =
             (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
@@ -368,8 +376,10 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
         let moved: f64 = (0..pos.len()).map(|i| (m[i] - vol[i] * rho[i]).abs()).sum();
         assert!(moved > 1e-9 * m0);
     }
-    run::<2>(20);
-    run::<3>(14);
+    for v in [AcsVolume::Paper, AcsVolume::Consistent] {
+        run::<2>(20, v);
+        run::<3>(14, v);
+    }
 }
 
 /// Concentration gradients of a regular periodic lattice vanish.
@@ -381,4 +391,52 @@ fn regular_lattice_has_zero_concentration_gradient() {
     let mut g = vec![Vector::ZERO; pos.len()];
     concentration_gradient(&nl, &k, &vol, &mut g);
     assert!(g.iter().all(|x| x.norm() * k.h() < 1e-12));
+}
+
+/// The consistent ACS volume keeps a uniform density exactly uniform under an arbitrary shift
+/// of an irregular arrangement, where the paper's volume flux changes it by about 2ρ δr·∇C
+/// (METHOD.md §4, test 1 remark), and it conserves the total volume.
+#[test]
+fn consistent_acs_volume_keeps_uniform_density_on_irregular_lattices() {
+    let dx = 0.1;
+    let (domain, pos, vol) = perturbed::<2>(20, dx, 0.1, 5);
+    let k = WendlandC6::<2>::new(2.0 * dx);
+    let nl = neighbours(&domain, &pos, k.support());
+    let mut g = vec![Vector::ZERO; pos.len()];
+    concentration_gradient(&nl, &k, &vol, &mut g);
+    // Shift against ∇C, as L-NIIPS does.
+    let shift: Vec<Vector<2>> = g
+        .iter()
+        .map(|x| *x * (-0.02 * dx / (x.norm() + 1e-300)))
+        .collect();
+    let rho = vec![1.0; pos.len()];
+    let vel = vec![Vector::<2>::ZERO; pos.len()];
+    let mut worst = [0.0f64; 2];
+    for (w, volume) in worst
+        .iter_mut()
+        .zip([AcsVolume::Paper, AcsVolume::Consistent])
+    {
+        let mut parts = Particles {
+            pos: pos.clone(),
+            vol: vol.clone(),
+            mass: vol.clone(),
+            mom: vec![Vector::ZERO; pos.len()],
+            id: vec![0; pos.len()],
+        };
+        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
+        *w = (0..pos.len())
+            .map(|i| (parts.mass[i] / parts.vol[i] - 1.0).abs())
+            .fold(0.0, f64::max);
+        if volume == AcsVolume::Consistent {
+            let total: f64 = parts.vol.iter().sum();
+            let total0: f64 = vol.iter().sum();
+            assert!(((total - total0) / total0).abs() < 1e-13);
+        }
+    }
+    assert!(worst[1] < 1e-13, "consistent: {}", worst[1]);
+    assert!(
+        worst[0] > 1e-5,
+        "the paper's volume flux should change the density: {}",
+        worst[0]
+    );
 }

@@ -1,7 +1,9 @@
-//! Outputs: VTK frames and their ParaView collection, CSV time series.
+//! Outputs: VTK frames and their ParaView collection, CSV time series, PNG line plots.
 
+mod plot;
 mod series;
 mod vtk;
 
+pub use plot::{write_png, Curve, Plot};
 pub use series::SeriesWriter;
 pub use vtk::{write_vtu, PvdWriter};

@@ -22,6 +22,12 @@ pub trait Kernel<const D: usize>: Copy + Send + Sync {
     /// Second radial derivative `W''(r)`.
     fn d2w(&self, r: f64) -> f64;
 
+    /// `(W'/r, W'')` together (kernels may share the work).
+    #[inline(always)]
+    fn dw_over_r_and_d2w(&self, r: f64) -> (f64, f64) {
+        (self.dw_over_r(r), self.d2w(r))
+    }
+
     /// Gradient of `W(r_i − r_j)` with respect to `r_i`, given `dr = r_i − r_j`.
     #[inline(always)]
     fn gradient(&self, dr: Vector<D>) -> Vector<D> {
@@ -31,14 +37,23 @@ pub trait Kernel<const D: usize>: Copy + Send + Sync {
     /// Hessian `H = W'' ê⊗ê + (W'/r)(I − ê⊗ê)` with respect to `r_i`; `H(0) = W''(0) I`.
     #[inline(always)]
     fn hessian(&self, dr: Vector<D>) -> Matrix<D> {
-        let r = dr.norm();
-        let a = self.dw_over_r(r);
+        self.hessian_r(dr, dr.norm())
+    }
+
+    /// [`Kernel::hessian`] with `r = |dr|` already known.
+    #[inline(always)]
+    fn hessian_r(&self, dr: Vector<D>, r: f64) -> Matrix<D> {
         if r < 1e-14 * self.h() {
             return Matrix::identity() * self.d2w(0.0);
         }
-        let e = dr * (1.0 / r);
-        let b = self.d2w(r) - a;
-        Matrix::identity() * a + e.outer(&e) * b
+        let (a, d2) = self.dw_over_r_and_d2w(r);
+        // H = (W'/r) I + (W'' − W'/r) dr⊗dr / r²
+        let b = (d2 - a) / (r * r);
+        let mut m = dr.outer(&dr) * b;
+        for k in 0..D {
+            m.0[k][k] += a;
+        }
+        m
     }
 }
 

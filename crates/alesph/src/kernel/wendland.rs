@@ -78,6 +78,21 @@ impl<const D: usize> Kernel<D> for WendlandC6<D> {
             * s2
             * (2.0 + q * (6.0 + q * (-7.5 - 40.0 * q)))
     }
+    #[inline(always)]
+    fn dw_over_r_and_d2w(&self, r: f64) -> (f64, f64) {
+        let q = r * self.inv_h;
+        if q >= 2.0 {
+            return (0.0, 0.0);
+        }
+        let s = 1.0 - 0.5 * q;
+        let s2 = s * s;
+        let s6 = s2 * s2 * s2;
+        let c = -2.75 * self.sigma * self.inv_h * self.inv_h * s6;
+        (
+            c * s * (2.0 + q * (7.0 + 8.0 * q)),
+            c * (2.0 + q * (6.0 + q * (-7.5 - 40.0 * q))),
+        )
+    }
 }
 
 /// Wendland C2 kernel in `D` dimensions: `W = σ (1 − q/2)^4 (1 + 2q)`,

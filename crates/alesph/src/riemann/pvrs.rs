@@ -20,15 +20,23 @@ impl RiemannSolver for Pvrs {
 /// `β = min(η max(u_L − u_R, 0)/c̄, 1)`: it acts only in compression and vanishes for smooth
 /// low-Mach flow, which removes most of the Godunov flux's low-Mach over-dissipation
 /// (METHOD.md §2b). Zhang, Hu & Adams (2017) use `η = 3`.
+///
+/// `beta_min > 0` keeps a floor under `β` (e.g. the reference Mach number `U/c0`, the crude
+/// low-Mach scaling of METHOD.md §2b), so that expansions keep some acoustic damping.
 #[derive(Clone, Copy, Debug)]
 pub struct LowDissipationPvrs {
     /// Limiter slope `η`.
     pub eta: f64,
+    /// Lower bound of `β`.
+    pub beta_min: f64,
 }
 
 impl Default for LowDissipationPvrs {
     fn default() -> Self {
-        Self { eta: 3.0 }
+        Self {
+            eta: 3.0,
+            beta_min: 0.0,
+        }
     }
 }
 
@@ -39,7 +47,7 @@ impl RiemannSolver for LowDissipationPvrs {
         let rho = 0.5 * (l.rho + r.rho);
         let z = rho * 0.5 * (l.c + r.c);
         let inv_z = 1.0 / z;
-        let beta = (self.eta * (l.u - r.u).max(0.0) * rho * inv_z).min(1.0);
+        let beta = (self.eta * (l.u - r.u).max(0.0) * rho * inv_z).clamp(self.beta_min, 1.0);
         star_with(l, r, beta, rho, z, inv_z)
     }
 }

@@ -6,7 +6,14 @@
 //! - mass: `m̄_i − m_i = ω_i Σ_j (ρ_i δr_i + ρ_j δr_j)·∇W_ij ω_j`
 //! - momentum: `m̄_i v̄_i − m_i v_i = ω_i Σ_j (ρ_i v_i (δr_i·∇W_ij) + ρ_j v_j (δr_j·∇W_ij)) ω_j`
 //!
-//! evaluated on the particle arrangement before the shift. The mass and momentum terms are
+//! evaluated on the particle arrangement before the shift.
+//!
+//! On an irregular arrangement the mass flux carries `2 ρ_i δr_i·∇C_i` more than the volume
+//! flux (METHOD.md §4), so a uniform density changes by `2ρ δr·∇C`: systematic, since L-NIIPS
+//! shifts against ∇C. `AcsVolume::Consistent` gives the volume the mass flux's operator,
+//! `ω̄_i − ω_i = ω_i Σ_j (δr_i + δr_j)·∇W_ij ω_j`, which equals the paper's on a regular
+//! lattice (tests 1 and 2 hold for both), keeps a uniform density exactly uniform on any
+//! arrangement, and conserves the total volume (it is antisymmetric). The mass and momentum terms are
 //! antisymmetric in `(i, j)`, so a periodic box keeps its totals. Wall terms (Eq. 20) join with
 //! the walls.
 
@@ -15,6 +22,16 @@ use crate::math::Vector;
 use crate::neighbors::NeighborList;
 use crate::particles::Particles;
 use rayon::prelude::*;
+
+/// Which volume flux the ACS uses (case key `shifting.acs_volume`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AcsVolume {
+    /// Eq. (16): `ω_i Σ_j (δr_j − δr_i)·∇W_ij ω_j`.
+    Paper,
+    /// `ω_i Σ_j (δr_i + δr_j)·∇W_ij ω_j`, consistent with the mass flux.
+    Consistent,
+}
 
 /// Applies the ACS for the total shifts `shift` to the particles' volumes, masses and momenta,
 /// using the pre-shift neighbour list `nl` and pre-shift densities and velocities (positions are
@@ -25,8 +42,13 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
     shift: &[Vector<D>],
     rho: &[f64],
     vel: &[Vector<D>],
+    volume: AcsVolume,
     particles: &mut Particles<D>,
 ) {
+    let sign = match volume {
+        AcsVolume::Paper => -1.0,
+        AcsVolume::Consistent => 1.0,
+    };
     let vol0 = particles.vol.clone();
     let p = particles;
     p.vol
@@ -43,7 +65,7 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
                 let g = nl.dr[p] * (vol0[j] * kernel.dw_over_r(nl.r[p]));
                 let dj = shift[j];
                 let (si, sj) = (di.dot(&g), dj.dot(&g));
-                dw += sj - si;
+                dw += sj + sign * si;
                 dm += ri * si + rho[j] * sj;
                 dq += vi * (ri * si) + vel[j] * (rho[j] * sj);
             }

@@ -39,41 +39,56 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
     let h = kernel.h();
     let scale = h * dx;
     let h0 = kernel.d2w(0.0);
-    let rows: Vec<(Vec<u32>, Vec<Matrix<D>>)> = flagged
+    // Two passes: count each row's blocks, then fill the rows in parallel in place.
+    let mut start = Vec::with_capacity(flagged.len() + 1);
+    start.push(0usize);
+    let counts: Vec<usize> = flagged
         .par_iter()
         .map(|&i| {
+            1 + nl
+                .range(i as usize)
+                .filter(|&p| index[nl.j[p] as usize] != NOT_FLAGGED)
+                .count()
+        })
+        .collect();
+    for c in counts {
+        start.push(start.last().unwrap() + c);
+    }
+    let total = *start.last().unwrap();
+    let mut cols = vec![0u32; total];
+    let mut blocks = vec![Matrix::<D>::ZERO; total];
+    let mut rows: Vec<(&mut [u32], &mut [Matrix<D>])> = Vec::with_capacity(flagged.len());
+    let (mut rc, mut rb) = (&mut cols[..], &mut blocks[..]);
+    for k in 0..flagged.len() {
+        let m = start[k + 1] - start[k];
+        let (c, c_rest) = std::mem::take(&mut rc).split_at_mut(m);
+        let (b, b_rest) = std::mem::take(&mut rb).split_at_mut(m);
+        rows.push((c, b));
+        rc = c_rest;
+        rb = b_rest;
+    }
+    rows.into_par_iter()
+        .zip(flagged.par_iter())
+        .for_each(|((c, b), &i)| {
             let i = i as usize;
-            let mut cols = Vec::with_capacity(nl.range(i).len() + 1);
-            let mut blocks = Vec::with_capacity(nl.range(i).len() + 1);
             let mut diag = match choice {
                 MatrixChoice::Paper => Matrix::identity() * (h0 * vol[i]),
                 MatrixChoice::Newton => Matrix::ZERO,
             };
-            cols.push(index[i]);
-            blocks.push(Matrix::ZERO);
+            c[0] = index[i];
+            let mut w = 1;
             for p in nl.range(i) {
                 let j = nl.j[p] as usize;
-                let hij = kernel.hessian(nl.dr[p]);
+                let hij = kernel.hessian_r(nl.dr[p], nl.r[p]);
                 diag -= hij * vol[j];
                 if index[j] != NOT_FLAGGED {
-                    cols.push(index[j]);
-                    blocks.push(hij * (vol[j] * scale));
+                    c[w] = index[j];
+                    b[w] = hij * (vol[j] * scale);
+                    w += 1;
                 }
             }
-            blocks[0] = diag * scale;
-            (cols, blocks)
-        })
-        .collect();
-    let mut start = Vec::with_capacity(flagged.len() + 1);
-    start.push(0);
-    let total: usize = rows.iter().map(|r| r.0.len()).sum();
-    let mut cols = Vec::with_capacity(total);
-    let mut blocks = Vec::with_capacity(total);
-    for (c, b) in rows {
-        cols.extend_from_slice(&c);
-        blocks.extend_from_slice(&b);
-        start.push(cols.len());
-    }
+            b[0] = diag * scale;
+        });
     (start, cols, blocks)
 }
 

@@ -32,6 +32,9 @@ pub struct Params {
     pub max_shift: Option<f64>,
     /// Largest number of Newton–Raphson iterations per call.
     pub max_newton: usize,
+    /// Stop when an iteration lowered `L∞(∇C)` by less than this fraction (stagnation: the
+    /// worst particle is held by the limit or its neighbourhood); 0 disables the rule.
+    pub min_decrease: f64,
     /// End the call as soon as a particle reaches the shift limit (the paper's wording: "the
     /// process continues until this condition is no longer met or the prescribed maximum
     /// shifting magnitude is reached"); otherwise clamped particles leave the unknowns and
@@ -39,6 +42,8 @@ pub struct Params {
     pub stop_at_limit: bool,
     /// Matrix of the Newton step.
     pub matrix: MatrixChoice,
+    /// Volume flux of the ACS.
+    pub acs_volume: super::AcsVolume,
     /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
     pub solver: linalg::Params,
 }
@@ -49,8 +54,10 @@ impl Default for Params {
             threshold: 0.004,
             max_shift: Some(0.02),
             max_newton: 10,
+            min_decrease: 0.01,
             stop_at_limit: false,
             matrix: MatrixChoice::Paper,
+            acs_volume: super::AcsVolume::Paper,
             solver: linalg::Params::default(),
         }
     }
@@ -102,8 +109,9 @@ pub enum Error {
     Matrix(String),
 }
 
-/// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle and
-/// the neighbour list of the arrangement before the shift (for the ACS).
+/// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
+/// `before` receives the neighbour list of the arrangement before the shift (for the ACS) and
+/// `scratch` serves the later iterations (both are reused buffers).
 ///
 /// `neighbors(pos, out)` must fill `out` with the pairs within the kernel support at `pos`.
 #[allow(clippy::too_many_arguments)]
@@ -116,7 +124,9 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     neighbors: &mut NeighborFn<D>,
     params: &Params,
     comm: &dyn Communicator,
-) -> Result<(Info, Vec<Vector<D>>, NeighborList<D>), Error> {
+    before: &mut NeighborList<D>,
+    scratch: &mut NeighborList<D>,
+) -> Result<(Info, Vec<Vector<D>>), Error> {
     let n = pos.len();
     let h = kernel.h();
     let limit = params.max_shift.map(|f| f * dx);
@@ -124,31 +134,32 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     let mut total = vec![Vector::<D>::ZERO; n];
     let mut frozen = vec![false; n];
     let mut grad_c = vec![Vector::<D>::ZERO; n];
-    let mut nl = NeighborList::default();
-    let mut before = None;
     let mut it = 0;
     loop {
         let t0 = Instant::now();
-        neighbors(pos, &mut nl)?;
-        concentration_gradient(&nl, kernel, vol, &mut grad_c);
+        let first = info.history.is_empty();
+        let nl: &mut NeighborList<D> = if first { &mut *before } else { &mut *scratch };
+        neighbors(pos, nl)?;
+        concentration_gradient(nl, kernel, vol, &mut grad_c);
         let l = comm.all_reduce_max(linf(h, &grad_c));
         info.history.push(l);
-        if before.is_none() {
+        if first {
             info.linf_before = l;
-            before = Some(nl.clone());
         }
         info.linf_after = l;
         info.seconds[0] += t0.elapsed().as_secs_f64();
-        if l <= params.threshold || it >= params.max_newton {
+        let stagnated =
+            it > 0 && l > (1.0 - params.min_decrease) * info.history[info.history.len() - 2];
+        if l <= params.threshold || it >= params.max_newton || stagnated {
             break;
         }
         let t1 = Instant::now();
-        let (index, flagged) = flag(&nl, h, params.threshold, &grad_c, &frozen);
+        let (index, flagged) = flag(nl, h, params.threshold, &grad_c, &frozen);
         if comm.sum(flagged.len() as f64) == 0.0 {
             break;
         }
         info.flagged = info.flagged.max(flagged.len());
-        let (start, cols, blocks) = assemble(&nl, kernel, vol, &index, &flagged, params.matrix, dx);
+        let (start, cols, blocks) = assemble(nl, kernel, vol, &index, &flagged, params.matrix, dx);
         let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
@@ -211,8 +222,8 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             }
         }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
-            neighbors(pos, &mut nl)?;
-            concentration_gradient(&nl, kernel, vol, &mut grad_c);
+            neighbors(pos, scratch)?;
+            concentration_gradient(scratch, kernel, vol, &mut grad_c);
             let l = comm.all_reduce_max(linf(h, &grad_c));
             info.history.push(l);
             info.linf_after = l;
@@ -223,5 +234,5 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
                 && index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
         );
     }
-    Ok((info, total, before.unwrap_or(nl)))
+    Ok((info, total))
 }

@@ -4,12 +4,14 @@
 
 use crate::math::Vector;
 use crate::neighbors::NeighborList;
+use rayon::prelude::*;
 
 /// Marker of a particle that is not an unknown.
 pub const NOT_FLAGGED: u32 = u32::MAX;
 
 /// Unknown index of every particle (`NOT_FLAGGED` for fixed ones) and the flagged particles
-/// in ascending order.
+/// in ascending order. Threaded: a particle is flagged when it or one of its neighbours is
+/// above the threshold (neighbour lists are symmetric), so each particle decides alone.
 pub fn flag<const D: usize>(
     nl: &NeighborList<D>,
     h: f64,
@@ -17,20 +19,18 @@ pub fn flag<const D: usize>(
     grad_c: &[Vector<D>],
     frozen: &[bool],
 ) -> (Vec<u32>, Vec<u32>) {
-    let n = grad_c.len();
-    let mut mark = vec![false; n];
-    for i in 0..n {
-        if h * grad_c[i].norm() > threshold {
-            mark[i] = true;
-            for p in nl.range(i) {
-                mark[nl.j[p] as usize] = true;
-            }
-        }
-    }
-    let mut index = vec![NOT_FLAGGED; n];
+    let above: Vec<bool> = grad_c
+        .par_iter()
+        .map(|g| h * g.norm() > threshold)
+        .collect();
+    let mark: Vec<bool> = (0..grad_c.len())
+        .into_par_iter()
+        .map(|i| !frozen[i] && (above[i] || nl.range(i).any(|p| above[nl.j[p] as usize])))
+        .collect();
+    let mut index = vec![NOT_FLAGGED; grad_c.len()];
     let mut flagged = Vec::new();
-    for i in 0..n {
-        if mark[i] && !frozen[i] {
+    for (i, &m) in mark.iter().enumerate() {
+        if m {
             index[i] = flagged.len() as u32;
             flagged.push(i as u32);
         }

@@ -11,7 +11,7 @@ mod jacobian;
 mod lniips;
 mod localisation;
 
-pub use acs::advection_correction;
+pub use acs::{advection_correction, AcsVolume};
 pub use concentration::{concentration_gradient, linf};
 pub use jacobian::{assemble, right_hand_side, MatrixChoice};
 pub use lniips::{lniips, Error, Info, NeighborFn, Params};
