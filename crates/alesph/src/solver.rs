@@ -8,7 +8,7 @@ use crate::fluxes::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams};
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
-use crate::neighbors::{self, CellGrid, NeighborList};
+use crate::neighbors::{self, CellGrid, NeighborList, VerletList};
 use crate::parallel::{Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::reconstruct::{
@@ -154,8 +154,7 @@ pub struct Timings {
 /// Scratch arrays reused from stage to stage.
 #[derive(Default)]
 struct Workspace<const D: usize> {
-    candidates: NeighborList<D>,
-    candidates_pos: Vec<Vector<D>>,
+    verlet: VerletList<D>,
     nl: NeighborList<D>,
     nl_before_shift: NeighborList<D>,
     rho: Vec<f64>,
@@ -222,23 +221,6 @@ impl<const D: usize> Simulation<D> {
         2.0 * self.params.h
     }
 
-    /// Largest displacement since the candidate list was built (infinite without a list).
-    fn max_drift(&self) -> f64 {
-        let ws = &self.ws;
-        if ws.candidates_pos.len() != self.particles.len() {
-            return f64::INFINITY;
-        }
-        let dom = self.domain;
-        let d2 = self
-            .particles
-            .pos
-            .par_iter()
-            .zip(ws.candidates_pos.par_iter())
-            .map(|(x, x0)| dom.min_image(*x - *x0).norm2())
-            .reduce(|| 0.0, f64::max);
-        d2.sqrt()
-    }
-
     /// Radius of the candidate (Verlet) list: `(1 + skin)·support`, reduced where a periodic
     /// axis could not hold three bins of it (never below the support).
     fn candidate_radius(&self) -> f64 {
@@ -251,23 +233,23 @@ impl<const D: usize> Simulation<D> {
         r.max(self.support())
     }
 
-    /// Rebins the candidate (Verlet) list; at the start of a step also reorders the
-    /// particles by cell first, for memory locality.
-    fn rebuild_candidates(&mut self, reorder: bool) -> Result<(), Error> {
-        let radius = self.candidate_radius();
-        if reorder {
+    /// At the start of a step, when the candidate list is stale: reorder the particles by
+    /// cell (memory locality) and rebin.
+    fn reorder_and_rebin(&mut self) -> Result<(), Error> {
+        let (radius, support) = (self.candidate_radius(), self.support());
+        if self
+            .ws
+            .verlet
+            .stale(&self.domain, &self.particles.pos, radius, support)
+        {
             let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
             let order = grid.cell_order().to_vec();
             self.particles.permute(&order);
+            self.ws
+                .verlet
+                .rebuild(&self.domain, &self.particles.pos, radius)?;
         }
-        let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
-        self.ws.candidates = NeighborList::build(&grid, &self.domain, &self.particles.pos, radius);
-        self.ws.candidates_pos.clone_from(&self.particles.pos);
         Ok(())
-    }
-
-    fn skin_exceeded(&self) -> bool {
-        self.max_drift() > 0.5 * (self.candidate_radius() - self.support())
     }
 
     /// The time step Eq. (3) for the current state.
@@ -324,9 +306,7 @@ impl<const D: usize> Simulation<D> {
     /// the state before the step.
     pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
         let t0 = std::time::Instant::now();
-        if self.skin_exceeded() {
-            self.rebuild_candidates(true)?;
-        }
+        self.reorder_and_rebin()?;
         let n = self.particles.len();
         let ws = &mut self.ws;
         ws.pos0.clone_from(&self.particles.pos);
@@ -430,28 +410,14 @@ impl<const D: usize> Simulation<D> {
         let radius = self.candidate_radius();
         let domain = self.domain;
         let Workspace {
-            candidates,
-            candidates_pos,
+            verlet,
             nl,
             nl_before_shift,
             ..
         } = &mut self.ws;
-        let mut refresh =
-            |pos: &[Vector<D>], out: &mut NeighborList<D>| -> Result<(), neighbors::Error> {
-                let drift = pos
-                    .par_iter()
-                    .zip(candidates_pos.par_iter())
-                    .map(|(x, x0)| domain.min_image(*x - *x0).norm2())
-                    .reduce(|| 0.0, f64::max)
-                    .sqrt();
-                if candidates_pos.len() != pos.len() || drift > 0.5 * (radius - support) {
-                    let grid = CellGrid::build(&domain, pos, radius)?;
-                    *candidates = NeighborList::build(&grid, &domain, pos, radius);
-                    *candidates_pos = pos.to_vec();
-                }
-                out.refine(candidates, &domain, pos, support);
-                Ok(())
-            };
+        let mut refresh = |pos: &[Vector<D>], out: &mut NeighborList<D>| {
+            verlet.pairs(&domain, pos, radius, support, out)
+        };
         let p = &mut self.particles;
         let (info, total) = shifting::lniips(
             k,
@@ -481,16 +447,11 @@ impl<const D: usize> Simulation<D> {
 
     /// `L∞(∇C) = max h|∇C_i|` of the current arrangement.
     pub fn linf_gradc(&mut self) -> Result<f64, Error> {
-        if self.skin_exceeded() {
-            self.rebuild_candidates(false)?;
-        }
+        let (radius, support) = (self.candidate_radius(), self.support());
         let mut nl = NeighborList::default();
-        nl.refine(
-            &self.ws.candidates,
-            &self.domain,
-            &self.particles.pos,
-            self.support(),
-        );
+        self.ws
+            .verlet
+            .pairs(&self.domain, &self.particles.pos, radius, support, &mut nl)?;
         let mut g = vec![Vector::ZERO; self.particles.len()];
         let h = self.params.h;
         match self.params.scheme.kernel {
@@ -542,13 +503,11 @@ impl<const D: usize> Simulation<D> {
     /// neighbours, primitives, gradients, fluxes, gravity.
     fn rhs(&mut self) -> Result<(), Error> {
         let t0 = std::time::Instant::now();
-        if self.skin_exceeded() {
-            self.rebuild_candidates(false)?;
-        }
-        let support = self.support();
+        let (radius, support) = (self.candidate_radius(), self.support());
         let p = &self.particles;
         let ws = &mut self.ws;
-        ws.nl.refine(&ws.candidates, &self.domain, &p.pos, support);
+        ws.verlet
+            .pairs(&self.domain, &p.pos, radius, support, &mut ws.nl)?;
         self.pairs_last_stage = ws.nl.pairs();
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         let n = p.len();

@@ -270,7 +270,10 @@ mod tests {
         let t = ticks(0.0, 1.0);
         let want = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
         assert_eq!(t.len(), want.len());
-        assert!(t.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{t:?}");
+        assert!(
+            t.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+            "{t:?}"
+        );
         let t = ticks(-3.0, 17.0);
         assert!(t[0] >= -3.0 && *t.last().unwrap() <= 17.0 && t.len() >= 4);
     }

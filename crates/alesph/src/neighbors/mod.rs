@@ -3,9 +3,11 @@
 
 mod cell_list;
 mod naive;
+mod verlet;
 
 pub use cell_list::{CellGrid, NeighborList};
 pub use naive::naive_neighbors;
+pub use verlet::VerletList;
 
 /// Errors of the neighbour search.
 #[derive(Debug, thiserror::Error, PartialEq)]

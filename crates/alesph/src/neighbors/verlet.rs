@@ -1,0 +1,66 @@
+//! Verlet candidate lists (Verlet 1967): pairs binned within `radius > support` and kept until
+//! some particle has moved by half the skin `radius − support`, so that every pair within the
+//! support at the current positions is among the candidates.
+
+use super::{CellGrid, Error, NeighborList};
+use crate::domain::Domain;
+use crate::math::Vector;
+use rayon::prelude::*;
+
+/// Candidate pairs and the positions they were binned at.
+#[derive(Clone, Debug, Default)]
+pub struct VerletList<const D: usize> {
+    candidates: NeighborList<D>,
+    binned_at: Vec<Vector<D>>,
+    radius: f64,
+}
+
+impl<const D: usize> VerletList<D> {
+    /// Largest displacement since binning (infinite before the first binning).
+    pub fn drift(&self, domain: &Domain<D>, pos: &[Vector<D>]) -> f64 {
+        if self.binned_at.len() != pos.len() {
+            return f64::INFINITY;
+        }
+        pos.par_iter()
+            .zip(self.binned_at.par_iter())
+            .map(|(x, x0)| domain.min_image(*x - *x0).norm2())
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
+    }
+
+    /// True when the candidates may miss a pair within `support` (or the radius changed).
+    pub fn stale(&self, domain: &Domain<D>, pos: &[Vector<D>], radius: f64, support: f64) -> bool {
+        self.radius != radius || self.drift(domain, pos) > 0.5 * (radius - support)
+    }
+
+    /// Bins the candidates within `radius` at `pos`.
+    pub fn rebuild(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+    ) -> Result<(), Error> {
+        let grid = CellGrid::build(domain, pos, radius)?;
+        self.candidates = NeighborList::build(&grid, domain, pos, radius);
+        self.binned_at.clear();
+        self.binned_at.extend_from_slice(pos);
+        self.radius = radius;
+        Ok(())
+    }
+
+    /// Fills `out` with the pairs within `support` at `pos`, rebinning first when stale.
+    pub fn pairs(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        support: f64,
+        out: &mut NeighborList<D>,
+    ) -> Result<(), Error> {
+        if self.stale(domain, pos, radius, support) {
+            self.rebuild(domain, pos, radius)?;
+        }
+        out.refine(&self.candidates, domain, pos, support);
+        Ok(())
+    }
+}
