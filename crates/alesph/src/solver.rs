@@ -1,6 +1,6 @@
 //! One time step of the flow solver, phase by phase:
-//! neighbours → gradients (MUSCL slopes) → fluxes → update → integration.
-//! (Shifting and the ACS run after the step once they are enabled.)
+//! neighbours → gradients (MUSCL slopes) → fluxes → update → integration, then, when
+//! `FlowParams::shifting` is set, shifting (L-NIIPS) → ACS ([`Simulation::shift`]).
 
 use crate::domain::Domain;
 use crate::eos::Tait;

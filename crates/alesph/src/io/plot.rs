@@ -250,8 +250,9 @@ pub fn write_png(path: &Path, plot: &Plot) -> std::io::Result<()> {
             prev = Some(p);
         }
         let ly = t + 12 + 16 * k as i64;
-        cv.line((r - 230, ly + 3), (r - 205, ly + 3), col, 2);
-        cv.text(r - 198, ly, &c.label, black, false);
+        let lx = r - 48 - 8 * plot.curves.iter().map(|c| c.label.len()).max().unwrap_or(0) as i64;
+        cv.line((lx, ly + 3), (lx + 25, ly + 3), col, 2);
+        cv.text(lx + 32, ly, &c.label, black, false);
     }
     let file = std::fs::File::create(path)?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), W as u32, H as u32);
