@@ -24,6 +24,17 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// Runs `alesph ARGS --out OUT`, asserts success and returns the parsed `summary.json`.
+fn run_ok(args: &[&str], out: &Path) -> serde_json::Value {
+    let st = alesph().args(args).arg("--out").arg(out).output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    json(&out.join("summary.json"))
+}
+
 /// Coarse Taylor–Green vortex, Δ/L = 0.05 to tU/L = 0.2, default scheme, no shifting.
 ///
 /// Tolerance on L2(u): at this resolution the support (4Δ = 0.2) is a fifth of the box and
@@ -36,25 +47,17 @@ fn json(path: &Path) -> serde_json::Value {
 #[test]
 fn coarse_taylor_green_meets_its_tolerance() {
     let out = scratch("tgv");
-    let st = alesph()
-        .args([
+    let s = run_ok(
+        &[
             "run",
             "cases/tgv2d.toml",
             "--set",
             "dx=0.05",
             "--set",
             "t_end=0.2",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
+        &out,
     );
-    let s = json(&out.join("summary.json"));
     for k in ["particles", "steps", "t_end", "wall_seconds", "metrics"] {
         assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }
@@ -104,8 +107,8 @@ fn coarse_taylor_green_meets_its_tolerance() {
 #[test]
 fn three_dimensional_case_runs() {
     let out = scratch("abc");
-    let st = alesph()
-        .args([
+    let s = run_ok(
+        &[
             "run",
             "cases/beltrami3d.toml",
             "--set",
@@ -113,17 +116,9 @@ fn three_dimensional_case_runs() {
             "--set",
             "t_end=0.01",
             "--no-frames",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
+        &out,
     );
-    let s = json(&out.join("summary.json"));
     assert_eq!(s["dimension"], 3);
     assert_eq!(s["particles"], 4096);
     // A smooth exact solution over a few steps: the velocity error must stay small.
@@ -233,27 +228,17 @@ fn unstable_run_stops_with_where_and_when() {
 fn shifted_taylor_green_stays_regular() {
     let out = scratch("tgv-shift");
     let run = |extra: &[&str], dir: &Path| {
-        let st = alesph()
-            .args([
-                "run",
-                "cases/tgv2d.toml",
-                "--set",
-                "dx=0.05",
-                "--set",
-                "t_end=0.2",
-                "--no-frames",
-            ])
-            .args(extra)
-            .arg("--out")
-            .arg(dir)
-            .output()
-            .unwrap();
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
-        json(&dir.join("summary.json"))
+        let mut args = vec![
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--set",
+            "t_end=0.2",
+            "--no-frames",
+        ];
+        args.extend_from_slice(extra);
+        run_ok(&args, dir)
     };
     let s = run(&["--set", "shifting.method=lniips"], &out);
     let m = &s["metrics"];
@@ -289,24 +274,17 @@ fn shifted_taylor_green_stays_regular() {
 #[test]
 fn perturbed_lattice_case_recovers() {
     let out = scratch("lattice");
-    let st = alesph()
-        .args([
+    let m = run_ok(
+        &[
             "run",
             "cases/lattice2d.toml",
             "--set",
             "shifting.max_newton=12",
             "--no-frames",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let m = json(&out.join("summary.json"))["metrics"].clone();
+        ],
+        &out,
+    )["metrics"]
+        .clone();
     let start = m["linf_gradc_initial"].as_f64().unwrap();
     assert!(start > 0.1 && start < 0.3, "{start}");
     let k = m["iterations_to_0.004"].as_f64().unwrap();
