@@ -32,9 +32,152 @@ pub enum CaseKind {
     Beltrami,
     /// Uniform flow (free-stream preservation).
     Uniform,
-    /// A randomly perturbed periodic lattice recovered by L-NIIPS alone (no flow solve):
-    /// the paper's §5 shifting test without walls, and the shifting benchmark.
+    /// A randomly perturbed lattice recovered by L-NIIPS alone (no flow solve): periodic (the
+    /// shifting benchmark), or inside walls (the paper's §5 cube test).
     PerturbedLattice,
+    /// Fluid at rest (or at `initial.velocity`) filling the domain box minus the solids of
+    /// `[[walls]]`: closed tanks, the moving square (SPHERIC Test 06).
+    Tank,
+}
+
+/// Geometry of a wall group (key `walls.shape`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallShape {
+    /// Axis-aligned box `lo`–`hi` (2D or 3D).
+    Box,
+    /// 2D polyline through `vertices`, fluid on its left (closed with `closed = true`).
+    Polyline,
+    /// 3D planar polygon, vertices counter-clockwise seen from the fluid.
+    Polygon,
+}
+
+/// Which side of a box holds the fluid (key `walls.fluid`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FluidSide {
+    /// A tank: fluid inside the box.
+    Inside,
+    /// An obstacle: fluid around the box.
+    Outside,
+}
+
+/// Motion kinds (key `walls.motion.kind`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionKind {
+    /// At rest.
+    Fixed,
+    /// Translation along `direction` with a constant `speed` or a `file` table.
+    Translation,
+    /// Rotation at `omega` about `axis` through `centre`.
+    Rotation,
+}
+
+/// Motion of a wall group (key `[walls.motion]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// `"fixed"`, `"translation"` or `"rotation"`.
+    pub kind: MotionKind,
+    /// Translation direction (normalised).
+    #[serde(default)]
+    pub direction: Option<Vec<f64>>,
+    /// Constant translation speed.
+    #[serde(default)]
+    pub speed: Option<f64>,
+    /// Table of the translation (relative paths are relative to the case file).
+    #[serde(default)]
+    pub file: Option<String>,
+    /// 1-based column of time in `file`.
+    #[serde(default = "one_usize")]
+    pub time_column: usize,
+    /// 1-based column of speed in `file`.
+    #[serde(default)]
+    pub speed_column: Option<usize>,
+    /// 1-based column of position in `file` (optional; else the speed is integrated).
+    #[serde(default)]
+    pub position_column: Option<usize>,
+    /// Rotation centre.
+    #[serde(default)]
+    pub centre: Option<Vec<f64>>,
+    /// Rotation axis (3D; normalised).
+    #[serde(default)]
+    pub axis: Option<Vec<f64>>,
+    /// Angular velocity (rad/s).
+    #[serde(default)]
+    pub omega: Option<f64>,
+}
+
+/// One wall group (array of tables `[[walls]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// Name (outputs: force columns).
+    pub name: String,
+    /// Geometry.
+    pub shape: WallShape,
+    /// Box lower corner.
+    #[serde(default)]
+    pub lo: Option<Vec<f64>>,
+    /// Box upper corner.
+    #[serde(default)]
+    pub hi: Option<Vec<f64>>,
+    /// Box: fluid `"inside"` or `"outside"`.
+    #[serde(default)]
+    pub fluid: Option<FluidSide>,
+    /// Polyline/polygon vertices.
+    #[serde(default)]
+    pub vertices: Option<Vec<Vec<f64>>>,
+    /// Close the polyline.
+    #[serde(default)]
+    pub closed: bool,
+    /// `"no_slip"` (default) or `"free_slip"`.
+    #[serde(default = "default_slip")]
+    pub slip: crate::walls::Slip,
+    /// Motion (default fixed).
+    #[serde(default)]
+    pub motion: Option<MotionSpec>,
+}
+
+fn default_slip() -> crate::walls::Slip {
+    crate::walls::Slip::NoSlip
+}
+
+/// Advection correction options (key `[acs]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AcsSpec {
+    /// Include the wall terms of Eq. (20) (default); `false`: the paper's comparison without.
+    #[serde(default = "yes")]
+    pub wall_terms: bool,
+}
+
+impl Default for AcsSpec {
+    fn default() -> Self {
+        Self { wall_terms: true }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Drag coefficient of a wall group against a reference history (key `[drag]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragSpec {
+    /// The wall group.
+    pub group: String,
+    /// `C = F_x/(½ ρ0 U² L)` uses this axis for the drag (default 0, x).
+    #[serde(default)]
+    pub axis: usize,
+    /// Reference file with columns `t, C_p, C_v` (headers skipped); relative to the case file.
+    #[serde(default)]
+    pub reference: Option<String>,
+    /// Start of the RMS window of `cd_rms_error` (tU/L).
+    #[serde(default = "one")]
+    pub rms_from: f64,
 }
 
 /// The box (key `[domain]`).
@@ -332,6 +475,15 @@ pub struct Case {
     /// Perturbed-lattice case.
     #[serde(default)]
     pub lattice: LatticeSpec,
+    /// Solid walls (boundary-integral method).
+    #[serde(default)]
+    pub walls: Vec<WallSpec>,
+    /// Advection correction step.
+    #[serde(default)]
+    pub acs: AcsSpec,
+    /// Drag of a wall group.
+    #[serde(default)]
+    pub drag: Option<DragSpec>,
 }
 
 fn one() -> f64 {
@@ -416,7 +568,7 @@ impl Case {
         let need = match self.case {
             CaseKind::TaylorGreen => Some(2),
             CaseKind::Beltrami => Some(3),
-            CaseKind::Uniform | CaseKind::PerturbedLattice => None,
+            CaseKind::Uniform | CaseKind::PerturbedLattice | CaseKind::Tank => None,
         };
         if let Some(n) = need {
             if n != d {
@@ -517,6 +669,7 @@ impl Case {
                 "key `guard.density_band` = [{lo}, {hi}]: need 0 < lo < 1 < hi"
             ));
         }
+        self.validate_walls()?;
         if self.case == CaseKind::Uniform {
             match &self.initial.velocity {
                 Some(v) if v.len() == d && v.iter().all(|x| x.is_finite()) => {}
@@ -530,10 +683,9 @@ impl Case {
         if !self.initial.pressure.is_finite() {
             return Err("key `initial.pressure` must be finite".into());
         }
-        if matches!(
-            self.case,
-            CaseKind::TaylorGreen | CaseKind::Beltrami | CaseKind::PerturbedLattice
-        ) {
+        if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami)
+            || (self.case == CaseKind::PerturbedLattice && self.walls.is_empty())
+        {
             if self.domain.periodic.iter().any(|p| !p) {
                 return Err(format!(
                     "key `domain.periodic`: case `{:?}` needs every axis periodic",
@@ -549,6 +701,116 @@ impl Case {
                         self.case
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_walls(&self) -> Result<(), String> {
+        let d = self.dimension;
+        let vec_ok = |v: &Option<Vec<f64>>| {
+            v.as_ref()
+                .is_some_and(|v| v.len() == d && v.iter().all(|x| x.is_finite()))
+        };
+        if self.case == CaseKind::Tank && self.walls.is_empty() {
+            return Err("case `tank` needs at least one `[[walls]]` group".into());
+        }
+        if !self.walls.is_empty()
+            && !matches!(self.case, CaseKind::Tank | CaseKind::PerturbedLattice)
+        {
+            return Err(format!(
+                "key `walls`: case `{:?}` has no walls (allowed with `tank` and `perturbed_lattice`)",
+                self.case
+            ));
+        }
+        let mut names = std::collections::BTreeSet::new();
+        for (n, w) in self.walls.iter().enumerate() {
+            let key = format!("walls[{n}] (\"{}\")", w.name);
+            if w.name.is_empty() || !names.insert(w.name.clone()) {
+                return Err(format!("{key}: key `name` must be non-empty and unique"));
+            }
+            match w.shape {
+                WallShape::Box => {
+                    if !vec_ok(&w.lo) || !vec_ok(&w.hi) {
+                        return Err(format!(
+                            "{key}: shape \"box\" needs `lo` and `hi` with {d} finite numbers each"
+                        ));
+                    }
+                    let (lo, hi) = (w.lo.as_ref().unwrap(), w.hi.as_ref().unwrap());
+                    if lo.iter().zip(hi).any(|(a, b)| a >= b) {
+                        return Err(format!("{key}: keys `lo`/`hi` need lo < hi on every axis"));
+                    }
+                    if w.fluid.is_none() {
+                        return Err(format!("{key}: shape \"box\" needs `fluid` = \"inside\" (a tank) or \"outside\" (an obstacle)"));
+                    }
+                }
+                WallShape::Polyline | WallShape::Polygon => {
+                    let want = if w.shape == WallShape::Polyline { 2 } else { 3 };
+                    if d != want {
+                        return Err(format!(
+                            "{key}: shape \"{}\" is for dimension {want}",
+                            if want == 2 { "polyline" } else { "polygon" }
+                        ));
+                    }
+                    let ok = w.vertices.as_ref().is_some_and(|v| {
+                        v.len() >= want
+                            && v.iter()
+                                .all(|p| p.len() == d && p.iter().all(|x| x.is_finite()))
+                    });
+                    if !ok {
+                        return Err(format!("{key}: key `vertices` needs at least {want} points of {d} finite numbers"));
+                    }
+                }
+            }
+            if let Some(m) = &w.motion {
+                match m.kind {
+                    MotionKind::Fixed => {}
+                    MotionKind::Translation => {
+                        if !vec_ok(&m.direction)
+                            || m.direction.as_ref().unwrap().iter().all(|x| *x == 0.0)
+                        {
+                            return Err(format!("{key}: key `motion.direction` needs {d} finite numbers, not all zero"));
+                        }
+                        match (m.speed, &m.file) {
+                            (Some(u), None) if u.is_finite() => {}
+                            (None, Some(_)) => {
+                                if m.speed_column.is_none() {
+                                    return Err(format!("{key}: key `motion.speed_column` is needed with `motion.file`"));
+                                }
+                            }
+                            _ => return Err(format!("{key}: a translation needs exactly one of `motion.speed` (a number) or `motion.file` (a table)")),
+                        }
+                    }
+                    MotionKind::Rotation => {
+                        if !vec_ok(&m.centre) || !m.omega.is_some_and(f64::is_finite) {
+                            return Err(format!("{key}: a rotation needs `motion.centre` ({d} numbers) and `motion.omega` (rad/s)"));
+                        }
+                        if d == 3
+                            && !m.axis.as_ref().is_some_and(|a| {
+                                a.len() == 3
+                                    && a.iter().all(|x| x.is_finite())
+                                    && a.iter().any(|x| *x != 0.0)
+                            })
+                        {
+                            return Err(format!("{key}: a 3D rotation needs `motion.axis`, 3 finite numbers not all zero"));
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(dr) = &self.drag {
+            if !self.walls.iter().any(|w| w.name == dr.group) {
+                return Err(format!(
+                    "key `drag.group` = \"{}\": no wall group has that name",
+                    dr.group
+                ));
+            }
+            if dr.axis >= d {
+                return Err(format!(
+                    "key `drag.axis` = {}: allowed is 0..{}",
+                    dr.axis,
+                    d - 1
+                ));
             }
         }
         Ok(())

@@ -31,3 +31,4 @@ pub mod riemann;
 pub mod run;
 pub mod shifting;
 pub mod solver;
+pub mod walls;

@@ -1,7 +1,10 @@
 //! Drives a whole case: set-up from a [`Case`], the time loop, metrics, and the outputs
 //! (`summary.json`, `series.csv`, VTK frames with a `.pvd` collection).
 
-use crate::cases::{lattice, mls_quadratic, Beltrami, LatticeError, TaylorGreen, Uniform};
+use crate::cases::{
+    build_walls, lattice, mls_quadratic, read_table, Beltrami, LatticeError, TankError,
+    TaylorGreen, Uniform,
+};
 use crate::config::{Case, CaseKind};
 use crate::domain::Domain;
 use crate::eos::Tait;
@@ -10,6 +13,7 @@ use crate::kernel::WendlandC6;
 use crate::math::Vector;
 use crate::particles::Particles;
 use crate::solver::{self, FlowParams, Simulation};
+use crate::walls::Walls;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -26,6 +30,9 @@ pub enum Error {
         /// Cause.
         source: LatticeError,
     },
+    /// The walls of the case cannot be built.
+    #[error(transparent)]
+    Walls(#[from] TankError),
     /// The solver stopped.
     #[error(transparent)]
     Solver(#[from] solver::Error),
@@ -100,6 +107,12 @@ pub struct RunOptions {
 /// Metrics of a case, evaluated on the current state.
 trait Observer<const D: usize> {
     fn metrics(&self, sim: &Simulation<D>) -> Vec<(String, f64)>;
+    /// Called after every step (histories that metrics at output rows would miss).
+    fn after_step(&self, _sim: &Simulation<D>) {}
+    /// Metrics over the whole run, added to the summary.
+    fn final_metrics(&self, _sim: &Simulation<D>) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }
 
 /// Runs a case to its end time.
@@ -168,6 +181,7 @@ fn params_of<const D: usize>(case: &Case) -> FlowParams<D> {
         scheme: case.scheme(),
         density_band: (case.guard.density_band[0], case.guard.density_band[1]),
         skin: 0.1,
+        acs_wall_terms: case.acs.wall_terms,
     }
 }
 
@@ -207,6 +221,7 @@ fn uniform<const D: usize>(
 
 fn setup_2d(case: &Case, file: &str) -> Result<(Simulation<2>, Box<dyn Observer<2>>), Error> {
     match case.case {
+        CaseKind::Tank => tank::<2>(case, file),
         CaseKind::TaylorGreen => {
             let (domain, pos, vol, params) = base::<2>(case, file)?;
             let tg = TaylorGreen {
@@ -231,6 +246,7 @@ fn setup_2d(case: &Case, file: &str) -> Result<(Simulation<2>, Box<dyn Observer<
 
 fn setup_3d(case: &Case, file: &str) -> Result<(Simulation<3>, Box<dyn Observer<3>>), Error> {
     match case.case {
+        CaseKind::Tank => tank::<3>(case, file),
         CaseKind::Beltrami => {
             let (domain, pos, vol, params) = base::<3>(case, file)?;
             let b = Beltrami {
@@ -247,6 +263,70 @@ fn setup_3d(case: &Case, file: &str) -> Result<(Simulation<3>, Box<dyn Observer<
         }
         _ => uniform::<3>(case, file),
     }
+}
+
+/// Lattice of the domain box minus the solids, with its walls.
+fn fluid_in_walls<const D: usize>(
+    case: &Case,
+    file: &str,
+) -> Result<(Domain<D>, Vec<Vector<D>>, f64, FlowParams<D>, Walls<D>), Error> {
+    let (domain, pos, vol, params) = base::<D>(case, file)?;
+    let (walls, fluid) = build_walls::<D>(case, file)?;
+    let pos = pos.into_iter().filter(|x| fluid(x)).collect();
+    Ok((domain, pos, vol, params, walls))
+}
+
+/// A tank: fluid at `initial.velocity` (default rest) and the hydrostatic-free pressure
+/// `initial.pressure`, inside walls.
+fn tank<const D: usize>(
+    case: &Case,
+    file: &str,
+) -> Result<(Simulation<D>, Box<dyn Observer<D>>), Error> {
+    let (domain, pos, vol, params, walls) = fluid_in_walls::<D>(case, file)?;
+    let mut v = Vector::ZERO;
+    if let Some(iv) = &case.initial.velocity {
+        v.0.copy_from_slice(iv);
+    }
+    let rho0 = params.eos.density(case.initial.pressure);
+    let n = pos.len();
+    let parts = Particles::new(pos, vec![vol; n], &vec![rho0; n], &vec![v; n]);
+    let sim = Simulation::new(domain, parts, params).with_walls(walls);
+    let d = sim.diagnostics();
+    let drag = match &case.drag {
+        None => None,
+        Some(spec) => {
+            let group = sim
+                .walls
+                .groups
+                .iter()
+                .position(|g| g.name == spec.group)
+                .expect("validated: the drag group exists");
+            let reference = match &spec.reference {
+                None => None,
+                Some(r) => {
+                    let base = Path::new(file).parent().unwrap_or(Path::new("."));
+                    Some(read_table(&base.join(r), 3)?)
+                }
+            };
+            let u = case.fluid.u_ref;
+            Some(Drag {
+                group,
+                axis: spec.axis,
+                scale: 1.0 / (0.5 * case.fluid.rho0 * u * u * case.l_ref().powi(D as i32 - 1)),
+                reference,
+                rms_from: spec.rms_from * case.l_ref() / u,
+                history: std::cell::RefCell::new(Vec::new()),
+            })
+        }
+    };
+    Ok((
+        sim,
+        Box::new(TankObserver {
+            mass0: d.mass,
+            volume0: d.volume,
+            drag,
+        }),
+    ))
 }
 
 fn initial_fields<const D: usize>(
@@ -357,6 +437,7 @@ fn run_dim<const D: usize>(
             return Err(e.into());
         }
         pairs += 3.0 * sim.pairs_last_stage as f64;
+        obs.after_step(&sim);
         let last = sim.t >= t_end * (1.0 - 1e-12);
         let due = sim.step % case.series_every == 0 || last;
         if due {
@@ -377,6 +458,7 @@ fn run_dim<const D: usize>(
         });
     }
     write_frame(&sim)?;
+    metrics.extend(obs.final_metrics(&sim));
     metrics.push(("linf_gradc".into(), sim.linf_gradc()?));
     if shifting {
         metrics.push(("newton_iterations".into(), sim.newton_iterations as f64));
@@ -412,7 +494,7 @@ fn run_lattice<const D: usize>(
 ) -> Result<Summary, Error> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let (domain, pos, vol, params) = base::<D>(case, case_file)?;
+    let (domain, pos, vol, params, walls) = fluid_in_walls::<D>(case, case_file)?;
     let mut state = case.lattice.seed.max(1);
     let mut uniform = move || {
         state ^= state << 13;
@@ -437,7 +519,7 @@ fn run_lattice<const D: usize>(
     let sp = params
         .shifting
         .expect("validated: perturbed_lattice needs lniips");
-    let mut sim = Simulation::new(domain, parts, params);
+    let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
     let start = Instant::now();
     let info = sim.shift(&sp, false)?;
     let wall = start.elapsed().as_secs_f64();
@@ -643,5 +725,115 @@ impl<const D: usize> Observer<D> for UniformObserver<D> {
                 (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
             ),
         ]
+    }
+}
+
+/// Drag of one wall group against a reference history: `C = −F_axis/(½ ρ0 U² L^{D−1})`, positive
+/// when the fluid resists a body moving in `+axis` (the sign of the SPHERIC tables).
+struct Drag {
+    group: usize,
+    axis: usize,
+    /// `1/(½ ρ0 U² L^{D−1})`.
+    scale: f64,
+    /// Rows `t, C_p, C_v`.
+    reference: Option<Vec<Vec<f64>>>,
+    rms_from: f64,
+    /// `(t, C_p, C_v)` after every step.
+    history: std::cell::RefCell<Vec<(f64, f64, f64)>>,
+}
+
+impl Drag {
+    /// Reference total coefficient at `t` (linear interpolation), inside the table's range.
+    fn reference_at(&self, t: f64) -> Option<f64> {
+        let r = self.reference.as_ref()?;
+        if t < r[0][0] || t > r[r.len() - 1][0] {
+            return None;
+        }
+        let k = r.partition_point(|row| row[0] <= t).clamp(1, r.len() - 1);
+        let (a, b) = (&r[k - 1], &r[k]);
+        let s = (t - a[0]) / (b[0] - a[0]);
+        Some((a[1] + a[2]) * (1.0 - s) + (b[1] + b[2]) * s)
+    }
+}
+
+/// Metrics of a wall-bounded case: mass error (Eq. 26) and volume error (Eq. 25) in %, signed,
+/// the force on every wall group, and the drag coefficient of `[drag]` with its RMS difference
+/// from the reference over `t ≥ drag.rms_from`.
+struct TankObserver {
+    mass0: f64,
+    volume0: f64,
+    drag: Option<Drag>,
+}
+
+impl<const D: usize> Observer<D> for TankObserver {
+    fn metrics(&self, sim: &Simulation<D>) -> Vec<(String, f64)> {
+        let d = sim.diagnostics();
+        let mut m = vec![
+            ("mass_error_pct".into(), (d.mass / self.mass0 - 1.0) * 100.0),
+            (
+                "volume_error_pct".into(),
+                (d.volume / self.volume0 - 1.0) * 100.0,
+            ),
+        ];
+        for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
+            let total = f.pressure + f.viscous;
+            for a in 0..D {
+                m.push((
+                    format!("force_{}_{}", ["x", "y", "z"][a], g.name),
+                    total.0[a],
+                ));
+            }
+        }
+        if let Some(dr) = &self.drag {
+            let f = sim.wall_forces.get(dr.group).copied().unwrap_or_default();
+            let (cp, cv) = (
+                -f.pressure.0[dr.axis] * dr.scale,
+                -f.viscous.0[dr.axis] * dr.scale,
+            );
+            m.push(("cd_p".into(), cp));
+            m.push(("cd_v".into(), cv));
+            m.push(("cd".into(), cp + cv));
+            m.push((
+                "cd_reference".into(),
+                dr.reference_at(sim.t).unwrap_or(f64::NAN),
+            ));
+        }
+        m
+    }
+
+    fn after_step(&self, sim: &Simulation<D>) {
+        if let Some(dr) = &self.drag {
+            let f = sim.wall_forces.get(dr.group).copied().unwrap_or_default();
+            dr.history.borrow_mut().push((
+                sim.t,
+                -f.pressure.0[dr.axis] * dr.scale,
+                -f.viscous.0[dr.axis] * dr.scale,
+            ));
+        }
+    }
+
+    fn final_metrics(&self, _sim: &Simulation<D>) -> Vec<(String, f64)> {
+        let Some(dr) = &self.drag else {
+            return Vec::new();
+        };
+        // The step's force is its RK3-weighted mean, centred at mid-step.
+        let h = dr.history.borrow();
+        let mut prev_t = 0.0;
+        let (mut s, mut n) = (0.0, 0usize);
+        for &(t, cp, cv) in h.iter() {
+            let tm = 0.5 * (t + prev_t);
+            prev_t = t;
+            if tm < dr.rms_from {
+                continue;
+            }
+            if let Some(r) = dr.reference_at(tm) {
+                s += (cp + cv - r).powi(2);
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Vec::new();
+        }
+        vec![("cd_rms_error".into(), (s / n as f64).sqrt())]
     }
 }

@@ -4,19 +4,29 @@
 
 use crate::domain::Domain;
 use crate::eos::Tait;
-use crate::fluxes::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams};
+use crate::fluxes::{
+    ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, WallForce,
+};
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
-use crate::neighbors::{self, CellGrid, NeighborList, VerletList};
+use crate::neighbors::{self, CellGrid, NeighborList, VerletList, WallList};
 use crate::parallel::{Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::reconstruct::{
     renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada,
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
-use crate::shifting;
+use crate::shifting::{self, Pairs};
+use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
+
+/// Stage times of SSP-RK3 as fractions of the step, and the weights with which the stages'
+/// right-hand sides enter the step (`U¹ = U⁰ + Δt (L⁰ + L¹ + 4L²)/6`): the force on a wall over a
+/// step is the same weighted mean of the stage forces, so that it matches the momentum given to
+/// the fluid.
+const RK3_STAGE_TIME: [f64; 3] = [0.0, 1.0, 0.5];
+const RK3_STAGE_WEIGHT: [f64; 3] = [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0];
 
 /// Spatial scheme: kernel, interface solver and reconstruction.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,6 +104,9 @@ pub struct FlowParams<const D: usize> {
     /// Verlet skin as a fraction of the support radius: candidate pairs are binned within
     /// `(1 + skin)·support` and rebinned once a particle has moved by half the skin.
     pub skin: f64,
+    /// Include the wall terms of the ACS (Eq. 20); `false` is the paper's "without wall
+    /// contribution" comparison.
+    pub acs_wall_terms: bool,
 }
 
 /// Why a step failed.
@@ -156,7 +169,10 @@ pub struct Timings {
 struct Workspace<const D: usize> {
     verlet: VerletList<D>,
     nl: NeighborList<D>,
-    nl_before_shift: NeighborList<D>,
+    wl: WallList<D>,
+    before_shift: Pairs<D>,
+    shift_scratch: Pairs<D>,
+    stage_forces: Vec<WallForce<D>>,
     rho: Vec<f64>,
     vel: Vec<Vector<D>>,
     grad_rho: Vec<Vector<D>>,
@@ -177,6 +193,11 @@ pub struct Simulation<const D: usize> {
     pub domain: Domain<D>,
     /// The fluid particles.
     pub particles: Particles<D>,
+    /// Wall elements (boundary-integral method), placed at the current time.
+    pub walls: Walls<D>,
+    /// Force of the fluid on each wall group over the last step (the SSP-RK3 weighted mean of
+    /// its stages).
+    pub wall_forces: Vec<WallForce<D>>,
     /// Constants.
     pub params: FlowParams<D>,
     /// Simulated time.
@@ -203,6 +224,8 @@ impl<const D: usize> Simulation<D> {
         Self {
             domain,
             particles,
+            walls: Walls::default(),
+            wall_forces: Vec::new(),
             params,
             t: 0.0,
             step: 0,
@@ -214,6 +237,13 @@ impl<const D: usize> Simulation<D> {
             comm: Box::new(SerialComm),
             ws: Workspace::default(),
         }
+    }
+
+    /// The same simulation with wall elements.
+    pub fn with_walls(mut self, walls: Walls<D>) -> Self {
+        self.wall_forces = vec![WallForce::default(); walls.groups.len()];
+        self.walls = walls;
+        self
     }
 
     /// Kernel support radius.
@@ -316,8 +346,9 @@ impl<const D: usize> Simulation<D> {
         ws.disp.clear();
         ws.disp.resize(n, Vector::ZERO);
         self.timings.neighbors += t0.elapsed().as_secs_f64();
-        for (a, b) in SSP_RK3 {
-            if let Err(e) = self.rhs() {
+        let mut forces = vec![WallForce::<D>::default(); self.walls.groups.len()];
+        for (s, (a, b)) in SSP_RK3.into_iter().enumerate() {
+            if let Err(e) = self.rhs(self.t + RK3_STAGE_TIME[s] * dt) {
                 let e = match e {
                     Error::Neighbors(neighbors::Error::NonFinitePosition { index }) => {
                         Error::Unstable {
@@ -332,6 +363,10 @@ impl<const D: usize> Simulation<D> {
                 };
                 self.restore();
                 return Err(e);
+            }
+            for (f, g) in forces.iter_mut().zip(&self.ws.stage_forces) {
+                f.pressure += g.pressure * RK3_STAGE_WEIGHT[s];
+                f.viscous += g.viscous * RK3_STAGE_WEIGHT[s];
             }
             let t1 = std::time::Instant::now();
             let ws = &mut self.ws;
@@ -373,6 +408,10 @@ impl<const D: usize> Simulation<D> {
             return Err(err);
         }
         self.timings.update += t2.elapsed().as_secs_f64();
+        self.wall_forces = forces;
+        if self.walls.moving() {
+            self.walls.set_time(self.t + dt);
+        }
         if let Some(sp) = self.params.shifting {
             let t3 = std::time::Instant::now();
             let info = self.shift(&sp, true)?;
@@ -411,12 +450,15 @@ impl<const D: usize> Simulation<D> {
         let domain = self.domain;
         let Workspace {
             verlet,
-            nl,
-            nl_before_shift,
+            before_shift,
+            shift_scratch,
             ..
         } = &mut self.ws;
-        let mut refresh = |pos: &[Vector<D>], out: &mut NeighborList<D>| {
-            verlet.pairs(&domain, pos, radius, support, out)
+        let walls = &self.walls;
+        let mut refresh = |pos: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
+            verlet.pairs(&domain, pos, radius, support, out)?;
+            *wout = WallList::build(&domain, pos, &walls.pos, support)?;
+            Ok(())
         };
         let p = &mut self.particles;
         let (info, total) = shifting::lniips(
@@ -425,15 +467,19 @@ impl<const D: usize> Simulation<D> {
             dx,
             &mut p.pos,
             &p.vol,
+            walls,
             &mut refresh,
             sp,
             self.comm.as_ref(),
-            nl_before_shift,
-            nl,
+            before_shift,
+            shift_scratch,
         )?;
         if acs {
+            let wall_terms = (self.params.acs_wall_terms && !walls.is_empty())
+                .then_some((&before_shift.wall, walls));
             shifting::advection_correction(
-                nl_before_shift,
+                &before_shift.fluid,
+                wall_terms,
                 k,
                 &total,
                 &rho,
@@ -452,21 +498,18 @@ impl<const D: usize> Simulation<D> {
         self.ws
             .verlet
             .pairs(&self.domain, &self.particles.pos, radius, support, &mut nl)?;
+        let wl = WallList::build(&self.domain, &self.particles.pos, &self.walls.pos, support)?;
+        let walls = (!self.walls.is_empty()).then_some((&wl, &self.walls));
         let mut g = vec![Vector::ZERO; self.particles.len()];
         let h = self.params.h;
+        let vol = &self.particles.vol;
         match self.params.scheme.kernel {
-            KernelChoice::WendlandC6 => shifting::concentration_gradient(
-                &nl,
-                &WendlandC6::<D>::new(h),
-                &self.particles.vol,
-                &mut g,
-            ),
-            KernelChoice::WendlandC2 => shifting::concentration_gradient(
-                &nl,
-                &WendlandC2::<D>::new(h),
-                &self.particles.vol,
-                &mut g,
-            ),
+            KernelChoice::WendlandC6 => {
+                shifting::concentration_gradient(&nl, walls, &WendlandC6::<D>::new(h), vol, &mut g)
+            }
+            KernelChoice::WendlandC2 => {
+                shifting::concentration_gradient(&nl, walls, &WendlandC2::<D>::new(h), vol, &mut g)
+            }
         }
         Ok(self.comm.all_reduce_max(shifting::linf(h, &g)))
     }
@@ -477,6 +520,9 @@ impl<const D: usize> Simulation<D> {
         p.vol.clone_from(&self.ws.vol0);
         p.mass.clone_from(&self.ws.mass0);
         p.mom.clone_from(&self.ws.mom0);
+        if self.walls.moving() {
+            self.walls.set_time(self.t);
+        }
     }
 
     /// The first particle whose state is not finite or whose density left the band.
@@ -499,15 +545,19 @@ impl<const D: usize> Simulation<D> {
         Some((bad, what))
     }
 
-    /// Evaluates the right-hand side at the current particle state into the workspace:
-    /// neighbours, primitives, gradients, fluxes, gravity.
-    fn rhs(&mut self) -> Result<(), Error> {
+    /// Evaluates the right-hand side at the current particle state and time `t` (walls placed
+    /// by their motion) into the workspace: neighbours, primitives, gradients, fluxes, gravity.
+    fn rhs(&mut self, t: f64) -> Result<(), Error> {
         let t0 = std::time::Instant::now();
         let (radius, support) = (self.candidate_radius(), self.support());
+        if self.walls.moving() {
+            self.walls.set_time(t);
+        }
         let p = &self.particles;
         let ws = &mut self.ws;
         ws.verlet
             .pairs(&self.domain, &p.pos, radius, support, &mut ws.nl)?;
+        ws.wl = WallList::build(&self.domain, &p.pos, &self.walls.pos, support)?;
         self.pairs_last_stage = ws.nl.pairs();
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         let n = p.len();
@@ -571,9 +621,21 @@ impl<const D: usize> Simulation<D> {
         let ws = &mut self.ws;
         let vol = &self.particles.vol;
         let s = self.params.scheme;
+        let prescribed: Vec<bool> = self
+            .walls
+            .groups
+            .iter()
+            .map(|g| g.slip == Slip::NoSlip && self.params.nu > 0.0)
+            .collect();
+        let no_slip = (!ws.wl.is_empty() && prescribed.iter().any(|&b| b)).then_some((
+            &ws.wl,
+            &self.walls,
+            &prescribed[..],
+        ));
         if s.limiter != LimiterChoice::FirstOrder || s.volume == VolumeRate::Renormalised {
             renormalised_gradients(
                 &ws.nl,
+                no_slip,
                 k,
                 vol,
                 &ws.rho,
@@ -603,6 +665,19 @@ impl<const D: usize> Simulation<D> {
             dmom: &mut ws.dmom,
         };
         ale_fluid_fluxes(&ws.nl, k, r, l, &params, &fields, out);
+        if !self.walls.is_empty() {
+            ws.stage_forces = ale_wall_fluxes(
+                &ws.wl,
+                &self.walls,
+                k,
+                r,
+                l,
+                &params,
+                &fields,
+                &mut ws.dvol,
+                &mut ws.dmom,
+            );
+        }
         self.timings.fluxes += t1.elapsed().as_secs_f64();
     }
 }

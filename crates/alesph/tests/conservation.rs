@@ -43,6 +43,7 @@ fn params<const D: usize>(eos: Tait, dx: f64, scheme: Scheme) -> FlowParams<D> {
         scheme,
         density_band: (0.5, 2.0),
         skin: SKIN,
+        acs_wall_terms: true,
     }
 }
 

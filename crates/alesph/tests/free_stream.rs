@@ -87,6 +87,7 @@ fn check_free_stream<const D: usize>(
         scheme,
         density_band: (0.5, 2.0),
         skin: SKIN,
+        acs_wall_terms: true,
     };
     let mut sim = Simulation::new(domain, particles, params);
     let mut worst = Deviation::default();

@@ -188,6 +188,7 @@ fn gradient_errors<const D: usize>(
     let mut grad_vel = vec![Matrix::ZERO; n];
     renormalised_gradients(
         &nl,
+        None,
         &kernel,
         &vols,
         &rho,

@@ -5,12 +5,14 @@
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{CellGrid, NeighborList};
+use alesph::neighbors::{CellGrid, NeighborList, WallList};
 use alesph::parallel::{with_threads, SerialComm};
 use alesph::particles::Particles;
 use alesph::shifting::{
-    advection_correction, assemble, concentration_gradient, lniips, AcsVolume, MatrixChoice, Params,
+    advection_correction, assemble, concentration_gradient, lniips, AcsVolume, MatrixChoice, Pairs,
+    Params,
 };
+use alesph::walls::Walls;
 
 /// Deterministic uniform numbers in [0, 1).
 struct Rng(u64);
@@ -86,7 +88,7 @@ fn check_jacobian<const D: usize>(n: usize) {
     let all: Vec<u32> = (0..pos.len() as u32).collect();
     let h0 = k.d2w(0.0);
     for choice in [MatrixChoice::Paper, MatrixChoice::Newton] {
-        let (start, cols, blocks) = assemble(&nl, &k, &vol, &all, &all, choice, dx);
+        let (start, cols, blocks) = assemble(&nl, None, &k, &vol, &all, &all, choice, dx);
         let scale = k.h() * dx;
         for &i in &[0usize, 17, pos.len() / 2] {
             for b in start[i]..start[i + 1] {
@@ -144,17 +146,18 @@ fn recover<const D: usize>(n: usize, iterations: usize) -> Vec<f64> {
         ..Params::default()
     };
     let support = k.support();
-    let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>| {
+    let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, _: &mut WallList<D>| {
         *out = neighbours(&domain, p, support);
         Ok(())
     };
-    let (mut before, mut scratch) = (NeighborList::default(), NeighborList::default());
+    let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
     let (info, _) = lniips(
         &k,
         &domain,
         dx,
         &mut pos,
         &vol,
+        &Walls::default(),
         &mut refresh,
         &params,
         &SerialComm,
@@ -252,7 +255,7 @@ fn acs_translation<const D: usize>(n: usize, volume: AcsVolume) {
         mom: q,
         id: vec![0; pos.len()],
     };
-    advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
+    advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
     let (w, m, q) = (parts.vol, parts.mass, parts.mom);
     let change = grad_rho.dot(&d).abs();
     let mut checked = 0;
@@ -311,7 +314,7 @@ fn acs_expansion_keeps_density_uniform() {
             mom: q,
             id: vec![0; pos.len()],
         };
-        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
+        advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         let (w, m, q) = (parts.vol, parts.mass, parts.mom);
         for i in (0..pos.len()).filter(|&i| inner[i]) {
             let growth = w[i] / vol[i] - 1.0;
@@ -362,7 +365,7 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
             mom: q,
             id: vec![0; pos.len()],
         };
-        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
+        advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         let (m, q) = (parts.mass, parts.mom);
         let (m1, q1): (f64, Vector<D>) =
             (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
@@ -389,7 +392,7 @@ fn regular_lattice_has_zero_concentration_gradient() {
     let k = WendlandC6::<2>::new(0.2);
     let nl = neighbours(&domain, &pos, k.support());
     let mut g = vec![Vector::ZERO; pos.len()];
-    concentration_gradient(&nl, &k, &vol, &mut g);
+    concentration_gradient(&nl, None, &k, &vol, &mut g);
     assert!(g.iter().all(|x| x.norm() * k.h() < 1e-12));
 }
 
@@ -403,7 +406,7 @@ fn consistent_acs_volume_keeps_uniform_density_on_irregular_lattices() {
     let k = WendlandC6::<2>::new(2.0 * dx);
     let nl = neighbours(&domain, &pos, k.support());
     let mut g = vec![Vector::ZERO; pos.len()];
-    concentration_gradient(&nl, &k, &vol, &mut g);
+    concentration_gradient(&nl, None, &k, &vol, &mut g);
     // Shift against ∇C, as L-NIIPS does.
     let shift: Vec<Vector<2>> = g
         .iter()
@@ -423,7 +426,7 @@ fn consistent_acs_volume_keeps_uniform_density_on_irregular_lattices() {
             mom: vec![Vector::ZERO; pos.len()],
             id: vec![0; pos.len()],
         };
-        advection_correction(&nl, &k, &shift, &rho, &vel, volume, &mut parts);
+        advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         *w = (0..pos.len())
             .map(|i| (parts.mass[i] / parts.vol[i] - 1.0).abs())
             .fold(0.0, f64::max);

@@ -3,11 +3,13 @@
 mod beltrami;
 mod lattice;
 mod mls;
+mod tank;
 mod taylor_green;
 mod uniform;
 
 pub use beltrami::Beltrami;
 pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
+pub use tank::{build_walls, read_table, TankError};
 pub use taylor_green::TaylorGreen;
 pub use uniform::Uniform;

@@ -4,10 +4,12 @@
 mod cell_list;
 mod naive;
 mod verlet;
+mod wall_list;
 
 pub use cell_list::{CellGrid, NeighborList};
 pub use naive::naive_neighbors;
 pub use verlet::VerletList;
+pub use wall_list::WallList;
 
 /// Errors of the neighbour search.
 #[derive(Debug, thiserror::Error, PartialEq)]

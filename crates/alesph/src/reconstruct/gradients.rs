@@ -1,18 +1,29 @@
 //! Renormalised particle gradients (Randles & Libersky 1996; Vila 1999):
 //! `∇φ_i = L_i⁻¹ Σ_j ω_j (φ_j − φ_i) ∇W_ij`, `L_i = Σ_j ω_j ∇W_ij ⊗ (r_j − r_i)`,
-//! exact for linear fields on any particle distribution. Wall terms join when walls do.
+//! exact for linear fields on any particle distribution.
+//!
+//! Near walls (boundary-integral method) an element adds `s_k W_ik n_k` in place of
+//! `ω_j ∇W_ij`, with the field's wall value `φ_k`. Where `φ_k` is not prescribed (the density,
+//! and the velocity at a free-slip wall) the consistent choice is the extrapolation
+//! `φ_k = φ_i + ∇φ_i·(r_k − r_i)`; the wall parts of the sum and of `L_i` then cancel exactly
+//! and the gradient is the fluid-only renormalised one, still exact for linear fields. Only a
+//! no-slip wall prescribes a value, its velocity `v_k`, which enters the velocity gradient.
 
 use crate::kernel::Kernel;
 use crate::math::{Matrix, Vector};
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, WallList};
+use crate::walls::Walls;
 use rayon::prelude::*;
 
 /// Gradients of the density and of the velocity (row `a` of the matrix is `∇v_a`).
 ///
 /// Where `L_i` is singular (a particle with too few neighbours) the gradient falls back to
-/// the plain SPH sum, i.e. `L_i = I`.
+/// the plain SPH sum, i.e. `L_i = I`. `no_slip` gives the fluid–wall pairs and, per wall
+/// group, whether its velocity is prescribed (no-slip and viscous).
+#[allow(clippy::too_many_arguments)]
 pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
+    no_slip: Option<(&WallList<D>, &Walls<D>, &[bool])>,
     kernel: &K,
     vol: &[f64],
     rho: &[f64],
@@ -50,8 +61,32 @@ pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
             let linv = l.inverse().unwrap_or_else(Matrix::identity);
             // ∇φ = L⁻¹ s; for the velocity, row a: ∇v_a = L⁻¹ (sv row a).
             *gr = linv.mul_vec(&sr);
+            let mut lv_inv = linv;
+            if let Some((wl, walls, prescribed)) = no_slip {
+                let mut lw = l;
+                let mut any = false;
+                for p in wl.range(i) {
+                    let k = wl.k[p] as usize;
+                    if !prescribed[walls.group[k] as usize] {
+                        continue;
+                    }
+                    any = true;
+                    let g = walls.normal[k] * (walls.area[k] * kernel.w(wl.r[p]));
+                    let dr = wl.dr[p];
+                    let dv = walls.vel[k] - vel[i];
+                    for a in 0..D {
+                        for b in 0..D {
+                            lw.0[a][b] -= g.0[a] * dr.0[b];
+                            sv.0[a][b] += dv.0[a] * g.0[b];
+                        }
+                    }
+                }
+                if any {
+                    lv_inv = lw.inverse().unwrap_or_else(Matrix::identity);
+                }
+            }
             for a in 0..D {
-                gv.0[a] = linv.mul_vec(&Vector(sv.0[a])).0;
+                gv.0[a] = lv_inv.mul_vec(&Vector(sv.0[a])).0;
             }
         });
 }

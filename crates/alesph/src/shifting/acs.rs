@@ -14,13 +14,19 @@
 //! `ω̄_i − ω_i = ω_i Σ_j (δr_i + δr_j)·∇W_ij ω_j`, which equals the paper's on a regular
 //! lattice (tests 1 and 2 hold for both), keeps a uniform density exactly uniform on any
 //! arrangement, and conserves the total volume (it is antisymmetric). The mass and momentum terms are
-//! antisymmetric in `(i, j)`, so a periodic box keeps its totals. Wall terms (Eq. 20) join with
-//! the walls.
+//! antisymmetric in `(i, j)`, so a periodic box keeps its totals.
+//!
+//! Wall terms (Eq. 20 with METHOD.md §4's signs; walls never move, `δr_k = 0`):
+//! volume `−ω_i Σ_k (δr_i·n_k) W_ik s_k` (`+` with the consistent volume), mass
+//! `+ω_i Σ_k ρ_i (δr_i·n_k) W_ik s_k`, momentum `+ω_i Σ_k ρ_i v_i (δr_i·n_k) W_ik s_k`. They are
+//! not conservative (the paper's mass error in the moving square comes from them); `walls =
+//! None` drops them, the paper's "without wall contribution" variant.
 
 use crate::kernel::Kernel;
 use crate::math::Vector;
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, WallList};
 use crate::particles::Particles;
+use crate::walls::Walls;
 use rayon::prelude::*;
 
 /// Which volume flux the ACS uses (case key `shifting.acs_volume`).
@@ -36,8 +42,10 @@ pub enum AcsVolume {
 /// Applies the ACS for the total shifts `shift` to the particles' volumes, masses and momenta,
 /// using the pre-shift neighbour list `nl` and pre-shift densities and velocities (positions are
 /// not touched: the shifting has moved them already).
+#[allow(clippy::too_many_arguments)]
 pub fn advection_correction<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
     kernel: &K,
     shift: &[Vector<D>],
     rho: &[f64],
@@ -68,6 +76,15 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
                 dw += sj + sign * si;
                 dm += ri * si + rho[j] * sj;
                 dq += vi * (ri * si) + vel[j] * (rho[j] * sj);
+            }
+            if let Some((wl, wall)) = walls {
+                for p in wl.range(i) {
+                    let k = wl.k[p] as usize;
+                    let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
+                    dw += sign * si;
+                    dm += ri * si;
+                    dq += vi * (ri * si);
+                }
             }
             let wi = vol0[i];
             *w += wi * dw;

@@ -1,15 +1,17 @@
 //! Particle concentration gradient, paper Eq. (9) and METHOD.md §3:
-//! `∇C_i = Σ_j ω_j ∇W_ij` (+ `Σ_k s_k W_ik n_k` from wall elements, once walls exist), and the
-//! regularity indicator `L∞(∇C) = max_i h |∇C_i|`.
+//! `∇C_i = Σ_j ω_j ∇W_ij + Σ_k s_k W_ik n_k` (fluid neighbours and wall elements, `n_k` out of
+//! the fluid), and the regularity indicator `L∞(∇C) = max_i h |∇C_i|`.
 
 use crate::kernel::Kernel;
 use crate::math::Vector;
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, WallList};
+use crate::walls::Walls;
 use rayon::prelude::*;
 
-/// `∇C_i` of every particle into `out`.
+/// `∇C_i` of every particle into `out`; `walls` adds the wall elements near each particle.
 pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
     kernel: &K,
     vol: &[f64],
     out: &mut [Vector<D>],
@@ -18,6 +20,12 @@ pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
         let mut s = Vector::ZERO;
         for p in nl.range(i) {
             s += nl.dr[p] * (vol[nl.j[p] as usize] * kernel.dw_over_r(nl.r[p]));
+        }
+        if let Some((wl, w)) = walls {
+            for p in wl.range(i) {
+                let k = wl.k[p] as usize;
+                s += w.normal[k] * (w.area[k] * kernel.w(wl.r[p]));
+            }
         }
         *g = s;
     });

@@ -4,7 +4,8 @@
 //! Hessian — the paper's matrix (Box I, Eq. 14) is `A = −J + diag(H(0) ω_i)`: its diagonal blocks
 //! carry the extra self term `∂²W(0) ω_i`, which METHOD.md §3 found to act as a damping that
 //! makes the iteration robust. `Matrix::Newton` drops it (the exact Newton matrix `−J`).
-//! Non-flagged neighbours enter only the diagonal sums (the φ terms of Eq. 15).
+//! Non-flagged neighbours enter only the diagonal sums (the φ terms of Eq. 15), and so do wall
+//! elements, which never move: `J_ii` gains `Σ_k s_k n_k ⊗ ∇W_ik` (METHOD.md §3).
 //!
 //! Scaling (so that BiCGSTAB's relative tolerance means the same at every resolution):
 //! unknowns `x = δr/Δ`, right-hand side `b = h ∇C`, hence the assembled matrix is `hΔ A`.
@@ -12,7 +13,8 @@
 use super::localisation::NOT_FLAGGED;
 use crate::kernel::Kernel;
 use crate::math::{Matrix, Vector};
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, WallList};
+use crate::walls::Walls;
 use rayon::prelude::*;
 
 /// Which matrix the Newton–Raphson iteration uses (case key `shifting.matrix`).
@@ -27,8 +29,10 @@ pub enum MatrixChoice {
 
 /// Block rows of the scaled system: row starts, block columns and blocks (block-CSR parts),
 /// for the flagged particles `flagged` whose unknown indices are `index`.
+#[allow(clippy::too_many_arguments)]
 pub fn assemble<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
     kernel: &K,
     vol: &[f64],
     index: &[u32],
@@ -85,6 +89,13 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
                     c[w] = index[j];
                     b[w] = hij * (vol[j] * scale);
                     w += 1;
+                }
+            }
+            if let Some((wl, w)) = walls {
+                for p in wl.range(i) {
+                    let k = wl.k[p] as usize;
+                    let grad = wl.dr[p] * kernel.dw_over_r(wl.r[p]);
+                    diag -= (w.normal[k] * w.area[k]).outer(&grad);
                 }
             }
             b[0] = diag * scale;

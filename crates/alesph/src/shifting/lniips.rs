@@ -13,14 +13,25 @@ use crate::domain::Domain;
 use crate::kernel::Kernel;
 use crate::linalg::{self, bicgstab, BlockCsr};
 use crate::math::Vector;
-use crate::neighbors::{self, NeighborList};
+use crate::neighbors::{self, NeighborList, WallList};
 use crate::parallel::Communicator;
+use crate::walls::Walls;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Fills its second argument with the pairs within the kernel support at the positions given.
-pub type NeighborFn<'a, const D: usize> =
-    dyn FnMut(&[Vector<D>], &mut NeighborList<D>) -> Result<(), neighbors::Error> + 'a;
+/// Fills its second argument with the fluid pairs and its third with the fluid–wall pairs
+/// within the kernel support at the positions given.
+pub type NeighborFn<'a, const D: usize> = dyn FnMut(&[Vector<D>], &mut NeighborList<D>, &mut WallList<D>) -> Result<(), neighbors::Error>
+    + 'a;
+
+/// Neighbour lists of one arrangement: fluid pairs and fluid–wall pairs.
+#[derive(Clone, Debug, Default)]
+pub struct Pairs<const D: usize> {
+    /// Fluid–fluid pairs.
+    pub fluid: NeighborList<D>,
+    /// Fluid–wall pairs.
+    pub wall: WallList<D>,
+}
 
 /// Parameters of L-NIIPS; `Default` is the paper's calibrated pair (Table 1, Case 1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,7 +124,8 @@ pub enum Error {
 /// `before` receives the neighbour list of the arrangement before the shift (for the ACS) and
 /// `scratch` serves the later iterations (both are reused buffers).
 ///
-/// `neighbors(pos, out)` must fill `out` with the pairs within the kernel support at `pos`.
+/// `neighbors(pos, fluid, wall)` must fill the pairs within the kernel support at `pos`; the
+/// wall elements `walls` (possibly none) never move during the shifting.
 #[allow(clippy::too_many_arguments)]
 pub fn lniips<const D: usize, K: Kernel<D>>(
     kernel: &K,
@@ -121,11 +133,12 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     dx: f64,
     pos: &mut [Vector<D>],
     vol: &[f64],
+    walls: &Walls<D>,
     neighbors: &mut NeighborFn<D>,
     params: &Params,
     comm: &dyn Communicator,
-    before: &mut NeighborList<D>,
-    scratch: &mut NeighborList<D>,
+    before: &mut Pairs<D>,
+    scratch: &mut Pairs<D>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
     let n = pos.len();
     let h = kernel.h();
@@ -138,9 +151,13 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     loop {
         let t0 = Instant::now();
         let first = info.history.is_empty();
-        let nl: &mut NeighborList<D> = if first { &mut *before } else { &mut *scratch };
-        neighbors(pos, nl)?;
-        concentration_gradient(nl, kernel, vol, &mut grad_c);
+        let pairs: &mut Pairs<D> = if first { &mut *before } else { &mut *scratch };
+        neighbors(pos, &mut pairs.fluid, &mut pairs.wall)?;
+        let (nl, wl) = (
+            &pairs.fluid,
+            (!walls.is_empty()).then_some((&pairs.wall, walls)),
+        );
+        concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
         let l = comm.all_reduce_max(linf(h, &grad_c));
         info.history.push(l);
         if first {
@@ -159,7 +176,8 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             break;
         }
         info.flagged = info.flagged.max(flagged.len());
-        let (start, cols, blocks) = assemble(nl, kernel, vol, &index, &flagged, params.matrix, dx);
+        let (start, cols, blocks) =
+            assemble(nl, wl, kernel, vol, &index, &flagged, params.matrix, dx);
         let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
@@ -222,8 +240,9 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             }
         }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
-            neighbors(pos, scratch)?;
-            concentration_gradient(scratch, kernel, vol, &mut grad_c);
+            neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
+            let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
+            concentration_gradient(&scratch.fluid, wl, kernel, vol, &mut grad_c);
             let l = comm.all_reduce_max(linf(h, &grad_c));
             info.history.push(l);
             info.linf_after = l;

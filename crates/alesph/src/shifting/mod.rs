@@ -14,5 +14,5 @@ mod localisation;
 pub use acs::{advection_correction, AcsVolume};
 pub use concentration::{concentration_gradient, linf};
 pub use jacobian::{assemble, right_hand_side, MatrixChoice};
-pub use lniips::{lniips, Error, Info, NeighborFn, Params};
+pub use lniips::{lniips, Error, Info, NeighborFn, Pairs, Params};
 pub use localisation::{flag, NOT_FLAGGED};

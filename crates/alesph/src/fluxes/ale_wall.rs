@@ -1,0 +1,133 @@
+//! Fluid–wall fluxes of the boundary-integral method (METHOD.md §1–2; paper §2 and ref. [54]).
+//!
+//! Each wall element `k` closes the truncated kernel sums of particle `i` as a fluid neighbour
+//! would, with `ω_j ∇W_ij` replaced by `s_k W_ik n_k` (`n_k` out of the fluid), so that a uniform
+//! state stays uniform wherever `Σ_j ω_j ∇W_ij + Σ_k s_k W_ik n_k = 0`:
+//!
+//! - volume: `dω_i/dt += ω_i Σ_k s_k W_ik (v_k − v_i)·n_k` (Lagrangian transport, `v0 = v`);
+//! - mass: no flux through an impermeable wall;
+//! - momentum: `d(m_i v_i)/dt += −ω_i Σ_k 2 p*_ik n_k W_ik s_k`, with `p*` the partial (mirror)
+//!   Riemann problem between the state of `i` extrapolated to the wall and its mirror image
+//!   moving with the wall's normal velocity (for PVRS `p* = p_L + ρ_L c_L (v_L − v_k)·n_k`);
+//! - no-slip viscosity: `d(m_i v_i)/dt += 2μ ω_i Σ_k s_k W_ik (v_k − v_i) d_k/(d_k² + 0.01h²)`,
+//!   `d_k = |(r_k − r_i)·n_k|` the distance to the element's plane. This is the wall closure of
+//!   the Morris operator of `ale_fluid`: for a linear shear flow over a wall the fluid sum leaves
+//!   `−2μ ω_i ∇v·Σ_k s_k W_ik n_k`, which this term cancels, and the shear stress on the wall is
+//!   then `μ ∂v/∂n` (the factor 2 compensates for the half kernel, `Σ_i ω_i W_ik ≈ ½`).
+//!
+//! The state of `i` is extrapolated along the normal to the wall plane,
+//! `φ_L = φ_i + lim(∇φ_i·n_k d_k)`, with the renormalised gradients of the MUSCL step (the
+//! first-order scheme uses `φ_i`). The force on each wall group is the opposite of what its
+//! elements give the fluid: pressure `Σ 2 ω_i p* W_ik s_k n_k` and the viscous part.
+
+use super::FluxParams;
+use crate::fluxes::FluxFields;
+use crate::kernel::Kernel;
+use crate::math::Vector;
+use crate::neighbors::WallList;
+use crate::reconstruct::Limiter;
+use crate::riemann::{RiemannSolver, Side};
+use crate::walls::{Slip, Walls};
+use rayon::prelude::*;
+
+/// Force of the fluid on one wall group.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WallForce<const D: usize> {
+    /// Pressure part.
+    pub pressure: Vector<D>,
+    /// Viscous part.
+    pub viscous: Vector<D>,
+}
+
+/// Adds the fluid–wall terms to `dvol` and `dmom` and returns the force on each wall group.
+#[allow(clippy::too_many_arguments)]
+pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
+    wl: &WallList<D>,
+    walls: &Walls<D>,
+    kernel: &K,
+    riemann: &R,
+    limiter: &L,
+    params: &FluxParams,
+    f: &FluxFields<D>,
+    dvol: &mut [f64],
+    dmom: &mut [Vector<D>],
+) -> Vec<WallForce<D>> {
+    let eos = params.eos;
+    let two_mu = 2.0 * params.mu;
+    let eta2 = 0.01 * params.h * params.h;
+    let no_slip: Vec<bool> = walls
+        .groups
+        .iter()
+        .map(|g| g.slip == Slip::NoSlip)
+        .collect();
+    let per_row: Vec<Vec<(u16, WallForce<D>)>> = dvol
+        .par_iter_mut()
+        .zip(dmom.par_iter_mut())
+        .enumerate()
+        .map(|(i, (dw, dq))| {
+            let mut row: Vec<(u16, WallForce<D>)> = Vec::new();
+            if wl.range(i).is_empty() {
+                return row;
+            }
+            let (rho_i, v_i, gr_i, gv_i, w_i) =
+                (f.rho[i], f.vel[i], f.grad_rho[i], &f.grad_vel[i], f.vol[i]);
+            for p in wl.range(i) {
+                let k = wl.k[p] as usize;
+                let (n, vk, g) = (walls.normal[k], walls.vel[k], walls.group[k]);
+                let a = w_i * walls.area[k] * kernel.w(wl.r[p]);
+                // Distance to the element's plane along n (r_k − r_i = −dr).
+                let d = (-wl.dr[p]).dot(&n).abs();
+                let rho_l = rho_i + limiter.limit(gr_i.dot(&n) * d, gr_i.dot(&n) * d);
+                let mut v_l = v_i;
+                for c in 0..D {
+                    let s = Vector(gv_i.0[c]).dot(&n) * d;
+                    v_l.0[c] += limiter.limit(s, s);
+                }
+                let u = (v_l - vk).dot(&n);
+                let (pl, cl) = (eos.pressure(rho_l), eos.sound_speed(rho_l));
+                let left = Side {
+                    rho: rho_l,
+                    p: pl,
+                    u,
+                    c: cl,
+                };
+                let mirror = Side {
+                    rho: rho_l,
+                    p: pl,
+                    u: -u,
+                    c: cl,
+                };
+                let star = riemann.solve(&left, &mirror);
+                let fp = n * (2.0 * star.p * a);
+                let mut fv = Vector::<D>::ZERO;
+                if two_mu != 0.0 && no_slip[g as usize] {
+                    fv = (vk - v_i) * (two_mu * a * d / (d * d + eta2));
+                }
+                *dq += fv - fp;
+                *dw += a * (vk - v_i).dot(&n);
+                match row.iter_mut().find(|(h, _)| *h == g) {
+                    Some((_, wf)) => {
+                        wf.pressure += fp;
+                        wf.viscous -= fv;
+                    }
+                    None => row.push((
+                        g,
+                        WallForce {
+                            pressure: fp,
+                            viscous: -fv,
+                        },
+                    )),
+                }
+            }
+            row
+        })
+        .collect();
+    let mut forces = vec![WallForce::<D>::default(); walls.groups.len()];
+    for row in per_row {
+        for (g, wf) in row {
+            forces[g as usize].pressure += wf.pressure;
+            forces[g as usize].viscous += wf.viscous;
+        }
+    }
+    forces
+}

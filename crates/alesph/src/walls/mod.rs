@@ -1,0 +1,114 @@
+//! Solid walls by the boundary-integral method (paper §2, ref. [54]; METHOD.md §1).
+//!
+//! A wall is a set of surface elements, each with a position `r_k` on the surface, an area
+//! `s_k` (a segment length in 2D, a patch area in 3D), a unit normal `n_k` **pointing out of
+//! the fluid, into the solid**, and a velocity `v_k`. Near a wall the truncated kernel sums are
+//! closed by the surface terms: `Σ_j ω_j ∇W_ij + Σ_k s_k W_ik n_k ≈ 0`, the continuous identity
+//! `∫_Ω ∇_x W dy + ∮_∂Ω W n dS = 0` discretised.
+//!
+//! Elements are grouped (a tank, a moving body); each group has one [`Motion`] and a
+//! slip condition, and the force on each group is reported.
+
+mod geometry;
+mod motion;
+
+pub use geometry::{box_2d, box_3d, planar_polygon, polyline_2d, Element};
+pub use motion::{Law, Motion, MotionError};
+
+use crate::math::Vector;
+
+/// The tangential condition a wall group imposes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Slip {
+    /// No slip: the fluid velocity at the wall is the wall's (viscous wall term on).
+    NoSlip,
+    /// Free slip: no shear stress (no viscous wall term).
+    FreeSlip,
+}
+
+/// One group of wall elements that move together.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallGroup<const D: usize> {
+    /// Name (used in outputs, e.g. the force columns of `series.csv`).
+    pub name: String,
+    /// How the group moves.
+    pub motion: Motion<D>,
+    /// Tangential condition.
+    pub slip: Slip,
+}
+
+/// All wall elements, structure of arrays.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Walls<const D: usize> {
+    /// Element positions at the current time.
+    pub pos: Vec<Vector<D>>,
+    /// Unit normals at the current time, out of the fluid.
+    pub normal: Vec<Vector<D>>,
+    /// Areas `s_k`.
+    pub area: Vec<f64>,
+    /// Velocities at the current time.
+    pub vel: Vec<Vector<D>>,
+    /// Group of each element.
+    pub group: Vec<u16>,
+    /// The groups.
+    pub groups: Vec<WallGroup<D>>,
+    ref_pos: Vec<Vector<D>>,
+    ref_normal: Vec<Vector<D>>,
+}
+
+impl<const D: usize> Walls<D> {
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when there are no wall elements.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Adds a group of elements given at time 0.
+    pub fn add_group(&mut self, group: WallGroup<D>, elements: &[Element<D>]) -> u16 {
+        let g = self.groups.len() as u16;
+        for e in elements {
+            self.ref_pos.push(e.pos);
+            self.ref_normal.push(e.normal);
+            self.pos.push(e.pos);
+            self.normal.push(e.normal);
+            self.area.push(e.area);
+            self.vel.push(Vector::ZERO);
+            self.group.push(g);
+        }
+        self.groups.push(group);
+        self.set_time(0.0);
+        g
+    }
+
+    /// Places every element, its normal and its velocity at time `t` by its group's motion.
+    pub fn set_time(&mut self, t: f64) {
+        for k in 0..self.pos.len() {
+            let m = &self.groups[self.group[k] as usize].motion;
+            let (x, n, v) = m.place(t, self.ref_pos[k], self.ref_normal[k]);
+            self.pos[k] = x;
+            self.normal[k] = n;
+            self.vel[k] = v;
+        }
+    }
+
+    /// True when any group moves.
+    pub fn moving(&self) -> bool {
+        self.groups.iter().any(|g| g.motion != Motion::Fixed)
+    }
+
+    /// `Σ_k s_k n_k` of a group: zero for a closed surface.
+    pub fn closure(&self, group: u16) -> Vector<D> {
+        let mut s = Vector::ZERO;
+        for k in 0..self.len() {
+            if self.group[k] == group {
+                s += self.normal[k] * self.area[k];
+            }
+        }
+        s
+    }
+}

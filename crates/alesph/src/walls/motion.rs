@@ -1,0 +1,222 @@
+//! Prescribed motion of a wall group: fixed, translation along a direction by a law or a table
+//! of the reference file (SPHERIC Test 06's `Motion_Body.dat`), or rotation at a constant rate
+//! about an axis (runners).
+
+use crate::math::Vector;
+use std::path::Path;
+
+/// A motion table or law could not be used.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("{file}: {message}")]
+pub struct MotionError {
+    /// The table file.
+    pub file: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Speed along the direction of a translation as a function of time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Law {
+    /// Constant speed `u` from `t = 0`.
+    Constant {
+        /// Speed.
+        u: f64,
+    },
+    /// Tabulated: times, displacements from the start, speeds (linear interpolation; constant
+    /// speed beyond the last row, at rest before the first).
+    Table {
+        /// Times, increasing.
+        t: Vec<f64>,
+        /// Displacement from the position at `t[0]`.
+        x: Vec<f64>,
+        /// Speed.
+        u: Vec<f64>,
+    },
+}
+
+/// How a wall group moves.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Motion<const D: usize> {
+    /// At rest.
+    Fixed,
+    /// Translation along the unit vector `direction` by `law`.
+    Translation {
+        /// Unit direction.
+        direction: Vector<D>,
+        /// Speed and displacement over time.
+        law: Law,
+    },
+    /// Rotation at the constant rate `omega` (rad/s, right-handed about `axis`) about the line
+    /// through `centre`. In 2D the axis is `z` and `axis` is ignored.
+    Rotation {
+        /// A point on the axis.
+        centre: Vector<D>,
+        /// Unit axis (3D).
+        axis: [f64; 3],
+        /// Angular velocity.
+        omega: f64,
+    },
+}
+
+impl Law {
+    /// Reads a whitespace-separated table (lines that do not start with a number are
+    /// headers), taking times, positions and speeds from the given 1-based columns; the
+    /// position column gives absolute positions, the displacement is taken from its first row.
+    /// Without a position column the speed is integrated with the trapezoidal rule.
+    pub fn from_table(
+        path: &Path,
+        time_col: usize,
+        speed_col: usize,
+        position_col: Option<usize>,
+    ) -> Result<Law, MotionError> {
+        let file = path.display().to_string();
+        let err = |message: String| MotionError {
+            file: file.clone(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let need = time_col.max(speed_col).max(position_col.unwrap_or(1));
+        if time_col == 0 || speed_col == 0 || position_col == Some(0) {
+            return Err(err("columns are numbered from 1".into()));
+        }
+        let (mut t, mut x, mut u) = (Vec::new(), Vec::new(), Vec::new());
+        for (ln, line) in text.lines().enumerate() {
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            let Some(first) = fields.first() else {
+                continue;
+            };
+            if first.parse::<f64>().is_err() {
+                if t.is_empty() {
+                    continue;
+                }
+                return Err(err(format!("line {}: not a number: {first:?}", ln + 1)));
+            }
+            if fields.len() < need {
+                return Err(err(format!(
+                    "line {}: {} columns, column {need} is needed",
+                    ln + 1,
+                    fields.len()
+                )));
+            }
+            let num = |c: usize| -> Result<f64, MotionError> {
+                let s = fields[c - 1];
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        err(format!(
+                            "line {}, column {c}: not a finite number: {s:?}",
+                            ln + 1
+                        ))
+                    })
+            };
+            let ti = num(time_col)?;
+            if let Some(&last) = t.last() {
+                if ti <= last {
+                    return Err(err(format!(
+                        "line {}: times must increase ({ti} after {last})",
+                        ln + 1
+                    )));
+                }
+            }
+            t.push(ti);
+            u.push(num(speed_col)?);
+            if let Some(c) = position_col {
+                x.push(num(c)?);
+            }
+        }
+        if t.len() < 2 {
+            return Err(err("fewer than two rows of numbers".into()));
+        }
+        if position_col.is_some() {
+            let x0 = x[0];
+            x.iter_mut().for_each(|v| *v -= x0);
+        } else {
+            x.push(0.0);
+            for k in 1..t.len() {
+                let v = x[k - 1] + 0.5 * (u[k] + u[k - 1]) * (t[k] - t[k - 1]);
+                x.push(v);
+            }
+        }
+        Ok(Law::Table { t, x, u })
+    }
+
+    /// Displacement and speed at time `t`.
+    pub fn at(&self, time: f64) -> (f64, f64) {
+        match self {
+            Law::Constant { u } => (u * time.max(0.0), if time >= 0.0 { *u } else { 0.0 }),
+            Law::Table { t, x, u } => {
+                let n = t.len();
+                if time <= t[0] {
+                    return (0.0, if time == t[0] { u[0] } else { 0.0 });
+                }
+                if time >= t[n - 1] {
+                    return (x[n - 1] + u[n - 1] * (time - t[n - 1]), u[n - 1]);
+                }
+                let k = t.partition_point(|&v| v <= time) - 1;
+                let s = (time - t[k]) / (t[k + 1] - t[k]);
+                (x[k] + s * (x[k + 1] - x[k]), u[k] + s * (u[k + 1] - u[k]))
+            }
+        }
+    }
+}
+
+/// Rotates `v` by the angle `a` about the unit axis `k` (Rodrigues); in 2D about `z`.
+fn rotate<const D: usize>(v: Vector<D>, axis: [f64; 3], a: f64) -> Vector<D> {
+    let (s, c) = a.sin_cos();
+    let mut out = v;
+    if D == 2 {
+        out.0[0] = c * v.0[0] - s * v.0[1];
+        out.0[1] = s * v.0[0] + c * v.0[1];
+    } else {
+        let k = Vector::<3>(axis);
+        let mut w = Vector::<3>::ZERO;
+        for a in 0..D.min(3) {
+            w.0[a] = v.0[a];
+        }
+        let kxw = Vector([
+            k.0[1] * w.0[2] - k.0[2] * w.0[1],
+            k.0[2] * w.0[0] - k.0[0] * w.0[2],
+            k.0[0] * w.0[1] - k.0[1] * w.0[0],
+        ]);
+        let r = w * c + kxw * s + k * (k.dot(&w) * (1.0 - c));
+        for a in 0..D.min(3) {
+            out.0[a] = r.0[a];
+        }
+    }
+    out
+}
+
+impl<const D: usize> Motion<D> {
+    /// Position, normal and velocity at time `t` of an element at `x0` with normal `n0` at
+    /// time 0.
+    pub fn place(&self, t: f64, x0: Vector<D>, n0: Vector<D>) -> (Vector<D>, Vector<D>, Vector<D>) {
+        match self {
+            Motion::Fixed => (x0, n0, Vector::ZERO),
+            Motion::Translation { direction, law } => {
+                let (x, u) = law.at(t);
+                (x0 + *direction * x, n0, *direction * u)
+            }
+            Motion::Rotation {
+                centre,
+                axis,
+                omega,
+            } => {
+                let r = rotate(x0 - *centre, *axis, omega * t);
+                let n = rotate(n0, *axis, omega * t);
+                // v = ω × r: the rotation of r by a quarter turn, scaled by ω, minus its
+                // component along the axis.
+                let mut v = rotate(r, *axis, std::f64::consts::FRAC_PI_2);
+                if D == 3 {
+                    let mut k = Vector::<D>::ZERO;
+                    for a in 0..D.min(3) {
+                        k.0[a] = axis[a];
+                    }
+                    v -= k * k.dot(&r);
+                }
+                (*centre + r, n, v * *omega)
+            }
+        }
+    }
+}
