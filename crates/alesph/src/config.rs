@@ -360,16 +360,46 @@ fn default_max_iter() -> usize {
     shifting::Params::default().solver.max_iter
 }
 
-/// Initial state of the uniform case (key `[initial]`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+/// Initial state of the uniform and tank cases (key `[initial]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
-    /// Uniform velocity (uniform case).
+    /// Uniform velocity (uniform case; tank, default rest).
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
-    /// Uniform pressure (uniform case).
+    /// Uniform pressure (uniform and tank cases).
     #[serde(default)]
     pub pressure: f64,
+    /// Tank: relax the lattice to the walls before t = 0 with L-NIIPS (no limit, no ACS), since
+    /// a cell-centred lattice next to a wall has h|∇C| ≈ 0.04 (the boundary-integral quadrature
+    /// defect), above the shifting threshold.
+    #[serde(default = "yes")]
+    pub relax: bool,
+    /// Target of the relaxation, L∞(∇C).
+    #[serde(default = "default_relax_to")]
+    pub relax_to: f64,
+    /// Newton–Raphson iterations of the relaxation at most.
+    #[serde(default = "default_relax_iterations")]
+    pub relax_iterations: usize,
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        Self {
+            velocity: None,
+            pressure: 0.0,
+            relax: true,
+            relax_to: default_relax_to(),
+            relax_iterations: default_relax_iterations(),
+        }
+    }
+}
+
+fn default_relax_to() -> f64 {
+    0.001
+}
+fn default_relax_iterations() -> usize {
+    100
 }
 
 /// Perturbed lattice (key `[lattice]`).
@@ -678,6 +708,15 @@ impl Case {
                         "key `initial.velocity`: the uniform case needs {d} finite numbers"
                     ))
                 }
+            }
+        }
+        range("initial.relax_to", self.initial.relax_to, 0.0, 1.0)?;
+        if self.initial.relax_iterations == 0 {
+            return Err("key `initial.relax_iterations` = 0: allowed is ≥ 1".into());
+        }
+        if let Some(v) = &self.initial.velocity {
+            if v.len() != d || v.iter().any(|x| !x.is_finite()) {
+                return Err(format!("key `initial.velocity` needs {d} finite numbers"));
             }
         }
         if !self.initial.pressure.is_finite() {

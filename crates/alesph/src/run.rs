@@ -290,7 +290,26 @@ fn tank<const D: usize>(
     let rho0 = params.eos.density(case.initial.pressure);
     let n = pos.len();
     let parts = Particles::new(pos, vec![vol; n], &vec![rho0; n], &vec![v; n]);
-    let sim = Simulation::new(domain, parts, params).with_walls(walls);
+    let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
+    let mut relax = Vec::new();
+    if case.initial.relax {
+        let sp = crate::shifting::Params {
+            threshold: case.initial.relax_to,
+            max_shift: None,
+            max_newton: case.initial.relax_iterations,
+            min_decrease: 0.0,
+            ..Default::default()
+        };
+        let info = sim.shift(&sp, false)?;
+        relax = vec![
+            ("relax_linf_gradc_before".to_string(), info.linf_before),
+            ("relax_linf_gradc_after".to_string(), info.linf_after),
+            (
+                "relax_iterations".to_string(),
+                info.newton_iterations as f64,
+            ),
+        ];
+    }
     let d = sim.diagnostics();
     let drag = match &case.drag {
         None => None,
@@ -325,6 +344,7 @@ fn tank<const D: usize>(
             mass0: d.mass,
             volume0: d.volume,
             drag,
+            relax,
         }),
     ))
 }
@@ -523,6 +543,14 @@ fn run_lattice<const D: usize>(
     let start = Instant::now();
     let info = sim.shift(&sp, false)?;
     let wall = start.elapsed().as_secs_f64();
+    let (worst, at) = sim.worst_gradc()?;
+    // Distance of the worst particle to the nearest face of the box, in Δ (walls or not).
+    let mut to_face = f64::INFINITY;
+    for a in 0..D {
+        to_face = to_face
+            .min(at.0[a] - domain.lo.0[a])
+            .min(domain.hi.0[a] - at.0[a]);
+    }
     let series_path = out.join("series.csv");
     let mut series = SeriesWriter::create(
         &series_path,
@@ -557,6 +585,8 @@ fn run_lattice<const D: usize>(
     for (k, v) in [
         ("linf_gradc_initial", info.linf_before),
         ("linf_gradc", info.linf_after),
+        ("linf_gradc_worst_check", worst),
+        ("worst_distance_to_box_face_dx", to_face / case.dx),
         ("iterations_to_0.004", first_below(0.004)),
         ("iterations_to_0.001", first_below(0.001)),
         ("newton_iterations", info.newton_iterations as f64),
@@ -763,6 +793,8 @@ struct TankObserver {
     mass0: f64,
     volume0: f64,
     drag: Option<Drag>,
+    /// What the relaxation before t = 0 did.
+    relax: Vec<(String, f64)>,
 }
 
 impl<const D: usize> Observer<D> for TankObserver {
@@ -813,8 +845,9 @@ impl<const D: usize> Observer<D> for TankObserver {
     }
 
     fn final_metrics(&self, _sim: &Simulation<D>) -> Vec<(String, f64)> {
+        let mut out = self.relax.clone();
         let Some(dr) = &self.drag else {
-            return Vec::new();
+            return out;
         };
         // The step's force is its RK3-weighted mean, centred at mid-step.
         let h = dr.history.borrow();
@@ -831,9 +864,9 @@ impl<const D: usize> Observer<D> for TankObserver {
                 n += 1;
             }
         }
-        if n == 0 {
-            return Vec::new();
+        if n > 0 {
+            out.push(("cd_rms_error".into(), (s / n as f64).sqrt()));
         }
-        vec![("cd_rms_error".into(), (s / n as f64).sqrt())]
+        out
     }
 }

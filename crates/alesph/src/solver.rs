@@ -493,6 +493,26 @@ impl<const D: usize> Simulation<D> {
 
     /// `L∞(∇C) = max h|∇C_i|` of the current arrangement.
     pub fn linf_gradc(&mut self) -> Result<f64, Error> {
+        let g = self.concentration_gradients()?;
+        Ok(self.comm.all_reduce_max(shifting::linf(self.params.h, &g)))
+    }
+
+    /// The particle with the largest `h|∇C_i|` on this rank: its value and position.
+    pub fn worst_gradc(&mut self) -> Result<(f64, Vector<D>), Error> {
+        let g = self.concentration_gradients()?;
+        let h = self.params.h;
+        let (mut best, mut at) = (0.0, Vector::ZERO);
+        for (i, v) in g.iter().enumerate() {
+            if h * v.norm() > best {
+                best = h * v.norm();
+                at = self.particles.pos[i];
+            }
+        }
+        Ok((best, at))
+    }
+
+    /// `∇C_i` of every particle (Eq. 9 with the wall terms).
+    fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
         let mut nl = NeighborList::default();
         self.ws
@@ -511,7 +531,7 @@ impl<const D: usize> Simulation<D> {
                 shifting::concentration_gradient(&nl, walls, &WendlandC2::<D>::new(h), vol, &mut g)
             }
         }
-        Ok(self.comm.all_reduce_max(shifting::linf(h, &g)))
+        Ok(g)
     }
 
     fn restore(&mut self) {
@@ -670,7 +690,6 @@ impl<const D: usize> Simulation<D> {
                 &ws.wl,
                 &self.walls,
                 k,
-                r,
                 l,
                 &params,
                 &fields,

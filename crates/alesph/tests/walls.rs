@@ -3,6 +3,7 @@
 //! shifting matrix with wall terms against finite differences of ∇C, the ACS test 3 of
 //! METHOD.md §4, motion laws, and end-to-end runs (fluid at rest, a violent impact, the coarse
 //! moving square, the walled cube).
+#![allow(clippy::needless_range_loop)]
 
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
@@ -396,5 +397,275 @@ fn acs_translation_towards_a_wall_keeps_uniform_density() {
     assert!(
         worst_ratio < 1.05,
         "density change above 2ρ|δr||∇C|: ratio {worst_ratio}"
+    );
+}
+
+fn tank_case(extra: &str) -> alesph::config::Case {
+    let text = format!(
+        r#"
+case = "tank"
+dimension = 2
+dx = 0.05
+t_end = 1.0
+{extra}
+[domain]
+lo = [0.0, 0.0]
+hi = [1.0, 1.0]
+periodic = [false, false]
+[[walls]]
+name = "box"
+shape = "box"
+lo = [0.0, 0.0]
+hi = [1.0, 1.0]
+fluid = "inside"
+"#
+    );
+    alesph::config::Case::parse(&text, "tank.toml", &[]).unwrap()
+}
+
+#[test]
+fn fluid_at_rest_in_a_closed_box_stays_at_rest() {
+    for shifting in ["none", "lniips"] {
+        let case = tank_case(&format!("re = 100.0\n[shifting]\nmethod = \"{shifting}\""));
+        let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+        let mut vmax: f64 = 0.0;
+        for _ in 0..1000 {
+            let dt = sim.time_step();
+            sim.advance(dt).unwrap();
+            vmax = vmax.max(sim.diagnostics().max_speed);
+        }
+        eprintln!("at rest, shifting {shifting}: max |v| over 1000 steps {vmax:.3e}");
+        assert!(vmax < 1e-10, "{shifting}: {vmax}");
+    }
+}
+
+#[test]
+fn particles_never_cross_the_walls_in_a_violent_impact() {
+    // Fluid thrown at 3 U (Mach 0.3) against the right wall of a closed box, inviscid, with
+    // shifting: the impact pressure ρ0 c0 u = 30 ρ0U² raises the density by about a third. The
+    // tank is pressurised (p = 40 ρ0U²) so that the rarefaction leaving the left wall, −ρ0 c0 u,
+    // does not put the fluid in tension (a weakly compressible fluid does not cavitate). Every
+    // particle must stay inside the box, at least a tenth of Δ from each wall, over the impact
+    // and the rebound.
+    let case = tank_case(
+        "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[shifting]\nmethod = \"lniips\"",
+    );
+    let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+    let dx = 0.05;
+    let mut closest = f64::INFINITY;
+    let mut rho_max: f64 = 0.0;
+    while sim.t < 0.4 {
+        let dt = sim.time_step();
+        sim.advance(dt).unwrap();
+        for (i, x) in sim.particles.pos.iter().enumerate() {
+            let d = x.0[0].min(1.0 - x.0[0]).min(x.0[1]).min(1.0 - x.0[1]);
+            if d < closest && d < 0.2 * dx {
+                eprintln!(
+                    "t={:.4} step {} particle at {:?} d={:.3}Δ",
+                    sim.t,
+                    sim.step,
+                    x,
+                    d / dx
+                );
+            }
+            closest = closest.min(d);
+            rho_max = rho_max.max(sim.particles.rho(i));
+        }
+    }
+    eprintln!(
+        "impact: closest approach {:.3}Δ, largest density {rho_max:.3}",
+        closest / dx
+    );
+    assert!(rho_max > 1.3, "no impact happened: {rho_max}");
+    assert!(
+        closest > 0.1 * dx,
+        "a particle came within {closest} of a wall"
+    );
+}
+
+#[test]
+fn wall_forces_balance_the_fluid_momentum() {
+    // Without shifting the fluid's momentum changes only through the walls, so over each step
+    // Δ(Σ m v) = −Δt Σ_groups F (the forces are the RK3-weighted stage forces), to rounding.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/moving_square.toml"
+    ))
+    .unwrap();
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/moving_square.toml"
+    );
+    let case = alesph::config::Case::parse(
+        &text,
+        file,
+        &["dx=0.1".into(), "shifting.method=none".into()],
+    )
+    .unwrap();
+    let mut sim = alesph::run::build_2d(&case, file).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for _ in 0..60 {
+        let q0 = sim.diagnostics().momentum;
+        let dt = sim.time_step();
+        sim.advance(dt).unwrap();
+        let q1 = sim.diagnostics().momentum;
+        let f = sim
+            .wall_forces
+            .iter()
+            .fold(Vector::<2>::ZERO, |s, f| s + f.pressure + f.viscous);
+        worst = worst.max(((q1 - q0) + f * dt).norm());
+        scale = scale.max(sim.wall_forces[1].pressure.norm() * dt);
+    }
+    eprintln!("momentum balance: worst {worst:.3e} against a step impulse {scale:.3e}");
+    assert!(
+        worst < 1e-9 * scale.max(1e-12) + 1e-14,
+        "{worst} vs {scale}"
+    );
+}
+
+fn run_case(file: &str, sets: &[&str], out: &str) -> alesph::run::Summary {
+    let path = format!("{}/../../cases/{file}", env!("CARGO_MANIFEST_DIR"));
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let case = alesph::config::Case::parse(&std::fs::read_to_string(&path).unwrap(), &path, &sets)
+        .unwrap();
+    let opts = alesph::run::RunOptions {
+        out: std::env::temp_dir().join(out),
+        frames: false,
+    };
+    alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
+}
+
+#[test]
+fn walled_cube_recovers_regularity() {
+    // The paper's §5 test at 16³ (±0.1Δ per component, seed 42, no limit, 250 iterations):
+    // L∞(∇C) must fall by at least 30 (paper at 10⁶ particles: 0.186 → 0.00406, a factor 46).
+    // Periodic lattices reach 0.004 in under 10 iterations; here the floor of about 0.004 is
+    // set next to the walls (the boundary-integral quadrature defect of the identity test).
+    let s = run_case("cube3d.toml", &["dx=0.0625"], "alesph-test-cube16");
+    let m = &s.metrics;
+    let (start, end) = (m["linf_gradc_initial"], m["linf_gradc"]);
+    eprintln!(
+        "cube 16³: {start:.4} → {end:.5} (factor {:.1}); first below 0.004 after {} iterations; worst particle {:.2}Δ from a wall",
+        start / end,
+        m["iterations_to_0.004"],
+        m["worst_distance_to_box_face_dx"]
+    );
+    assert!(start > 0.14 && start < 0.2, "start {start}");
+    assert!(start / end >= 30.0, "fell by {:.1} only", start / end);
+    assert!(
+        m["worst_distance_to_box_face_dx"] < 3.0,
+        "the floor is not set at the walls"
+    );
+}
+
+#[test]
+fn coarse_moving_square_drag_follows_the_reference() {
+    // SPHERIC Test 06 at Δ/L = 0.1 (10 particles across the square) to tU/L = 1.5. The shape
+    // must be right: the drag peak of the acceleration phase at the reference's time (±0.1),
+    // its height at most 70 % high, and from tU/L = 1.2 the drag within 80 % of the reference.
+    // Measured: peak 14.0 at 0.63 against 8.9 at 0.56, late error 0.68; at Δ/L = 0.05 the peak
+    // excess falls to 36 % (docs/validation.md), about first order. A likely cause: near the
+    // square's convex corners (bands of width ≈ 2h) the boundary-integral sums weight the wall
+    // pressure by about 3/4 of the kernel instead of the 1/2 of a flat wall.
+    let out = std::env::temp_dir().join("alesph-test-ms01");
+    let s = run_case(
+        "moving_square.toml",
+        &["dx=0.1", "t_end=1.5", "series_every=1"],
+        "alesph-test-ms01",
+    );
+    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ct, cd, cr) = (col("t"), col("cd"), col("cd_reference"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let peak = |c: usize| {
+        rows.iter()
+            .filter(|r| r[c].is_finite())
+            .max_by(|a, b| a[c].partial_cmp(&b[c]).unwrap())
+            .map(|r| (r[ct], r[c]))
+            .unwrap()
+    };
+    let ((t_sim, p_sim), (t_ref, p_ref)) = (peak(cd), peak(cr));
+    let late: Vec<f64> = rows
+        .iter()
+        .filter(|r| r[ct] >= 1.2 && r[cr].is_finite())
+        .map(|r| (r[cd] - r[cr]) / r[cr])
+        .collect();
+    let worst_late = late.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    eprintln!(
+        "moving square Δ/L = 0.1: peak C_D {p_sim:.2} at {t_sim:.3} (reference {p_ref:.2} at {t_ref:.3}); tU/L ≥ 1.2: worst relative error {worst_late:.2}; cd_rms_error {:.3}; mass error {:.2e} %",
+        s.metrics["cd_rms_error"], s.metrics["mass_error_pct"]
+    );
+    assert!(
+        (t_sim - t_ref).abs() < 0.1,
+        "peak at {t_sim}, reference {t_ref}"
+    );
+    assert!(
+        p_sim > 0.9 * p_ref && p_sim < 1.7 * p_ref,
+        "peak {p_sim} vs {p_ref}"
+    );
+    assert!(worst_late < 0.8, "late drag error {worst_late}");
+}
+
+#[test]
+fn motion_laws_are_consistent() {
+    // The SPHERIC table: the square starts at rest, reaches U ≈ 1 by t = 1, and the displacement
+    // read from the position column matches the integral of the speed column.
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/spheric_test06/Motion_Body.dat"
+    );
+    let with_x = Law::from_table(std::path::Path::new(path), 1, 3, Some(4)).unwrap();
+    let integrated = Law::from_table(std::path::Path::new(path), 1, 3, None).unwrap();
+    for t in [0.25, 0.5, 1.0, 2.0, 5.0] {
+        let (x1, u1) = with_x.at(t);
+        let (x2, _) = integrated.at(t);
+        assert!((x1 - x2).abs() < 2e-3, "t = {t}: {x1} vs {x2}");
+        if t >= 1.0 {
+            assert!((u1 - 1.0).abs() < 2e-3, "t = {t}: u = {u1}");
+        }
+    }
+    assert_eq!(with_x.at(0.0).0, 0.0);
+    // Errors name the file and the line.
+    let bad = std::env::temp_dir().join("alesph-bad-motion.dat");
+    std::fs::write(&bad, "t u\n0 0\n1 x\n").unwrap();
+    let e = Law::from_table(&bad, 1, 2, None).unwrap_err().to_string();
+    assert!(
+        e.contains("alesph-bad-motion.dat") && e.contains("line 3"),
+        "{e}"
+    );
+    // Rotation: the velocity is the time derivative of the position, in 2D and 3D.
+    let m2 = Motion::<2>::Rotation {
+        centre: Vector([1.0, 2.0]),
+        axis: [0.0, 0.0, 1.0],
+        omega: 3.0,
+    };
+    let m3 = Motion::<3>::Rotation {
+        centre: Vector([1.0, 2.0, 0.5]),
+        axis: [0.0, 0.6, 0.8],
+        omega: -2.0,
+    };
+    let eps = 1e-6;
+    let (x2, n2) = (Vector([2.0, 2.5]), Vector([0.0, 1.0]));
+    let (_, nb, v) = m2.place(0.3, x2, n2);
+    let (a, _, _) = m2.place(0.3 + eps, x2, n2);
+    let (b, _, _) = m2.place(0.3 - eps, x2, n2);
+    assert!(
+        (((a - b) * (0.5 / eps)) - v).norm() < 1e-6 * v.norm(),
+        "{:?} vs {v:?}",
+        (a - b) * (0.5 / eps)
+    );
+    assert!((nb.norm() - 1.0).abs() < 1e-12);
+    let (x3, n3) = (Vector([0.0, 1.0, 3.0]), Vector([1.0, 0.0, 0.0]));
+    let (_, _, v) = m3.place(0.7, x3, n3);
+    let (a, _, _) = m3.place(0.7 + eps, x3, n3);
+    let (b, _, _) = m3.place(0.7 - eps, x3, n3);
+    assert!(
+        (((a - b) * (0.5 / eps)) - v).norm() < 1e-6 * v.norm(),
+        "{v:?}"
     );
 }

@@ -22,6 +22,9 @@ pub struct WallList<const D: usize> {
     pub r: Vec<f64>,
 }
 
+/// One block's rows: pair counts, elements, separations, distances.
+type Block<const D: usize> = (Vec<usize>, Vec<u32>, Vec<Vector<D>>, Vec<f64>);
+
 /// Rows per parallel block (fixed, so the list does not depend on the thread count).
 const BLOCK: usize = 4096;
 
@@ -42,7 +45,7 @@ impl<const D: usize> WallList<D> {
         }
         let grid = CellGrid::build(domain, walls, support)?;
         let r2max = support * support;
-        let blocks: Vec<(Vec<usize>, Vec<u32>, Vec<Vector<D>>, Vec<f64>)> = (0..n.div_ceil(BLOCK))
+        let blocks: Vec<Block<D>> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|b| {
                 let rows = b * BLOCK..((b + 1) * BLOCK).min(n);

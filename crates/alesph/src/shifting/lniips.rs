@@ -165,8 +165,9 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         }
         info.linf_after = l;
         info.seconds[0] += t0.elapsed().as_secs_f64();
-        let stagnated =
-            it > 0 && l > (1.0 - params.min_decrease) * info.history[info.history.len() - 2];
+        let stagnated = params.min_decrease > 0.0
+            && it > 0
+            && l > (1.0 - params.min_decrease) * info.history[info.history.len() - 2];
         if l <= params.threshold || it >= params.max_newton || stagnated {
             break;
         }

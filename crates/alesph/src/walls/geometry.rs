@@ -162,7 +162,7 @@ pub fn planar_polygon(vertices: &[Vector<3>], dx: f64) -> Option<Vec<Element<3>>
         nrm += cross(vertices[k], vertices[(k + 1) % vertices.len()]);
     }
     let len = nrm.norm();
-    if vertices.len() < 3 || !(len > 0.0) {
+    if vertices.len() < 3 || len.is_nan() || len <= 0.0 {
         return None;
     }
     let normal = nrm * (-1.0 / len);

@@ -210,9 +210,8 @@ impl<const D: usize> Motion<D> {
                 let mut v = rotate(r, *axis, std::f64::consts::FRAC_PI_2);
                 if D == 3 {
                     let mut k = Vector::<D>::ZERO;
-                    for a in 0..D.min(3) {
-                        k.0[a] = axis[a];
-                    }
+                    let m = D.min(3);
+                    k.0[..m].copy_from_slice(&axis[..m]);
                     v -= k * k.dot(&r);
                 }
                 (*centre + r, n, v * *omega)
