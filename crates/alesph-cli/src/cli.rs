@@ -4,21 +4,32 @@ use alesph::config::Case;
 use alesph::run::{run, Progress, RunOptions};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 pub const USAGE: &str = "\
 usage:
   alesph run CASE.toml [--out DIR] [--set KEY=VALUE]... [--threads N] [--no-frames]
+                       [--restart DIR/checkpoints/checkpoint-N]
+  alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
   alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
-  alesph validate core [--quick] [--threads N]
+  alesph validate core|tgv|--all [--quick] [--threads N] [--out DIR]
   alesph help
 
 run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK frames
        (DIR/particles.pvd opens in ParaView). DIR defaults to runs/<case name>.
+       Checkpoints (case keys checkpoint.interval, checkpoint.wall_interval,
+       checkpoint.keep) go to DIR/checkpoints/; SIGINT/SIGTERM finish the step and
+       write one. --restart continues from one, in the run's folder (the default).
+info   particle count, neighbours, time step, steps, memory and an estimated run
+       time from a few timed steps (--steps, default 5), without running the case.
 bench  times full RK3 steps of a case and prints one JSON object
        (particle_steps_per_second, pair_interactions_per_second, phase times).
-validate  reruns a validation study and writes its section of docs/validation.md
-       and its table under docs/results/ (run from the repository root).
+validate  reruns a validation study (--all: every one) and writes its section of
+       docs/validation.md and its tables under docs/results/ (run from the
+       repository root). --quick runs reduced versions into --out
+       (default runs/validate-quick), leaving docs/ alone.
 --set  overrides any case key, e.g. --set dx=0.02 --set scheme.limiter=van_albada";
 
 /// A command-line failure.
@@ -28,13 +39,16 @@ pub enum CliError {
     Usage(String),
     /// The run failed (exit code 1).
     Run(String),
+    /// The run was interrupted by a signal and checkpointed (exit code 130, as a shell
+    /// reports a process ended by SIGINT).
+    Interrupted(String),
 }
 
 impl std::fmt::Display for CliError {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         match self {
             CliError::Usage(m) => write!(f, "{m}\n{USAGE}"),
-            CliError::Run(m) => write!(f, "{m}"),
+            CliError::Run(m) | CliError::Interrupted(m) => write!(f, "{m}"),
         }
     }
 }
@@ -44,6 +58,7 @@ impl CliError {
         match self {
             CliError::Usage(_) => 2,
             CliError::Run(_) => 1,
+            CliError::Interrupted(_) => 130,
         }
     }
 }
@@ -57,6 +72,8 @@ pub struct Args {
     pub steps: usize,
     pub frames: bool,
     pub quick: bool,
+    pub restart: Option<PathBuf>,
+    pub json: bool,
 }
 
 fn parse(args: &[String]) -> Result<Args, CliError> {
@@ -69,6 +86,8 @@ fn parse(args: &[String]) -> Result<Args, CliError> {
         steps: 20,
         frames: true,
         quick: false,
+        restart: None,
+        json: false,
     };
     let mut case = None;
     let value = |it: &mut std::slice::Iter<String>, flag: &str| {
@@ -92,6 +111,8 @@ fn parse(args: &[String]) -> Result<Args, CliError> {
                     CliError::Usage(format!("--steps {v}: expected a whole number ≥ 1"))
                 })?
             }
+            "--restart" => a.restart = Some(PathBuf::from(value(&mut it, "--restart")?)),
+            "--json" => a.json = true,
             "--no-frames" => a.frames = false,
             "--quick" => a.quick = true,
             s if s.starts_with("--set=") => a.sets.push(s["--set=".len()..].to_string()),
@@ -116,8 +137,21 @@ pub fn main(args: Vec<String>) -> Result<(), CliError> {
     match cmd.as_str() {
         "run" => with_pool(parse(&args[1..])?, run_cmd),
         "bench" => with_pool(parse(&args[1..])?, crate::bench::bench_cmd),
+        "info" => {
+            let mut a = parse(&args[1..])?;
+            if !args.iter().any(|x| x == "--steps") {
+                a.steps = crate::info::DEFAULT_STEPS;
+            }
+            with_pool(a, crate::info::info_cmd)
+        }
         "validate" => {
             let what = args.get(1).cloned().unwrap_or_default();
+            if what.is_empty() || (what.starts_with('-') && what != "--all") {
+                return Err(CliError::Usage(
+                    "validate needs a study name or --all".into(),
+                ));
+            }
+            // The studies choose their own case files; parse the flags against a stand-in.
             let mut rest = vec!["cases/tgv2d.toml".to_string()];
             rest.extend(args.iter().skip(2).cloned());
             let a = parse(&rest)?;
@@ -154,14 +188,37 @@ fn run_cmd(a: Args) -> Result<(), CliError> {
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("case");
+    // A restart continues in the folder of the run that wrote the checkpoint
+    // (OUT/checkpoints/checkpoint-N) unless told otherwise.
+    let restart_home = a.restart.as_ref().and_then(|p| {
+        let dir = p.parent()?;
+        if dir.file_name()? == "checkpoints" {
+            dir.parent().map(Path::to_path_buf)
+        } else {
+            None
+        }
+    });
     let out = a
         .out
         .clone()
+        .or(restart_home)
         .unwrap_or_else(|| Path::new("runs").join(stem));
-    let opts = RunOptions {
-        out: out.clone(),
-        frames: a.frames,
-    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // The first signal asks for a checkpoint after the current step; a second one quits at
+    // once for a user who does not want to wait.
+    ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("\nalesph: second signal: quitting without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("\nalesph: signal received: finishing the step and writing a checkpoint (again to quit at once)");
+    })
+    .map_err(|e| CliError::Run(format!("cannot install the signal handler: {e}")))?;
+    let mut opts = RunOptions::new(out.clone());
+    opts.frames = a.frames;
+    opts.restart = a.restart.clone();
+    opts.stop = Some(stop);
     let tty = std::io::stderr().is_terminal();
     let mut last_log = Instant::now();
     let mut last_metrics = String::new();
@@ -208,7 +265,10 @@ fn run_cmd(a: Args) -> Result<(), CliError> {
     if tty {
         eprintln!();
     }
-    let summary = summary.map_err(|e| CliError::Run(format!("{file}: {e}")))?;
+    let summary = summary.map_err(|e| match e {
+        alesph::run::Error::Interrupted { .. } => CliError::Interrupted(format!("{file}: {e}")),
+        e => CliError::Run(format!("{file}: {e}")),
+    })?;
     println!(
         "{} particles, {} steps to t = {:.4} in {:.1} s; outputs in {}",
         summary.particles,

@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod info;
 mod validate;
 
 fn main() {

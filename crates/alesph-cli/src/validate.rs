@@ -65,7 +65,11 @@ fn rows(quick: bool) -> Vec<Row> {
         label: "first order, Δ/L = 0.04, to t = 0.1",
         sets: fo,
     });
-    let dxs: &[&str] = if quick { &["0.02"] } else { &["0.02", "0.01"] };
+    let (dxs, t_end): (&[&str], &str) = if quick {
+        (&[QUICK[0]], QUICK[1])
+    } else {
+        (&["dx=0.02", "dx=0.01"], "t_end=1.0")
+    };
     for dx in dxs {
         for (label, scheme) in [
             ("paper (PVRS + minmod)", &paper[..]),
@@ -81,8 +85,7 @@ fn rows(quick: bool) -> Vec<Row> {
                 ][..],
             ),
         ] {
-            let mut sets = s(&["t_end=1.0", "re=0"]);
-            sets.push(format!("dx={dx}"));
+            let mut sets = s(&[t_end, "re=0", dx]);
             sets.extend(s(scheme));
             v.push(Row {
                 group: "inviscid",
@@ -91,7 +94,7 @@ fn rows(quick: bool) -> Vec<Row> {
             });
         }
     }
-    let re_dx = if quick { "0.02" } else { "0.01" };
+    let re_dx = if quick { QUICK[0] } else { "dx=0.01" };
     for (label, scheme) in [
         ("paper (PVRS + minmod)", &paper[..]),
         (
@@ -110,8 +113,7 @@ fn rows(quick: bool) -> Vec<Row> {
             &["scheme.riemann=low_dissipation", "shifting.method=lniips"][..],
         ),
     ] {
-        let mut sets = s(&["t_end=1.0", "re=100"]);
-        sets.push(format!("dx={re_dx}"));
+        let mut sets = s(&[t_end, "re=100", re_dx]);
         sets.extend(s(scheme));
         v.push(Row {
             group: "re100",
@@ -122,25 +124,146 @@ fn rows(quick: bool) -> Vec<Row> {
     v
 }
 
-pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
-    match what {
-        "core" => {}
-        "tgv" => return validate_tgv(&a),
-        _ => {
-            return Err(CliError::Usage(format!(
-                "unknown validation `{what}`: available: core, tgv"
-            )))
-        }
+/// Where a validation writes: `validation.md` and `results/` under `docs`, run folders under
+/// `runs`.
+pub struct Dest {
+    pub docs: PathBuf,
+    pub runs: PathBuf,
+}
+
+impl Dest {
+    fn md(&self) -> PathBuf {
+        self.docs.join("validation.md")
     }
+    fn results(&self, file: &str) -> PathBuf {
+        self.docs.join("results").join(file)
+    }
+    fn mkdir_results(&self) -> Result<(), CliError> {
+        let d = self.docs.join("results");
+        std::fs::create_dir_all(&d).map_err(|e| CliError::Run(format!("{}: {e}", d.display())))
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(path, text).map_err(|e| CliError::Run(format!("{}: {e}", path.display())))
+}
+
+/// A validation study: its command name, what it measures, and the function that reruns it.
+pub struct Study {
+    pub name: &'static str,
+    pub about: &'static str,
+    pub run: fn(&Args, &Dest) -> Result<(), CliError>,
+}
+
+/// Every validation `alesph validate --all` runs, in order. A new study (moving square, cube,
+/// TGV convergence) joins with one entry here.
+pub const STUDIES: &[Study] = &[
+    Study {
+        name: "core",
+        about:
+            "ALE-SPH core on the Taylor–Green vortex, no shifting (METHOD §2b, inviscid, Re = 100)",
+        run: validate_core,
+    },
+    Study {
+        name: "tgv",
+        about: "Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6",
+        run: validate_tgv,
+    },
+];
+
+/// `alesph validate NAME|--all`: full runs write into `docs/` (or `--out`); `--quick` runs
+/// write into `--out` (default `runs/validate-quick`), never over the committed results.
+pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
+    let docs = match (&a.out, a.quick) {
+        (Some(d), _) => d.clone(),
+        (None, true) => PathBuf::from("runs/validate-quick"),
+        (None, false) => PathBuf::from("docs"),
+    };
+    let runs = if a.quick {
+        docs.join("runs")
+    } else {
+        PathBuf::from("runs")
+    };
+    let dest = Dest { docs, runs };
+    std::fs::create_dir_all(&dest.docs)
+        .map_err(|e| CliError::Run(format!("{}: {e}", dest.docs.display())))?;
+    let names = || {
+        STUDIES
+            .iter()
+            .map(|s| s.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if what != "--all" {
+        let study = STUDIES.iter().find(|s| s.name == what).ok_or_else(|| {
+            CliError::Usage(format!(
+                "unknown validation `{what}`: available: {}, or --all",
+                names()
+            ))
+        })?;
+        return (study.run)(&a, &dest);
+    }
+    let mut done = Vec::new();
+    let mut failed = Vec::new();
+    for study in STUDIES {
+        eprintln!("validate --all: {} ({})", study.name, study.about);
+        let t0 = std::time::Instant::now();
+        let r = (study.run)(&a, &dest);
+        let secs = t0.elapsed().as_secs_f64();
+        if let Err(e) = &r {
+            eprintln!("validate {}: {e}", study.name);
+            failed.push(study.name);
+        }
+        done.push((study, secs, r.err().map(|e| e.to_string())));
+    }
+    let mut md = String::from("## Validation run overview\n\n");
+    let _ = writeln!(
+        md,
+        "Written by `alesph validate --all{}` on {} ({} threads).\n\n| study | what | result | wall s |\n|---|---|---|---|",
+        if a.quick { " --quick" } else { "" },
+        cpu_name(),
+        rayon::current_num_threads()
+    );
+    for (study, secs, err) in &done {
+        let result = match err {
+            None => format!("section `{}` below", study.name),
+            Some(e) => format!("failed: {}", e.replace('|', "/").replace('\n', " ")),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {result} | {secs:.0} |",
+            study.name, study.about
+        );
+    }
+    md.push('\n');
+    let path = dest.md();
+    write_section(&path, "all", &md)
+        .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
+    println!("wrote {}", path.display());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::Run(format!(
+            "validations failed: {}",
+            failed.join(", ")
+        )))
+    }
+}
+
+/// Run length of the quick versions: coarse and short, a smoke check of every row.
+const QUICK: [&str; 2] = ["dx=0.04", "t_end=0.2"];
+
+fn validate_core(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let quick = a.quick;
     let case_file = "cases/tgv2d.toml";
     let mut results: Vec<(Row, Result<Summary, String>)> = Vec::new();
     for row in rows(quick) {
         let case = Case::load(Path::new(case_file), &row.sets)
             .map_err(|e| CliError::Run(e.to_string()))?;
-        let out = Path::new("runs/validate-core").join(row.sets.join("_").replace(['=', '.'], "-"));
+        let out = core_run_dir(dest, &row);
         eprintln!("validate core: {} [{}]", row.label, row.sets.join(" "));
-        let opts = RunOptions { out, frames: false };
+        let mut opts = RunOptions::new(out);
+        opts.frames = false;
         // A run that goes unstable is a result too: record it and go on.
         let s = run(&case, case_file, &opts, &mut |_| {}).map_err(|e| e.to_string());
         if let Err(e) = &s {
@@ -165,7 +288,7 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
         if s.resolved_case.dx > 0.015 && !quick {
             continue;
         }
-        let dir = Path::new("runs/validate-core").join(row.sets.join("_").replace(['=', '.'], "-"));
+        let dir = core_run_dir(dest, row);
         let (t, e) = read_columns(&dir.join("series.csv"), "t", "kinetic_energy_ratio")?;
         if row.group == "re100" && !exact_added {
             let (t2, ex) =
@@ -190,20 +313,26 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
             markers: false,
         });
     }
-    std::fs::create_dir_all("docs/results")
-        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
-    write_png(Path::new("docs/results/core_energy.png"), &plot)
-        .map_err(|e| CliError::Run(format!("docs/results/core_energy.png: {e}")))?;
+    dest.mkdir_results()?;
+    let png = dest.results("core_energy.png");
+    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
     md.push_str("![Kinetic energy over time](results/core_energy.png)\n\n");
-    write_section("docs/validation.md", "core", &md)
-        .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
-    let csv = render_csv(&results);
-    std::fs::create_dir_all("docs/results")
-        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
-    std::fs::write("docs/results/core.csv", csv)
-        .map_err(|e| CliError::Run(format!("docs/results/core.csv: {e}")))?;
-    println!("wrote docs/validation.md (section core) and docs/results/core.csv");
+    let md_path = dest.md();
+    write_section(&md_path, "core", &md)
+        .map_err(|e| CliError::Run(format!("{}: {e}", md_path.display())))?;
+    write_file(&dest.results("core.csv"), &render_csv(&results))?;
+    println!(
+        "wrote {} (section core) and {}",
+        md_path.display(),
+        dest.results("core.csv").display()
+    );
     Ok(())
+}
+
+fn core_run_dir(dest: &Dest, row: &Row) -> PathBuf {
+    dest.runs
+        .join("validate-core")
+        .join(row.sets.join("_").replace(['=', '.'], "-"))
 }
 
 fn m(s: &Summary, k: &str) -> f64 {
@@ -232,10 +361,15 @@ fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
     let _ = writeln!(
         o,
         "Written by `alesph validate core{}` on {} ({} threads). Each row's command is below its table. \
-         KE loss is `1 − E/E0` in %; `exact` is the loss of the analytic solution, `exp(−16π²t/Re)`.\n",
+         KE loss is `1 − E/E0` in %; `exact` is the loss of the analytic solution, `exp(−16π²t/Re)`.{}\n",
         if quick { " --quick" } else { "" },
         host,
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if quick {
+            " Quick mode: the rows to tU/L = 1 run at Δ/L = 0.04 to tU/L = 0.2 instead (a smoke check, not the study)."
+        } else {
+            ""
+        }
     );
     let groups = [
         ("2b", "### METHOD.md §2b table reproduced (Δ/L = 0.02, inviscid, to tU/L = 0.025 unless said)"),
@@ -320,7 +454,7 @@ fn render_csv(results: &[(Row, Result<Summary, String>)]) -> String {
 }
 
 /// Replaces (or appends) the text between `<!-- BEGIN name -->` and `<!-- END name -->`.
-pub fn write_section(path: &str, name: &str, body: &str) -> std::io::Result<()> {
+pub fn write_section(path: &Path, name: &str, body: &str) -> std::io::Result<()> {
     let begin = format!("<!-- BEGIN {name} -->");
     let end = format!("<!-- END {name} -->");
     let old = std::fs::read_to_string(path).unwrap_or_else(|_| "# Validation\n\n".to_string());
@@ -353,21 +487,24 @@ const FIG5: [Option<f64>; 4] = [Some(1.42), None, None, Some(1.61)];
 /// `alesph validate tgv`: paper Table 1 (six shifting set-ups, inviscid, tU/L = 1), the CPU
 /// time relative to a run without shifting made in the same invocation (Fig. 5), and the
 /// L∞(∇C) histories of Cases 1–4 (Fig. 6) as CSV.
-pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
+fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let case_file = "cases/tgv2d.toml";
-    let dx = if a.quick { "0.02" } else { "0.01" };
-    let base = vec![format!("dx={dx}"), "t_end=1.0".into(), "re=0".into()];
+    let base: Vec<String> = if a.quick {
+        vec![QUICK[0].into(), QUICK[1].into(), "re=0".into()]
+    } else {
+        vec!["dx=0.01".into(), "t_end=1.0".into(), "re=0".into()]
+    };
+    let dx = &base[0]["dx=".len()..];
+    let t_end = &base[1]["t_end=".len()..];
     let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
         let mut sets = base.clone();
         sets.extend_from_slice(extra);
         let case =
             Case::load(Path::new(case_file), &sets).map_err(|e| CliError::Run(e.to_string()))?;
-        let out = Path::new("runs/validate-tgv").join(label);
+        let out = dest.runs.join("validate-tgv").join(label);
         eprintln!("validate tgv: {label} [{}]", sets.join(" "));
-        let opts = RunOptions {
-            out: out.clone(),
-            frames: false,
-        };
+        let mut opts = RunOptions::new(out.clone());
+        opts.frames = false;
         let s = run(&case, case_file, &opts, &mut |_| {})
             .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
         Ok((sets, s, out))
@@ -389,7 +526,7 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = 1, default scheme \
+        "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = {t_end}, default scheme \
          (low-dissipation PVRS + minmod). Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
          the run over the run without shifting made in the same invocation.\n",
         if a.quick { " --quick" } else { "" },
@@ -483,20 +620,20 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
             markers: false,
         });
     }
-    std::fs::create_dir_all("docs/results")
-        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
-    write_png(Path::new("docs/results/tgv_linf.png"), &plot)
-        .map_err(|e| CliError::Run(format!("docs/results/tgv_linf.png: {e}")))?;
+    dest.mkdir_results()?;
+    let png = dest.results("tgv_linf.png");
+    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
     let _ = writeln!(o, "![L∞(∇C) over time, Cases 1–4](results/tgv_linf.png)\n");
-    write_section("docs/validation.md", "tgv", &o)
-        .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
-    std::fs::create_dir_all("docs/results")
-        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
-    std::fs::write("docs/results/tgv_table1.csv", csv)
-        .map_err(|e| CliError::Run(format!("docs/results/tgv_table1.csv: {e}")))?;
-    std::fs::write("docs/results/tgv_linf.csv", fig6)
-        .map_err(|e| CliError::Run(format!("docs/results/tgv_linf.csv: {e}")))?;
-    println!("wrote docs/validation.md (section tgv), docs/results/tgv_table1.csv and docs/results/tgv_linf.csv");
+    let md_path = dest.md();
+    write_section(&md_path, "tgv", &o)
+        .map_err(|e| CliError::Run(format!("{}: {e}", md_path.display())))?;
+    write_file(&dest.results("tgv_table1.csv"), &csv)?;
+    write_file(&dest.results("tgv_linf.csv"), &fig6)?;
+    println!(
+        "wrote {} (section tgv) and {}/tgv_*.csv",
+        md_path.display(),
+        dest.docs.join("results").display()
+    );
     Ok(())
 }
 

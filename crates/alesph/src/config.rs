@@ -265,14 +265,61 @@ pub struct GuardSpec {
     /// Allowed band of `ρ/ρ0`.
     #[serde(default = "default_band")]
     pub density_band: [f64; 2],
+    /// Stop when the CFL time step falls below this fraction of its value at the start of
+    /// the run (0: never). A collapsing step means some particle is accelerating without
+    /// bound, which the density band may catch only much later.
+    #[serde(default = "default_min_dt_fraction")]
+    pub min_dt_fraction: f64,
 }
 
 impl Default for GuardSpec {
     fn default() -> Self {
         Self {
             density_band: default_band(),
+            min_dt_fraction: default_min_dt_fraction(),
         }
     }
+}
+
+fn default_min_dt_fraction() -> f64 {
+    0.01
+}
+
+/// Checkpoints (key `[checkpoint]`). A run also writes one when the guard stops it and when
+/// it is interrupted (SIGINT/SIGTERM), whatever these keys say.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointSpec {
+    /// Simulated time between checkpoints (0: none on a simulated-time schedule).
+    #[serde(default)]
+    pub interval: f64,
+    /// Wall-clock seconds between checkpoints (absent: none on a wall-clock schedule).
+    #[serde(default)]
+    pub wall_interval: Option<f64>,
+    /// How many checkpoints to keep in `OUT/checkpoints/` (the oldest are removed).
+    #[serde(default = "default_keep")]
+    pub keep: usize,
+}
+
+impl Default for CheckpointSpec {
+    fn default() -> Self {
+        Self {
+            interval: 0.0,
+            wall_interval: None,
+            keep: default_keep(),
+        }
+    }
+}
+
+impl CheckpointSpec {
+    /// True when checkpoints are scheduled (by simulated or wall time).
+    pub fn enabled(&self) -> bool {
+        self.interval > 0.0 || self.wall_interval.is_some()
+    }
+}
+
+fn default_keep() -> usize {
+    3
 }
 
 /// A whole case file.
@@ -332,6 +379,9 @@ pub struct Case {
     /// Perturbed-lattice case.
     #[serde(default)]
     pub lattice: LatticeSpec,
+    /// Checkpoints.
+    #[serde(default)]
+    pub checkpoint: CheckpointSpec,
 }
 
 fn one() -> f64 {
@@ -517,6 +567,25 @@ impl Case {
                 "key `guard.density_band` = [{lo}, {hi}]: need 0 < lo < 1 < hi"
             ));
         }
+        range(
+            "guard.min_dt_fraction",
+            self.guard.min_dt_fraction,
+            0.0,
+            1.0,
+        )?;
+        let ck = &self.checkpoint;
+        if !(ck.interval.is_finite() && ck.interval >= 0.0) {
+            return Err(format!(
+                "key `checkpoint.interval` = {}: allowed is a simulated time ≥ 0 (0: none)",
+                ck.interval
+            ));
+        }
+        if let Some(w) = ck.wall_interval {
+            positive("checkpoint.wall_interval", w)?;
+        }
+        if ck.keep == 0 {
+            return Err("key `checkpoint.keep` = 0: allowed is ≥ 1".into());
+        }
         if self.case == CaseKind::Uniform {
             match &self.initial.velocity {
                 Some(v) if v.len() == d && v.iter().all(|x| x.is_finite()) => {}
@@ -552,6 +621,17 @@ impl Case {
             }
         }
         Ok(())
+    }
+
+    /// A 64-bit fingerprint (FNV-1a) of the resolved case, as stored in checkpoints. It leaves
+    /// out what may change between a run and its restart without changing the steps it takes:
+    /// `t_end` (a run may be extended) and the `[checkpoint]` schedule.
+    pub fn fingerprint(&self) -> u64 {
+        let mut c = self.clone();
+        c.t_end = 0.0;
+        c.checkpoint = CheckpointSpec::default();
+        let text = serde_json::to_string(&c).expect("a case serialises to JSON");
+        fnv1a(text.as_bytes())
     }
 
     /// Reference length for the Reynolds number.
@@ -607,6 +687,16 @@ impl Case {
             volume: self.scheme.volume,
         }
     }
+}
+
+/// FNV-1a, 64 bits.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
 }
 
 fn positive(key: &str, x: f64) -> Result<(), String> {

@@ -14,6 +14,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cases;
+pub mod checkpoint;
 pub mod config;
 pub mod domain;
 pub mod eos;

@@ -3,6 +3,7 @@
 //! The integrated (conserved) variables are position, volume `ω`, mass `m = ωρ` and
 //! momentum `mv`; density, velocity and pressure are derived from them at every stage.
 
+use crate::checkpoint::{Checkpointable, SectionReader, SectionWriter};
 use crate::math::Vector;
 
 /// Fluid particles, one entry per particle in every array.
@@ -68,5 +69,40 @@ impl<const D: usize> Particles<D> {
         apply(&mut self.mass, order);
         apply(&mut self.mom, order);
         apply(&mut self.id, order);
+    }
+}
+
+/// Every array in storage order: the order decides the summation order of the next steps.
+impl<const D: usize> Checkpointable for Particles<D> {
+    const TAG: [u8; 4] = *b"PART";
+
+    fn save(&self, s: &mut SectionWriter) {
+        s.vectors(&self.pos);
+        s.f64s(&self.vol);
+        s.f64s(&self.mass);
+        s.vectors(&self.mom);
+        s.u32s(&self.id);
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        let p = Self {
+            pos: r.vectors()?,
+            vol: r.f64s()?,
+            mass: r.f64s()?,
+            mom: r.vectors()?,
+            id: r.u32s()?,
+        };
+        let n = p.pos.len();
+        if [p.vol.len(), p.mass.len(), p.mom.len(), p.id.len()] != [n; 4] {
+            return Err(format!(
+                "array lengths differ: {n} positions, {} volumes, {} masses, {} momenta, {} ids",
+                p.vol.len(),
+                p.mass.len(),
+                p.mom.len(),
+                p.id.len()
+            ));
+        }
+        *self = p;
+        Ok(())
     }
 }

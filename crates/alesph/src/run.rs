@@ -2,6 +2,7 @@
 //! (`summary.json`, `series.csv`, VTK frames with a `.pvd` collection).
 
 use crate::cases::{lattice, mls_quadratic, Beltrami, LatticeError, TaylorGreen, Uniform};
+use crate::checkpoint::{self, Checkpoint, Checkpointable, SectionReader, SectionWriter};
 use crate::config::{Case, CaseKind};
 use crate::domain::Domain;
 use crate::eos::Tait;
@@ -13,6 +14,8 @@ use crate::solver::{self, FlowParams, Simulation};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Why a run failed.
@@ -36,6 +39,43 @@ pub enum Error {
         path: String,
         /// Cause.
         source: std::io::Error,
+    },
+    /// A guard (non-finite state, density band, collapsing time step) stopped the run; the
+    /// last good state is on disk.
+    #[error(
+        "{source}\nlast good state (t = {t:.6e}, step {step}): checkpoint {checkpoint}{frame}"
+    )]
+    Guard {
+        /// What the guard saw (an [`solver::Error::Unstable`]).
+        source: Box<solver::Error>,
+        /// Time of the last good state.
+        t: f64,
+        /// Steps of the last good state.
+        step: usize,
+        /// The checkpoint written of it.
+        checkpoint: String,
+        /// `", frame PATH"` when a VTK frame of it was written.
+        frame: String,
+    },
+    /// The stop flag was raised (SIGINT/SIGTERM): the run finished its step and wrote a
+    /// checkpoint.
+    #[error("interrupted at t = {t:.6e} after step {step}; checkpoint {checkpoint}; continue with --restart {checkpoint}")]
+    Interrupted {
+        /// Time of the checkpointed state.
+        t: f64,
+        /// Its step.
+        step: usize,
+        /// The checkpoint.
+        checkpoint: String,
+    },
+    /// A checkpoint could not be written or used.
+    #[error(transparent)]
+    Checkpoint(#[from] checkpoint::Error),
+    /// `--restart` on a case without a time loop.
+    #[error("{file}: case `perturbed_lattice` has no time loop, so it cannot be restarted")]
+    NoRestart {
+        /// Case file.
+        file: String,
     },
 }
 
@@ -69,6 +109,16 @@ pub struct Summary {
     pub threads: usize,
     /// The case's metrics at the end.
     pub metrics: BTreeMap<String, f64>,
+    /// Checkpoints written by this process.
+    pub checkpoints_written: usize,
+    /// Wall seconds spent writing them.
+    pub checkpoint_seconds: f64,
+    /// Size of the last one in bytes.
+    pub checkpoint_bytes: u64,
+    /// The last checkpoint written.
+    pub last_checkpoint: Option<String>,
+    /// The checkpoint this run continued from.
+    pub restarted_from: Option<String>,
     /// The resolved case (defaults filled in).
     pub resolved_case: Case,
 }
@@ -95,6 +145,29 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Write VTK frames.
     pub frames: bool,
+    /// Continue from this checkpoint, written by a run of the same case whose outputs are in
+    /// `out` (series.csv is continued from the checkpoint's row, frames from its number).
+    pub restart: Option<PathBuf>,
+    /// When raised (by a signal handler), the run finishes its step, writes a checkpoint and
+    /// returns [`Error::Interrupted`].
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+impl RunOptions {
+    /// Outputs into `out`, with frames, from the start, no stop flag.
+    pub fn new(out: PathBuf) -> Self {
+        Self {
+            out,
+            frames: true,
+            restart: None,
+            stop: None,
+        }
+    }
+}
+
+/// Where checkpoints of a run with outputs in `out` go.
+pub fn checkpoint_dir(out: &Path) -> PathBuf {
+    out.join("checkpoints")
 }
 
 /// Metrics of a case, evaluated on the current state.
@@ -110,6 +183,11 @@ pub fn run(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Summary, Error> {
     if case.case == CaseKind::PerturbedLattice {
+        if opts.restart.is_some() {
+            return Err(Error::NoRestart {
+                file: case_file.to_string(),
+            });
+        }
         return match case.dimension {
             2 => run_lattice::<2>(case, case_file, opts),
             _ => run_lattice::<3>(case, case_file, opts),
@@ -262,27 +340,84 @@ fn initial_fields<const D: usize>(
         .unzip()
 }
 
-fn run_dim<const D: usize>(
-    case: &Case,
-    case_file: &str,
-    opts: &RunOptions,
-    mut sim: Simulation<D>,
-    obs: &dyn Observer<D>,
-    progress: &mut dyn FnMut(&Progress),
-) -> Result<Summary, Error> {
-    let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let frames_dir = out.join("frames");
-    if opts.frames {
-        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
-    }
-    let mut pvd = PvdWriter::new(out.join("particles.pvd"));
-    let mut frame_no = 0usize;
-    let mut write_frame = |sim: &Simulation<D>| -> Result<(), Error> {
-        if !opts.frames {
-            return Ok(());
+/// Run-loop state a restart needs besides the simulation's (checkpoint section `RUN `).
+#[derive(Clone, Debug, Default, PartialEq)]
+struct LoopState {
+    /// CFL step at the start of the run, the reference of `guard.min_dt_fraction`.
+    dt0: f64,
+    /// Simulated time of the next VTK frame.
+    next_frame: f64,
+    /// Ordered pair interactions so far (summary).
+    pairs: f64,
+    /// Wall seconds of the time loop in earlier processes of this run.
+    wall: f64,
+    /// Bytes of series.csv written when the checkpoint was taken.
+    series_bytes: u64,
+    /// Frames so far (time, file relative to the output folder); their count numbers the next.
+    frames: Vec<(f64, String)>,
+}
+
+impl Checkpointable for LoopState {
+    const TAG: [u8; 4] = *b"RUN ";
+
+    fn save(&self, s: &mut SectionWriter) {
+        s.f64(self.dt0);
+        s.f64(self.next_frame);
+        s.f64(self.pairs);
+        s.f64(self.wall);
+        s.u64(self.series_bytes);
+        s.u64(self.frames.len() as u64);
+        for (t, f) in &self.frames {
+            s.f64(*t);
+            s.str(f);
         }
-        let name = format!("frame_{frame_no:05}.vtu");
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        let mut st = LoopState {
+            dt0: r.f64()?,
+            next_frame: r.f64()?,
+            pairs: r.f64()?,
+            wall: r.f64()?,
+            series_bytes: r.u64()?,
+            frames: Vec::new(),
+        };
+        if !(st.dt0.is_finite() && st.dt0 > 0.0) {
+            return Err(format!(
+                "starting time step {} is not finite and > 0",
+                st.dt0
+            ));
+        }
+        let n = r.u64()?;
+        for _ in 0..n {
+            // Each entry takes at least 16 bytes, so a corrupt count ends in an error from
+            // the reader long before memory runs out.
+            st.frames.push((r.f64()?, r.str()?));
+        }
+        *self = st;
+        Ok(())
+    }
+}
+
+/// The output files of a flow run.
+struct Outputs {
+    dir: PathBuf,
+    frames: bool,
+    pvd: PvdWriter,
+    series: SeriesWriter,
+    series_path: PathBuf,
+    shifting: bool,
+}
+
+impl Outputs {
+    /// Writes a VTK frame of the current state; returns its path (`None` without frames).
+    fn frame<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<Option<PathBuf>, Error> {
+        if !self.frames {
+            return Ok(None);
+        }
+        let name = format!("frame_{:05}.vtu", self.pvd.frames().len());
+        let frames_dir = self.dir.join("frames");
+        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
         let path = frames_dir.join(&name);
         let (rho, vel, p) = sim.primitives();
         let id: Vec<f64> = sim.particles.id.iter().map(|&i| i as f64).collect();
@@ -298,28 +433,23 @@ fn run_dim<const D: usize>(
             &[("velocity", &vel)],
         )
         .map_err(io_err(&path))?;
-        pvd.add(sim.t, &format!("frames/{name}"))
-            .map_err(io_err(&out.join("particles.pvd")))?;
-        frame_no += 1;
-        Ok(())
-    };
-    let m0 = obs.metrics(&sim);
-    let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    columns.extend(m0.iter().map(|(k, _)| k.clone()));
-    let shifting = sim.params.shifting.is_some();
-    if shifting {
-        columns.extend(SHIFT_COLUMNS.iter().map(|s| s.to_string()));
+        self.pvd
+            .add(sim.t, &format!("frames/{name}"))
+            .map_err(io_err(&self.dir.join("particles.pvd")))?;
+        Ok(Some(path))
     }
-    let series_path = out.join("series.csv");
-    let mut series = SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?;
-    let mut write_row = |sim: &Simulation<D>, dt: f64, m: &[(String, f64)]| -> Result<(), Error> {
+
+    /// Appends a series.csv row.
+    fn row<const D: usize>(
+        &mut self,
+        sim: &Simulation<D>,
+        dt: f64,
+        m: &[(String, f64)],
+    ) -> Result<(), Error> {
         let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
         row.extend(m.iter().map(|(_, v)| *v));
-        if shifting {
+        if self.shifting {
             let i = sim.last_shift.clone().unwrap_or_default();
             row.extend([
                 i.linf_before,
@@ -333,50 +463,226 @@ fn run_dim<const D: usize>(
                 i.seconds.iter().sum::<f64>(),
             ]);
         }
-        series.row(&row).map_err(io_err(&series_path))
-    };
-    write_row(&sim, 0.0, &m0)?;
-    write_frame(&sim)?;
-    let start = Instant::now();
-    let mut pairs = 0.0;
-    let mut next_frame = if case.output_interval > 0.0 {
-        case.output_interval
+        self.series.row(&row).map_err(io_err(&self.series_path))
+    }
+}
+
+/// Checkpoints written by one process, for the summary.
+#[derive(Default)]
+struct CheckpointLog {
+    written: usize,
+    seconds: f64,
+    bytes: u64,
+    last: Option<PathBuf>,
+}
+
+/// Writes a checkpoint of `sim` and the loop state after `sim.step` steps and prunes to the
+/// newest `keep`.
+fn write_checkpoint<const D: usize>(
+    case: &Case,
+    out: &Path,
+    sim: &Simulation<D>,
+    st: &LoopState,
+    log: &mut CheckpointLog,
+) -> Result<PathBuf, Error> {
+    let t0 = Instant::now();
+    let dir = checkpoint_dir(out);
+    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    let mut w = checkpoint::Writer::new(D, case.fingerprint());
+    sim.save_checkpoint(&mut w);
+    w.add(st);
+    let path = checkpoint::path_for(&dir, sim.step);
+    log.bytes = w.write(&path)?;
+    checkpoint::prune(&dir, case.checkpoint.keep).map_err(io_err(&dir))?;
+    log.written += 1;
+    log.seconds += t0.elapsed().as_secs_f64();
+    log.last = Some(path.clone());
+    Ok(path)
+}
+
+/// The first multiple of `interval` after `t` (infinite without an interval).
+fn next_multiple(t: f64, interval: f64) -> f64 {
+    if interval > 0.0 {
+        interval * ((t / interval * (1.0 + 1e-12)).floor() + 1.0)
     } else {
         f64::INFINITY
-    };
-    let t_end = case.t_end;
-    let mut metrics = m0;
-    while sim.t < t_end * (1.0 - 1e-12) {
-        let mut dt = sim.time_step().min(t_end - sim.t);
-        if next_frame < t_end && sim.t + dt > next_frame {
-            dt = (next_frame - sim.t).max(1e-12 * dt);
-        }
-        if let Err(e) = sim.advance(dt) {
-            // Keep the last good state for inspection.
-            write_frame(&sim)?;
-            return Err(e.into());
-        }
-        pairs += 3.0 * sim.pairs_last_stage as f64;
-        let last = sim.t >= t_end * (1.0 - 1e-12);
-        let due = sim.step % case.series_every == 0 || last;
-        if due {
-            metrics = obs.metrics(&sim);
-            write_row(&sim, dt, &metrics)?;
-        }
-        if sim.t >= next_frame * (1.0 - 1e-12) && !last {
-            write_frame(&sim)?;
-            next_frame += case.output_interval;
-        }
-        progress(&Progress {
-            t: sim.t,
-            t_end,
-            step: sim.step,
-            dt,
-            wall: start.elapsed().as_secs_f64(),
-            metrics: if due { &metrics } else { &[] },
-        });
     }
-    write_frame(&sim)?;
+}
+
+fn run_dim<const D: usize>(
+    case: &Case,
+    case_file: &str,
+    opts: &RunOptions,
+    mut sim: Simulation<D>,
+    obs: &dyn Observer<D>,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Summary, Error> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let m0 = obs.metrics(&sim);
+    let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    columns.extend(m0.iter().map(|(k, _)| k.clone()));
+    let shifting = sim.params.shifting.is_some();
+    if shifting {
+        columns.extend(SHIFT_COLUMNS.iter().map(|s| s.to_string()));
+    }
+    let series_path = out.join("series.csv");
+    let pvd_path = out.join("particles.pvd");
+    let (mut st, mut outs, mut metrics) = match &opts.restart {
+        Some(path) => {
+            let c = Checkpoint::read(path)?;
+            let mut known = Simulation::<D>::CHECKPOINT_SECTIONS.to_vec();
+            known.push(LoopState::TAG);
+            c.expect(D, case.fingerprint(), &known)?;
+            sim.load_checkpoint(&c)?;
+            let mut st = LoopState::default();
+            c.load(&mut st)?;
+            let series = SeriesWriter::resume(&series_path, &columns, st.series_bytes)
+                .map_err(io_err(&series_path))?;
+            let outs = Outputs {
+                dir: out.clone(),
+                frames: opts.frames,
+                pvd: PvdWriter::resume(pvd_path, st.frames.clone()),
+                series,
+                series_path,
+                shifting,
+            };
+            let m = obs.metrics(&sim);
+            (st, outs, m)
+        }
+        None => {
+            let series =
+                SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?;
+            let mut outs = Outputs {
+                dir: out.clone(),
+                frames: opts.frames,
+                pvd: PvdWriter::new(pvd_path),
+                series,
+                series_path,
+                shifting,
+            };
+            outs.row(&sim, 0.0, &m0)?;
+            outs.frame(&sim)?;
+            let st = LoopState {
+                dt0: sim.time_step(),
+                next_frame: next_multiple(0.0, case.output_interval),
+                ..Default::default()
+            };
+            (st, outs, m0)
+        }
+    };
+    let start = Instant::now();
+    let wall0 = st.wall;
+    let snapshot = |st: &mut LoopState, outs: &Outputs| {
+        st.series_bytes = outs.series.bytes();
+        st.frames = outs.pvd.frames().to_vec();
+        st.wall = wall0 + start.elapsed().as_secs_f64();
+    };
+    let mut log = CheckpointLog::default();
+    let ck = &case.checkpoint;
+    let mut next_checkpoint = next_multiple(sim.t, ck.interval);
+    let mut last_wall_checkpoint = Instant::now();
+    let t_end = case.t_end;
+    let min_dt = case.guard.min_dt_fraction * st.dt0;
+    while sim.t < t_end * (1.0 - 1e-12) {
+        let dt_cfl = sim.time_step();
+        let mut failure = None;
+        if dt_cfl < min_dt || dt_cfl.is_nan() {
+            let i = sim.fastest_particle().unwrap_or(0);
+            failure = Some(solver::Error::Unstable {
+                t: sim.t,
+                step: sim.step + 1,
+                id: sim.particles.id.get(i).copied().unwrap_or(0),
+                pos: sim
+                    .particles
+                    .pos
+                    .get(i)
+                    .map(|x| x.0.to_vec())
+                    .unwrap_or_default(),
+                what: format!(
+                    "time step {dt_cfl:.3e} fell below guard.min_dt_fraction = {} of its \
+                     starting value {:.3e}; this is the fastest particle",
+                    case.guard.min_dt_fraction, st.dt0
+                ),
+            });
+        } else {
+            let mut dt = dt_cfl.min(t_end - sim.t);
+            if st.next_frame < t_end && sim.t + dt > st.next_frame {
+                dt = (st.next_frame - sim.t).max(1e-12 * dt);
+            }
+            match sim.advance(dt) {
+                Ok(()) => {
+                    st.pairs += 3.0 * sim.pairs_last_stage as f64;
+                    let last = sim.t >= t_end * (1.0 - 1e-12);
+                    let due = sim.step % case.series_every == 0 || last;
+                    if due {
+                        metrics = obs.metrics(&sim);
+                        outs.row(&sim, dt, &metrics)?;
+                    }
+                    if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
+                        outs.frame(&sim)?;
+                        st.next_frame += case.output_interval;
+                    }
+                    progress(&Progress {
+                        t: sim.t,
+                        t_end,
+                        step: sim.step,
+                        dt,
+                        wall: wall0 + start.elapsed().as_secs_f64(),
+                        metrics: if due { &metrics } else { &[] },
+                    });
+                    let stop = opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+                    let wall_due = ck
+                        .wall_interval
+                        .is_some_and(|w| last_wall_checkpoint.elapsed().as_secs_f64() >= w);
+                    if stop || (!last && (sim.t >= next_checkpoint * (1.0 - 1e-12) || wall_due)) {
+                        snapshot(&mut st, &outs);
+                        let path = write_checkpoint(case, out, &sim, &st, &mut log)?;
+                        next_checkpoint = next_multiple(sim.t, ck.interval);
+                        last_wall_checkpoint = Instant::now();
+                        if stop {
+                            return Err(Error::Interrupted {
+                                t: sim.t,
+                                step: sim.step,
+                                checkpoint: path.display().to_string(),
+                            });
+                        }
+                    }
+                }
+                Err(e @ solver::Error::Unstable { .. }) => failure = Some(e),
+                Err(e) => {
+                    // Not a guard stop: the state may be part-way through the shifting, so it
+                    // is kept for inspection only, not as a checkpoint.
+                    outs.frame(&sim)?;
+                    return Err(e.into());
+                }
+            }
+        }
+        if let Some(source) = failure {
+            // `advance` restored the state before the failed step: the last good one.
+            let frame = outs.frame(&sim)?;
+            snapshot(&mut st, &outs);
+            let path = write_checkpoint(case, out, &sim, &st, &mut log)?;
+            return Err(Error::Guard {
+                source: Box::new(source),
+                t: sim.t,
+                step: sim.step,
+                checkpoint: path.display().to_string(),
+                frame: frame
+                    .map(|f| format!(", frame {}", f.display()))
+                    .unwrap_or_default(),
+            });
+        }
+    }
+    outs.frame(&sim)?;
+    if ck.enabled() {
+        // The end state, so that a run can be extended (restart with a larger t_end).
+        snapshot(&mut st, &outs);
+        write_checkpoint(case, out, &sim, &st, &mut log)?;
+    }
     metrics.push(("linf_gradc".into(), sim.linf_gradc()?));
     if shifting {
         metrics.push(("newton_iterations".into(), sim.newton_iterations as f64));
@@ -389,10 +695,15 @@ fn run_dim<const D: usize>(
         particles: sim.particles.len(),
         steps: sim.step,
         t_end: sim.t,
-        wall_seconds: start.elapsed().as_secs_f64(),
-        pair_interactions: pairs,
+        wall_seconds: wall0 + start.elapsed().as_secs_f64(),
+        pair_interactions: st.pairs,
         threads: rayon::current_num_threads(),
         metrics: metrics.into_iter().collect(),
+        checkpoints_written: log.written,
+        checkpoint_seconds: log.seconds,
+        checkpoint_bytes: log.bytes,
+        last_checkpoint: log.last.map(|p| p.display().to_string()),
+        restarted_from: opts.restart.as_ref().map(|p| p.display().to_string()),
         resolved_case: case.clone(),
     };
     let sp = out.join("summary.json");
@@ -510,6 +821,11 @@ fn run_lattice<const D: usize>(
         pair_interactions: 0.0,
         threads: rayon::current_num_threads(),
         metrics,
+        checkpoints_written: 0,
+        checkpoint_seconds: 0.0,
+        checkpoint_bytes: 0,
+        last_checkpoint: None,
+        restarted_from: None,
         resolved_case: case.clone(),
     };
     let sp = out.join("summary.json");

@@ -2,6 +2,7 @@
 //! neighbours → gradients (MUSCL slopes) → fluxes → update → integration, then, when
 //! `FlowParams::shifting` is set, shifting (L-NIIPS) → ACS ([`Simulation::shift`]).
 
+use crate::checkpoint::{self, Checkpoint};
 use crate::domain::Domain;
 use crate::eos::Tait;
 use crate::fluxes::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams};
@@ -214,6 +215,123 @@ impl<const D: usize> Simulation<D> {
             comm: Box::new(SerialComm),
             ws: Workspace::default(),
         }
+    }
+
+    /// The checkpoint sections of a simulation: its scalars (`SIM `), the particles (`PART`)
+    /// and the neighbour-list state (`VRLT`). New per-step state (walls: `WALL`) adds a tag
+    /// here and a line in [`Self::save_checkpoint`] and [`Self::load_checkpoint`].
+    pub const CHECKPOINT_SECTIONS: [[u8; 4]; 3] = [*b"SIM ", *b"PART", *b"VRLT"];
+
+    /// Writes the state that decides the next steps: time, step count, the shifting
+    /// counters, every particle array in storage order, and the positions the Verlet
+    /// candidates were binned at (they decide when the next reorder happens).
+    pub fn save_checkpoint(&self, w: &mut checkpoint::Writer) {
+        w.section(*b"SIM ", |s| {
+            s.f64(self.t);
+            s.u64(self.step as u64);
+            s.u64(self.newton_iterations as u64);
+            s.f64(self.shifting_seconds);
+        });
+        w.add(&self.particles);
+        let (at, radius) = self.ws.verlet.binned_state();
+        w.section(*b"VRLT", |s| {
+            s.f64(radius);
+            s.vectors(at);
+        });
+    }
+
+    /// Replaces the state with a checkpoint's (see [`Self::save_checkpoint`]). The Verlet
+    /// candidates are rebuilt from the stored binning positions, so the continued run makes
+    /// the same reordering decisions, in the same order, as the uninterrupted one.
+    pub fn load_checkpoint(&mut self, c: &Checkpoint) -> Result<(), checkpoint::Error> {
+        let (t, step, newton, secs) = c.read_section(*b"SIM ", |r| {
+            let x = (r.f64()?, r.u64()?, r.u64()?, r.f64()?);
+            if !(x.0.is_finite() && x.0 >= 0.0) {
+                return Err(format!("time {} is not a finite t ≥ 0", x.0));
+            }
+            Ok(x)
+        })?;
+        let n = self.particles.len();
+        let mut p = Particles::default();
+        c.read_section(*b"PART", |r| {
+            checkpoint::Checkpointable::load(&mut p, r)?;
+            if p.len() == n {
+                Ok(())
+            } else {
+                Err(format!("{} particles, the case sets up {n}", p.len()))
+            }
+        })?;
+        let domain = self.domain;
+        let verlet = &mut self.ws.verlet;
+        c.read_section(*b"VRLT", |r| {
+            let radius = r.f64()?;
+            let at = r.vectors::<D>()?;
+            if !at.is_empty() && at.len() != n {
+                return Err(format!("{} binning positions for {n} particles", at.len()));
+            }
+            if !(radius.is_finite() && radius >= 0.0) {
+                return Err(format!("candidate radius {radius} is not finite and ≥ 0"));
+            }
+            verlet
+                .restore(&domain, &at, radius)
+                .map_err(|e| e.to_string())
+        })?;
+        self.particles = p;
+        self.t = t;
+        self.step = step as usize;
+        self.newton_iterations = newton as usize;
+        self.shifting_seconds = secs;
+        self.last_shift = None;
+        Ok(())
+    }
+
+    /// The particle with the largest speed (the one that sets the CFL step), a non-finite
+    /// speed counting as largest; `None` when there is no particle.
+    pub fn fastest_particle(&self) -> Option<usize> {
+        let p = &self.particles;
+        let mut best: Option<(usize, f64)> = None;
+        for i in 0..p.len() {
+            let v = p.vel(i).norm2();
+            let better = match best {
+                None => true,
+                Some((_, b)) => !b.is_nan() && (v.is_nan() || v > b),
+            };
+            if better {
+                best = Some((i, v));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// Heap bytes held by the particles, the scratch arrays and the neighbour lists
+    /// (capacities; the shifting's matrix is built per step and not counted).
+    pub fn memory_bytes(&self) -> usize {
+        let vd = std::mem::size_of::<Vector<D>>();
+        let md = std::mem::size_of::<Matrix<D>>();
+        let p = &self.particles;
+        let ws = &self.ws;
+        let f = |v: &Vec<f64>| v.capacity() * 8;
+        let vv = |v: &Vec<Vector<D>>| v.capacity() * vd;
+        vv(&p.pos)
+            + f(&p.vol)
+            + f(&p.mass)
+            + vv(&p.mom)
+            + p.id.capacity() * 4
+            + ws.verlet.memory_bytes()
+            + ws.nl.memory_bytes()
+            + ws.nl_before_shift.memory_bytes()
+            + f(&ws.rho)
+            + vv(&ws.vel)
+            + vv(&ws.grad_rho)
+            + ws.grad_vel.capacity() * md
+            + f(&ws.dvol)
+            + f(&ws.dmass)
+            + vv(&ws.dmom)
+            + vv(&ws.pos0)
+            + f(&ws.vol0)
+            + f(&ws.mass0)
+            + vv(&ws.mom0)
+            + vv(&ws.disp)
     }
 
     /// Kernel support radius.

@@ -123,6 +123,16 @@ impl PvdWriter {
         }
     }
 
+    /// A collection continuing `frames` (time, file) of an earlier run.
+    pub fn resume(path: PathBuf, frames: Vec<(f64, String)>) -> Self {
+        Self { path, frames }
+    }
+
+    /// The frames so far (time, file).
+    pub fn frames(&self) -> &[(f64, String)] {
+        &self.frames
+    }
+
     /// Adds a frame at time `t` and rewrites the collection.
     pub fn add(&mut self, t: f64, file: &str) -> std::io::Result<()> {
         self.frames.push((t, file.to_string()));

@@ -300,6 +300,15 @@ impl<const D: usize> NeighborList<D> {
         self.len.iter().map(|&l| l as usize).sum()
     }
 
+    /// Heap bytes held (capacities, so buffers kept for reuse count).
+    pub fn memory_bytes(&self) -> usize {
+        self.start.capacity() * 8
+            + self.len.capacity() * 4
+            + self.j.capacity() * 4
+            + self.dr.capacity() * std::mem::size_of::<Vector<D>>()
+            + self.r.capacity() * 8
+    }
+
     /// Pair index range of particle `i`.
     #[inline(always)]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {

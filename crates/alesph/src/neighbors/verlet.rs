@@ -48,6 +48,35 @@ impl<const D: usize> VerletList<D> {
         Ok(())
     }
 
+    /// The positions of the last binning and its radius: what decides when the next
+    /// rebinning happens (checkpoints store it).
+    pub fn binned_state(&self) -> (&[Vector<D>], f64) {
+        (&self.binned_at, self.radius)
+    }
+
+    /// Restores a list binned at `binned_at` with `radius` (from [`Self::binned_state`]):
+    /// rebuilding from the same positions gives the same candidates in the same order.
+    /// No positions means never binned.
+    pub fn restore(
+        &mut self,
+        domain: &Domain<D>,
+        binned_at: &[Vector<D>],
+        radius: f64,
+    ) -> Result<(), Error> {
+        if binned_at.is_empty() {
+            *self = Self::default();
+            self.radius = radius;
+            return Ok(());
+        }
+        self.rebuild(domain, binned_at, radius)
+    }
+
+    /// Heap bytes held by the candidate list and the binning positions.
+    pub fn memory_bytes(&self) -> usize {
+        self.candidates.memory_bytes()
+            + self.binned_at.capacity() * std::mem::size_of::<Vector<D>>()
+    }
+
     /// Fills `out` with the pairs within `support` at `pos`, rebinning first when stale.
     pub fn pairs(
         &mut self,

@@ -1,0 +1,570 @@
+//! Checkpoint files: the whole state a run needs to continue bit for bit.
+//!
+//! Layout (all integers and floats little-endian, floats as their IEEE bits):
+//!
+//! ```text
+//! 0   magic        8 bytes  "ALESPHCK"
+//! 8   version      u32      FORMAT_VERSION
+//! 12  dimension    u32      2 or 3
+//! 16  fingerprint  u64      Case::fingerprint of the resolved case
+//! 24  length       u64      length of the whole file, trailer included
+//! 32  sections     u32      how many sections follow
+//! 36  section*     tag (4 bytes), payload length u64, payload
+//! end trailer      u32      CRC-32 (IEEE) of every byte before it
+//! ```
+//!
+//! Each piece of state is one section written by a [`Checkpointable`] implementation (or by
+//! [`crate::solver::Simulation`] for its own scalars and the neighbour-list state). A reader
+//! refuses sections it does not know rather than skipping them: state it cannot restore would
+//! make the continued run silently differ from the uninterrupted one. Adding a section (walls:
+//! `WALL`) therefore goes with a bump of [`FORMAT_VERSION`].
+
+use crate::math::Vector;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// First bytes of every checkpoint.
+pub const MAGIC: [u8; 8] = *b"ALESPHCK";
+/// Layout version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 36;
+
+/// A checkpoint could not be written or used.
+#[derive(Debug, thiserror::Error)]
+#[error("checkpoint {path}: {problem}")]
+pub struct Error {
+    /// The file.
+    pub path: String,
+    /// What is wrong with it.
+    pub problem: Problem,
+}
+
+/// What is wrong with a checkpoint.
+#[derive(Debug, thiserror::Error)]
+pub enum Problem {
+    /// Reading or writing failed.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// The magic is missing.
+    #[error("not an alesph checkpoint (the file does not start with \"ALESPHCK\")")]
+    NotCheckpoint,
+    /// Shorter than its header says (or than a header).
+    #[error("truncated: {have} bytes, the header says {want}")]
+    Truncated {
+        /// Bytes in the file.
+        have: u64,
+        /// Bytes it should have.
+        want: u64,
+    },
+    /// Longer than its header says.
+    #[error("{have} bytes, the header says {want}: trailing data")]
+    TooLong {
+        /// Bytes in the file.
+        have: u64,
+        /// Bytes it should have.
+        want: u64,
+    },
+    /// The checksum does not match: the file is corrupt.
+    #[error(
+        "corrupt: CRC-32 {computed:08x} of the contents does not match the stored {stored:08x}"
+    )]
+    Checksum {
+        /// Stored in the trailer.
+        stored: u32,
+        /// Of the bytes read.
+        computed: u32,
+    },
+    /// Another layout version.
+    #[error("format version {found}; this build reads version {FORMAT_VERSION}")]
+    Version {
+        /// Version in the file.
+        found: u32,
+    },
+    /// Another dimension.
+    #[error("written by a {found}D run, this case is {want}D")]
+    Dimension {
+        /// In the file.
+        found: u32,
+        /// Of the case.
+        want: u32,
+    },
+    /// Another case.
+    #[error(
+        "written for another case (fingerprint {found:016x}, this case has {want:016x}): \
+         every case key except t_end and [checkpoint] must match the run that wrote it"
+    )]
+    Case {
+        /// In the file.
+        found: u64,
+        /// Of the case.
+        want: u64,
+    },
+    /// A section is missing, unknown or inconsistent.
+    #[error("section {section}: {what}")]
+    Malformed {
+        /// Section tag.
+        section: String,
+        /// What is wrong.
+        what: String,
+    },
+}
+
+fn tag_name(tag: [u8; 4]) -> String {
+    String::from_utf8_lossy(&tag).trim_end().to_string()
+}
+
+/// State that goes into one checkpoint section.
+///
+/// Implement it for every store whose contents change from step to step (walls: the wall
+/// elements and their motion state) and add the tag to
+/// [`crate::solver::Simulation::CHECKPOINT_SECTIONS`] with calls in its `save_checkpoint` /
+/// `load_checkpoint`.
+pub trait Checkpointable {
+    /// Four-byte section tag.
+    const TAG: [u8; 4];
+    /// Writes the state.
+    fn save(&self, s: &mut SectionWriter);
+    /// Replaces the state with the section's; errors say what is inconsistent.
+    fn load(&mut self, s: &mut SectionReader) -> Result<(), String>;
+}
+
+/// The payload of one section being written.
+#[derive(Default)]
+pub struct SectionWriter {
+    buf: Vec<u8>,
+}
+
+impl SectionWriter {
+    /// One `u32`.
+    pub fn u32(&mut self, x: u32) {
+        self.buf.extend_from_slice(&x.to_le_bytes());
+    }
+    /// One `u64`.
+    pub fn u64(&mut self, x: u64) {
+        self.buf.extend_from_slice(&x.to_le_bytes());
+    }
+    /// One `f64` (its bits).
+    pub fn f64(&mut self, x: f64) {
+        self.u64(x.to_bits());
+    }
+    /// A length-prefixed array of `f64`.
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        self.buf.reserve(8 * v.len());
+        for x in v {
+            self.f64(*x);
+        }
+    }
+    /// A length-prefixed array of `u32`.
+    pub fn u32s(&mut self, v: &[u32]) {
+        self.u64(v.len() as u64);
+        self.buf.reserve(4 * v.len());
+        for x in v {
+            self.u32(*x);
+        }
+    }
+    /// A length-prefixed array of vectors.
+    pub fn vectors<const D: usize>(&mut self, v: &[Vector<D>]) {
+        self.u64(v.len() as u64);
+        self.buf.reserve(8 * D * v.len());
+        for x in v {
+            for c in x.0 {
+                self.f64(c);
+            }
+        }
+    }
+    /// A length-prefixed UTF-8 string.
+    pub fn str(&mut self, s: &str) {
+        self.u64(s.len() as u64);
+        self.buf.extend_from_slice(s.as_bytes());
+    }
+}
+
+/// Reads one section's payload; every read checks the bytes left, so no length in a file
+/// can make it allocate more than the file holds.
+pub struct SectionReader<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> SectionReader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
+        if self.data.len() - self.pos < n {
+            return Err(format!(
+                "ends after {} bytes, {} more needed",
+                self.data.len(),
+                n - (self.data.len() - self.pos)
+            ));
+        }
+        let s = &self.data[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    /// One `u32`.
+    pub fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
+    }
+    /// One `u64`.
+    pub fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    /// One `f64`.
+    pub fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    /// A length prefix for elements of `size` bytes, checked against the bytes left.
+    fn len(&mut self, size: usize) -> Result<usize, String> {
+        let n = self.u64()?;
+        let left = (self.data.len() - self.pos) as u64;
+        if n.checked_mul(size as u64).is_none_or(|b| b > left) {
+            return Err(format!(
+                "an array of {n} elements does not fit in the {left} bytes left"
+            ));
+        }
+        Ok(n as usize)
+    }
+    /// A length-prefixed array of `f64`.
+    pub fn f64s(&mut self) -> Result<Vec<f64>, String> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    /// A length-prefixed array of `u32`.
+    pub fn u32s(&mut self) -> Result<Vec<u32>, String> {
+        let n = self.len(4)?;
+        (0..n).map(|_| self.u32()).collect()
+    }
+    /// A length-prefixed array of vectors.
+    pub fn vectors<const D: usize>(&mut self) -> Result<Vec<Vector<D>>, String> {
+        let n = self.len(8 * D)?;
+        let mut v = Vec::with_capacity(n);
+        for _ in 0..n {
+            let mut x = Vector::<D>::ZERO;
+            for c in x.0.iter_mut() {
+                *c = self.f64()?;
+            }
+            v.push(x);
+        }
+        Ok(v)
+    }
+    /// A length-prefixed UTF-8 string.
+    pub fn str(&mut self) -> Result<String, String> {
+        let n = self.len(1)?;
+        String::from_utf8(self.take(n)?.to_vec()).map_err(|_| "a string is not UTF-8".into())
+    }
+    /// Errors when bytes are left over (a section longer than its reader expects).
+    pub fn finish(&self) -> Result<(), String> {
+        let left = self.data.len() - self.pos;
+        if left == 0 {
+            Ok(())
+        } else {
+            Err(format!("{left} bytes left over"))
+        }
+    }
+}
+
+/// A checkpoint being assembled in memory.
+pub struct Writer {
+    dimension: u32,
+    fingerprint: u64,
+    sections: Vec<([u8; 4], Vec<u8>)>,
+}
+
+impl Writer {
+    /// An empty checkpoint of a `dimension`-D run of the case with `fingerprint`.
+    pub fn new(dimension: usize, fingerprint: u64) -> Self {
+        Self {
+            dimension: dimension as u32,
+            fingerprint,
+            sections: Vec::new(),
+        }
+    }
+
+    /// Adds a section filled by `f`.
+    pub fn section(&mut self, tag: [u8; 4], f: impl FnOnce(&mut SectionWriter)) {
+        let mut s = SectionWriter::default();
+        f(&mut s);
+        self.sections.push((tag, s.buf));
+    }
+
+    /// Adds the section of a [`Checkpointable`].
+    pub fn add<T: Checkpointable>(&mut self, x: &T) {
+        self.section(T::TAG, |s| x.save(s));
+    }
+
+    /// The file contents.
+    pub fn bytes(&self) -> Vec<u8> {
+        let body: usize = self.sections.iter().map(|(_, b)| 12 + b.len()).sum();
+        let total = HEADER + body + 4;
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&self.dimension.to_le_bytes());
+        out.extend_from_slice(&self.fingerprint.to_le_bytes());
+        out.extend_from_slice(&(total as u64).to_le_bytes());
+        out.extend_from_slice(&(self.sections.len() as u32).to_le_bytes());
+        for (tag, b) in &self.sections {
+            out.extend_from_slice(tag);
+            out.extend_from_slice(&(b.len() as u64).to_le_bytes());
+            out.extend_from_slice(b);
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Writes the checkpoint to `path` atomically (see [`write_atomic`]); returns its size.
+    pub fn write(&self, path: &Path) -> Result<u64, Error> {
+        let bytes = self.bytes();
+        write_atomic(path, &bytes).map_err(|e| Error {
+            path: path.display().to_string(),
+            problem: Problem::Io(e),
+        })?;
+        Ok(bytes.len() as u64)
+    }
+}
+
+/// Writes `bytes` to `path` so that a crash leaves either the old file or the new one:
+/// a temporary file in the same folder, fsync, rename over `path`, fsync of the folder (so the
+/// rename itself is durable).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::other("the path names no file"))?;
+    let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    #[cfg(unix)]
+    std::fs::File::open(&dir)?.sync_all()?;
+    Ok(())
+}
+
+/// A checkpoint read back and checked (magic, version, length, checksum).
+pub struct Checkpoint {
+    /// The file.
+    pub path: String,
+    /// Dimension of the run that wrote it.
+    pub dimension: u32,
+    /// Fingerprint of its case.
+    pub fingerprint: u64,
+    sections: Vec<([u8; 4], Vec<u8>)>,
+}
+
+impl Checkpoint {
+    /// Reads and checks `path`.
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        let bytes = std::fs::read(path).map_err(|e| Error {
+            path: path.display().to_string(),
+            problem: Problem::Io(e),
+        })?;
+        Self::parse(&bytes, &path.display().to_string())
+    }
+
+    /// Checks and splits checkpoint bytes; `path` names them in errors.
+    pub fn parse(bytes: &[u8], path: &str) -> Result<Self, Error> {
+        let fail = |problem| Error {
+            path: path.to_string(),
+            problem,
+        };
+        let have = bytes.len() as u64;
+        if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
+            // A non-empty prefix of the magic is a checkpoint cut short.
+            if !bytes.is_empty() && MAGIC.starts_with(bytes) {
+                return Err(fail(Problem::Truncated {
+                    have,
+                    want: HEADER as u64 + 4,
+                }));
+            }
+            return Err(fail(Problem::NotCheckpoint));
+        }
+        if bytes.len() < HEADER + 4 {
+            return Err(fail(Problem::Truncated {
+                have,
+                want: HEADER as u64 + 4,
+            }));
+        }
+        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(fail(Problem::Version { found: version }));
+        }
+        let want = u64_at(24);
+        if have < want {
+            return Err(fail(Problem::Truncated { have, want }));
+        }
+        if have > want {
+            return Err(fail(Problem::TooLong { have, want }));
+        }
+        let body = &bytes[..bytes.len() - 4];
+        let stored = u32_at(bytes.len() - 4);
+        let computed = crc32fast::hash(body);
+        if stored != computed {
+            return Err(fail(Problem::Checksum { stored, computed }));
+        }
+        let dimension = u32_at(12);
+        let fingerprint = u64_at(16);
+        let count = u32_at(32);
+        let mut sections = Vec::new();
+        let mut o = HEADER;
+        for k in 0..count {
+            let malformed = |what: String| {
+                fail(Problem::Malformed {
+                    section: format!("#{k}"),
+                    what,
+                })
+            };
+            if body.len() - o < 12 {
+                return Err(malformed("its header runs past the end".into()));
+            }
+            let tag: [u8; 4] = body[o..o + 4].try_into().expect("4 bytes");
+            let len = u64_at(o + 4);
+            o += 12;
+            if len > (body.len() - o) as u64 {
+                return Err(malformed(format!(
+                    "{} declares {len} bytes, {} are left",
+                    tag_name(tag),
+                    body.len() - o
+                )));
+            }
+            let len = len as usize;
+            if sections.iter().any(|(t, _)| *t == tag) {
+                return Err(malformed(format!("{} appears twice", tag_name(tag))));
+            }
+            sections.push((tag, body[o..o + len].to_vec()));
+            o += len;
+        }
+        if o != body.len() {
+            return Err(fail(Problem::Malformed {
+                section: "(after the last)".into(),
+                what: format!("{} bytes after the sections", body.len() - o),
+            }));
+        }
+        Ok(Self {
+            path: path.to_string(),
+            dimension,
+            fingerprint,
+            sections,
+        })
+    }
+
+    fn fail(&self, problem: Problem) -> Error {
+        Error {
+            path: self.path.clone(),
+            problem,
+        }
+    }
+
+    /// Refuses a checkpoint of another dimension or case, or with sections outside `known`.
+    pub fn expect(
+        &self,
+        dimension: usize,
+        fingerprint: u64,
+        known: &[[u8; 4]],
+    ) -> Result<(), Error> {
+        if self.dimension as usize != dimension {
+            return Err(self.fail(Problem::Dimension {
+                found: self.dimension,
+                want: dimension as u32,
+            }));
+        }
+        if self.fingerprint != fingerprint {
+            return Err(self.fail(Problem::Case {
+                found: self.fingerprint,
+                want: fingerprint,
+            }));
+        }
+        for (tag, _) in &self.sections {
+            if !known.contains(tag) {
+                return Err(self.fail(Problem::Malformed {
+                    section: tag_name(*tag),
+                    what: "unknown to this build, which cannot restore it".into(),
+                }));
+            }
+        }
+        for tag in known {
+            if !self.sections.iter().any(|(t, _)| t == tag) {
+                return Err(self.fail(Problem::Malformed {
+                    section: tag_name(*tag),
+                    what: "missing".into(),
+                }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads section `tag` with `f`, which must consume it exactly.
+    pub fn read_section<T>(
+        &self,
+        tag: [u8; 4],
+        f: impl FnOnce(&mut SectionReader) -> Result<T, String>,
+    ) -> Result<T, Error> {
+        let malformed = |what: String| {
+            self.fail(Problem::Malformed {
+                section: tag_name(tag),
+                what,
+            })
+        };
+        let data = self
+            .sections
+            .iter()
+            .find(|(t, _)| *t == tag)
+            .map(|(_, d)| d.as_slice())
+            .ok_or_else(|| malformed("missing".into()))?;
+        let mut r = SectionReader { data, pos: 0 };
+        let x = f(&mut r).map_err(malformed)?;
+        r.finish().map_err(malformed)?;
+        Ok(x)
+    }
+
+    /// The raw payload of section `tag`, if present.
+    pub fn section_bytes(&self, tag: [u8; 4]) -> Option<&[u8]> {
+        self.sections
+            .iter()
+            .find(|(t, _)| *t == tag)
+            .map(|(_, d)| d.as_slice())
+    }
+
+    /// Loads a [`Checkpointable`] from its section.
+    pub fn load<T: Checkpointable>(&self, x: &mut T) -> Result<(), Error> {
+        self.read_section(T::TAG, |r| x.load(r))
+    }
+}
+
+/// Name of the checkpoint taken after `step` steps, in `dir`.
+pub fn path_for(dir: &Path, step: usize) -> PathBuf {
+    dir.join(format!("checkpoint-{step:09}"))
+}
+
+/// Removes the oldest checkpoints in `dir` (by step in the name) beyond the newest `keep`.
+pub fn prune(dir: &Path, keep: usize) -> std::io::Result<()> {
+    let mut found: Vec<(u64, PathBuf)> = Vec::new();
+    for e in std::fs::read_dir(dir)? {
+        let p = e?.path();
+        let step = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("checkpoint-"))
+            .and_then(|s| s.parse::<u64>().ok());
+        if let Some(s) = step {
+            found.push((s, p));
+        }
+    }
+    found.sort();
+    let drop = found.len().saturating_sub(keep);
+    for (_, p) in &found[..drop] {
+        std::fs::remove_file(p)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,321 @@
+//! Checkpoint and restart: a run interrupted and continued from its checkpoint ends in the
+//! same state, bit for bit, as the uninterrupted run, and continues its outputs; corrupt or
+//! mismatched checkpoints are refused with the file and the problem named.
+//!
+//! [`assert_restart_is_exact`] is the reusable part: give it a case file and overrides (the
+//! moving-square wall case joins with one call when walls land).
+
+use alesph::checkpoint::{Checkpoint, Problem};
+use alesph::config::Case;
+use alesph::run::{run, Error, RunOptions, Summary};
+use alesph::solver::Simulation;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("alesph-restart-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn load(case_file: &str, sets: &[&str]) -> Case {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Case::load(&repo().join(case_file), &sets).unwrap()
+}
+
+fn opts(out: &Path) -> RunOptions {
+    RunOptions::new(out.to_path_buf())
+}
+
+/// Columns that hold wall-clock times and so differ between any two runs.
+const WALL_COLUMNS: [&str; 1] = ["shifting_step_seconds"];
+
+/// series.csv without its wall-clock columns.
+fn series_without_wall(path: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| !WALL_COLUMNS.contains(&header[i]))
+        .collect();
+    std::iter::once(header.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+        .map(|h| keep.iter().map(|&i| h[i].clone()).collect())
+        .chain(lines.map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            keep.iter().map(|&i| f[i].to_string()).collect()
+        }))
+        .collect()
+}
+
+/// The final checkpoints of two runs hold the same particles (every array, storage order),
+/// the same Verlet binning, time, step and Newton count.
+fn assert_same_state(a: &Path, b: &Path) {
+    let (ca, cb) = (Checkpoint::read(a).unwrap(), Checkpoint::read(b).unwrap());
+    for tag in [*b"PART", *b"VRLT"] {
+        assert!(
+            ca.section_bytes(tag) == cb.section_bytes(tag),
+            "section {} differs between {} and {}",
+            String::from_utf8_lossy(&tag),
+            a.display(),
+            b.display()
+        );
+    }
+    // SIM holds t, step, Newton iterations (compared) and shifting wall seconds (not).
+    let sim = |c: &Checkpoint| c.section_bytes(*b"SIM ").unwrap()[..24].to_vec();
+    assert_eq!(sim(&ca), sim(&cb), "t, step or Newton iterations differ");
+}
+
+fn assert_same_summary(a: &Summary, b: &Summary) {
+    assert_eq!(a.steps, b.steps);
+    assert_eq!(a.t_end.to_bits(), b.t_end.to_bits());
+    assert_eq!(a.pair_interactions, b.pair_interactions);
+    for (k, v) in &a.metrics {
+        if k == "shifting_seconds" {
+            continue;
+        }
+        assert_eq!(
+            v.to_bits(),
+            b.metrics[k].to_bits(),
+            "metric {k}: {v} vs {}",
+            b.metrics[k]
+        );
+    }
+}
+
+/// Runs the case straight, and again interrupted (as by SIGINT) after `stop_at` steps and
+/// restarted from the checkpoint it wrote; also restarts from a periodic checkpoint of the
+/// straight run in a copy of its output folder (whose series.csv runs past the checkpoint).
+/// Every continuation must end in the straight run's state, bit for bit, with the same
+/// series.csv and frames.
+pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_at: usize) {
+    let case = load(case_file, sets);
+    assert!(
+        case.checkpoint.enabled(),
+        "give the case checkpoint.interval"
+    );
+    let root = scratch(name);
+    // Straight.
+    let straight = root.join("straight");
+    let s0 = run(&case, case_file, &opts(&straight), &mut |_| {}).unwrap();
+    assert!(s0.steps > stop_at + 5, "only {} steps", s0.steps);
+    assert!(
+        s0.checkpoints_written >= 3,
+        "{} checkpoints",
+        s0.checkpoints_written
+    );
+    let end0 = PathBuf::from(s0.last_checkpoint.clone().unwrap());
+
+    // Interrupted at `stop_at`, then restarted in the same folder.
+    let inter = root.join("interrupted");
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut o = opts(&inter);
+    o.stop = Some(flag.clone());
+    let e = run(&case, case_file, &o, &mut |p| {
+        if p.step == stop_at {
+            flag.store(true, Ordering::SeqCst);
+        }
+    })
+    .unwrap_err();
+    let Error::Interrupted {
+        step, checkpoint, ..
+    } = e
+    else {
+        panic!("expected an interruption, got {e}");
+    };
+    assert_eq!(step, stop_at);
+    let mut o = opts(&inter);
+    o.restart = Some(PathBuf::from(&checkpoint));
+    let s1 = run(&case, case_file, &o, &mut |_| {}).unwrap();
+    assert_same_state(&end0, Path::new(s1.last_checkpoint.as_ref().unwrap()));
+    assert_same_summary(&s0, &s1);
+    assert_eq!(
+        series_without_wall(&straight.join("series.csv")),
+        series_without_wall(&inter.join("series.csv"))
+    );
+    assert_eq!(
+        std::fs::read_to_string(straight.join("particles.pvd")).unwrap(),
+        std::fs::read_to_string(inter.join("particles.pvd")).unwrap()
+    );
+
+    // From the straight run's oldest kept periodic checkpoint, in a copy of its outputs.
+    let copy = root.join("copy");
+    copy_dir(&straight, &copy);
+    let mut kept: Vec<PathBuf> = std::fs::read_dir(copy.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    kept.sort();
+    let mut o = opts(&copy);
+    o.restart = Some(kept[0].clone());
+    let s2 = run(&case, case_file, &o, &mut |_| {}).unwrap();
+    assert_same_state(&end0, Path::new(s2.last_checkpoint.as_ref().unwrap()));
+    assert_same_summary(&s0, &s2);
+    assert_eq!(
+        series_without_wall(&straight.join("series.csv")),
+        series_without_wall(&copy.join("series.csv"))
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &dest);
+        } else {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+/// A shifted Taylor–Green vortex at Δ/L = 0.05 over about 40 steps: the Verlet list is rebuilt
+/// (and the particles reordered) every few steps, frames clip the step, series rows are every
+/// third step, so every piece of restart state is exercised.
+const SHIFTED_TGV: [&str; 7] = [
+    "dx=0.05",
+    "t_end=0.07",
+    "shifting.method=lniips",
+    "output_interval=0.02",
+    "series_every=3",
+    "checkpoint.interval=0.015",
+    "checkpoint.keep=10",
+];
+
+#[test]
+fn shifted_taylor_green_restarts_bit_for_bit() {
+    assert_restart_is_exact("tgv", "cases/tgv2d.toml", &SHIFTED_TGV, 17);
+}
+
+/// A checkpoint of the shifted TGV run, written by an interruption after 5 steps.
+fn small_checkpoint(root: &Path) -> (Case, PathBuf) {
+    let case = load("cases/tgv2d.toml", &SHIFTED_TGV);
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut o = opts(root);
+    o.stop = Some(flag.clone());
+    o.frames = false;
+    let e = run(&case, "cases/tgv2d.toml", &o, &mut |p| {
+        if p.step == 5 {
+            flag.store(true, Ordering::SeqCst);
+        }
+    })
+    .unwrap_err();
+    let Error::Interrupted { checkpoint, .. } = e else {
+        panic!("{e}");
+    };
+    (case, PathBuf::from(checkpoint))
+}
+
+fn restart_error(case: &Case, out: &Path, ck: &Path) -> String {
+    let mut o = opts(out);
+    o.restart = Some(ck.to_path_buf());
+    o.frames = false;
+    match run(case, "cases/tgv2d.toml", &o, &mut |_| {}) {
+        Ok(_) => panic!("restart from {} should fail", ck.display()),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn corrupt_or_mismatched_checkpoints_are_refused() {
+    let root = scratch("corrupt");
+    let (case, ck) = small_checkpoint(&root);
+    let good = std::fs::read(&ck).unwrap();
+    let bad = root.join("bad");
+    let name = bad.display().to_string();
+    // One byte flipped in the particle data.
+    let mut b = good.clone();
+    let k = b.len() / 2;
+    b[k] ^= 0x10;
+    std::fs::write(&bad, &b).unwrap();
+    let e = restart_error(&case, &root, &bad);
+    assert!(
+        e.contains(&name) && e.contains("corrupt") && e.contains("CRC-32"),
+        "{e}"
+    );
+    // Truncated.
+    std::fs::write(&bad, &good[..good.len() - 100]).unwrap();
+    let e = restart_error(&case, &root, &bad);
+    assert!(e.contains(&name) && e.contains("truncated"), "{e}");
+    // Not a checkpoint at all.
+    std::fs::write(&bad, b"case = \"taylor_green\"\n").unwrap();
+    let e = restart_error(&case, &root, &bad);
+    assert!(
+        e.contains(&name) && e.contains("not an alesph checkpoint"),
+        "{e}"
+    );
+    // Another format version.
+    let mut b = good.clone();
+    b[8] = 7;
+    std::fs::write(&bad, &b).unwrap();
+    let e = restart_error(&case, &root, &bad);
+    assert!(e.contains(&name) && e.contains("format version 7"), "{e}");
+    // Another case (a physics key changed); t_end and the schedule may change.
+    let other = load(
+        "cases/tgv2d.toml",
+        &[&SHIFTED_TGV[..], &["cfl=0.1"]].concat(),
+    );
+    let e = restart_error(&other, &root, &ck);
+    assert!(
+        e.contains(&ck.display().to_string()) && e.contains("another case"),
+        "{e}"
+    );
+    let longer = load(
+        "cases/tgv2d.toml",
+        &[
+            &SHIFTED_TGV[..],
+            &["t_end=0.03", "checkpoint.interval=0.01"],
+        ]
+        .concat(),
+    );
+    assert_eq!(longer.fingerprint(), case.fingerprint());
+    // Another dimension.
+    let abc = load(
+        "cases/beltrami3d.toml",
+        &["dx=0.25", "t_end=0.01", "checkpoint.interval=0.01"],
+    );
+    let mut o = opts(&root.join("abc"));
+    o.restart = Some(ck.clone());
+    let e = run(&abc, "cases/beltrami3d.toml", &o, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("2D run") && e.contains("3D"), "{e}");
+    // A series.csv that is not the run's.
+    std::fs::write(root.join("series.csv"), "t\n").unwrap();
+    let e = restart_error(&case, &root, &ck);
+    assert!(e.contains("series.csv"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Past the checksum: a reader fed a valid-checksum file with wrong lengths or counts
+/// still errors (no panic, no huge allocation), naming the section.
+#[test]
+fn inconsistent_sections_are_refused() {
+    let root = scratch("sections");
+    let (case, _) = small_checkpoint(&root);
+    let mut w = alesph::checkpoint::Writer::new(2, case.fingerprint());
+    w.section(*b"SIM ", |s| {
+        s.f64(0.0);
+        s.u64(0);
+        s.u64(0);
+        s.f64(0.0);
+    });
+    w.section(*b"PART", |s| s.u64(u64::MAX));
+    w.section(*b"VRLT", |s| s.f64(0.1));
+    w.section(*b"RUN ", |_| {});
+    let c = Checkpoint::parse(&w.bytes(), "crafted").unwrap();
+    let mut sim: Simulation<2> = alesph::run::build_2d(&case, "cases/tgv2d.toml").unwrap();
+    let e = sim.load_checkpoint(&c).unwrap_err();
+    assert!(matches!(e.problem, Problem::Malformed { .. }), "{e}");
+    assert!(
+        e.to_string().contains("crafted") && e.to_string().contains("PART"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
