@@ -191,6 +191,9 @@ fn bad_input_gets_a_clear_error() {
     );
 }
 
+/// A case unstable on purpose (CFL 1 with c0 = 0.5 U: the step is twice the sound-crossing
+/// limit) is stopped by the guard: status 1, the message names time, step, particle and
+/// position, and the last good state is on disk as a checkpoint and a frame.
 #[test]
 fn unstable_run_stops_with_where_and_when() {
     let out = scratch("unstable");
@@ -211,13 +214,268 @@ fn unstable_run_stops_with_where_and_when() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(!st.status.success());
+    assert_eq!(st.status.code(), Some(1));
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
-        err.contains("unstable at t =") && err.contains("particle"),
+        err.contains("unstable at t =")
+            && err.contains("(step ")
+            && err.contains("particle")
+            && err.contains(" at [")
+            && err.contains("last good state"),
         "{err}"
     );
+    assert_last_good_state_on_disk(&err, &out);
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The checkpoint and frame the guard message names exist, and the checkpoint is readable.
+fn assert_last_good_state_on_disk(err: &str, out: &Path) {
+    let ck = err
+        .split("checkpoint ")
+        .nth(1)
+        .and_then(|r| r.split([',', '\n']).next())
+        .unwrap_or_else(|| panic!("no checkpoint named: {err}"));
+    let c = alesph::checkpoint::Checkpoint::read(Path::new(ck)).unwrap();
+    assert_eq!(c.dimension, 2);
+    let frame = err
+        .split("frame ")
+        .nth(1)
+        .and_then(|r| r.lines().next())
+        .unwrap_or_else(|| panic!("no frame named: {err}"));
+    assert!(Path::new(frame).exists(), "{frame}");
+    assert!(Path::new(frame).starts_with(out));
+}
+
+/// Uniform flow in a periodic box under a huge gravity: the speed grows without bound while
+/// the density stays uniform, so only the time-step guard can see it. The step starts at
+/// 2.0e-3 and is below a fifth of that after about 30 steps.
+#[test]
+fn collapsing_time_step_is_caught() {
+    let out = scratch("falling");
+    std::fs::create_dir_all(&out).unwrap();
+    let case = out.join("falling.toml");
+    std::fs::write(
+        &case,
+        "case = \"uniform\"\ndimension = 2\ndx = 0.05\nt_end = 1.0\ngravity = [0.0, -2000.0]\n\
+         [domain]\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nperiodic = [true, true]\n\
+         [initial]\nvelocity = [0.0, 0.0]\n[guard]\nmin_dt_fraction = 0.2\n",
+    )
+    .unwrap();
+    let st = alesph()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("time step") && err.contains("guard.min_dt_fraction = 0.2"),
+        "{err}"
+    );
+    assert_last_good_state_on_disk(&err, &out);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// SIGINT ends a run after its step with a checkpoint and status 130; `--restart` continues
+/// it in the same folder, series.csv going on from the checkpoint's row; a corrupted copy of
+/// the checkpoint is refused by name.
+#[cfg(unix)]
+#[test]
+fn interrupted_run_restarts_and_corrupt_checkpoint_is_refused() {
+    let out = scratch("sigint");
+    let mut child = alesph()
+        .args([
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.02",
+            "--set",
+            "t_end=5",
+            "--no-frames",
+            "--out",
+        ])
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // series.csv appears once the loop runs (the handler is installed before it).
+    let series = out.join("series.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&series).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t0.elapsed().as_secs() < 30, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let res = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert_eq!(res.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted at t =") && err.contains("--restart"),
+        "{err}"
+    );
+    let ck = err
+        .split("--restart ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .to_string();
+    let t_ck: f64 = err
+        .split("interrupted at t = ")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    // Continue a little past the checkpoint (t_end may change on restart).
+    let t_end = format!("t_end={}", t_ck + 0.003);
+    let st = alesph()
+        .args([
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.02",
+            "--set",
+            &t_end,
+        ])
+        .args(["--no-frames", "--restart", &ck])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["restarted_from"].as_str(), Some(ck.as_str()));
+    let text = std::fs::read_to_string(&series).unwrap();
+    let t: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        t.windows(2).all(|w| w[1] > w[0]),
+        "series times not increasing: {t:?}"
+    );
+    assert!((t[t.len() - 1] - (t_ck + 0.003)).abs() < 1e-9);
+    // One byte flipped.
+    let mut bytes = std::fs::read(&ck).unwrap();
+    let k = bytes.len() / 3;
+    bytes[k] ^= 1;
+    let bad = out.join("flipped");
+    std::fs::write(&bad, &bytes).unwrap();
+    let bad_s = bad.display().to_string();
+    fails_with(
+        &[
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.02",
+            "--restart",
+            &bad_s,
+        ],
+        &[&bad_s, "corrupt"],
+    );
+    std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
+    fails_with(
+        &[
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.02",
+            "--restart",
+            &bad_s,
+        ],
+        &[&bad_s, "truncated"],
+    );
+    // Another case.
+    fails_with(
+        &[
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.02",
+            "--set",
+            "cfl=0.1",
+            "--restart",
+            &ck,
+        ],
+        &[&ck, "another case"],
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn info_reports_the_cost_of_a_case() {
+    let st = alesph()
+        .args([
+            "info",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--steps",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let table = String::from_utf8_lossy(&st.stdout);
+    for k in [
+        "particles",
+        "neighbours",
+        "time step",
+        "steps to t_end",
+        "memory",
+        "estimated run",
+        "2 timed steps",
+    ] {
+        assert!(table.contains(k), "info lacks {k}: {table}");
+    }
+    let st = alesph()
+        .args(["info", "cases/tgv2d.toml", "--set", "dx=0.05", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["particles"], 400);
+    assert_eq!(v["sample_steps"], 5);
+    // t_end = 1 at dt = 0.2 · 0.1 / (10 + 1.. ) ≈ 1.8e-3: some 550 steps.
+    let steps = v["steps_to_end"].as_f64().unwrap();
+    assert!((400.0..700.0).contains(&steps), "{steps}");
+    let nb = v["neighbours_per_particle"].as_f64().unwrap();
+    // Support 2h = 4Δ: π·4² ≈ 50 lattice neighbours.
+    assert!((40.0..60.0).contains(&nb), "{nb}");
+    for k in [
+        "memory_bytes",
+        "checkpoint_bytes",
+        "seconds_per_step",
+        "estimated_run_seconds",
+    ] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    fails_with(
+        &["info", "cases/tgv2d.toml", "--set", "cfl=7"],
+        &["cases/tgv2d.toml", "cfl"],
+    );
+}
+
+#[test]
+fn validate_names_its_studies() {
+    fails_with(&["validate", "nope"], &["nope", "core", "tgv", "--all"]);
+    fails_with(&["validate"], &["--all"]);
 }
 
 /// Issue 3: a short shifted Taylor–Green run at Δ/L = 0.05 stays stable and keeps the particle
