@@ -285,7 +285,7 @@ fn collapsing_time_step_is_caught() {
 #[test]
 fn interrupted_run_restarts_and_corrupt_checkpoint_is_refused() {
     let out = scratch("sigint");
-    let mut child = alesph()
+    let child = alesph()
         .args([
             "run",
             "cases/tgv2d.toml",
