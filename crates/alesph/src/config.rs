@@ -451,7 +451,12 @@ impl Case {
         } else {
             let merged = toml::to_string(&table).map_err(|e| err(format!("{e}")))?;
             toml::from_str(&merged).map_err(|e: toml::de::Error| {
-                err(format!("(with the --set overrides applied) {e}"))
+                // The merged text may place the bad value under a line that does not show
+                // its key (an inline table becomes a [section]): name the override.
+                match first_bad_override(text, overrides) {
+                    Some(o) => err(format!("--set {o}: {e}")),
+                    None => err(format!("(with the --set overrides applied) {e}")),
+                }
             })?
         };
         case.validate().map_err(err)?;
@@ -713,6 +718,19 @@ fn range(key: &str, x: f64, lo: f64, hi: f64) -> Result<(), String> {
     } else {
         Err(format!("key `{key}` = {x}: allowed is {lo} ≤ {key} ≤ {hi}"))
     }
+}
+
+/// The first override after which the case no longer deserialises.
+fn first_bad_override<'a>(text: &str, overrides: &'a [String]) -> Option<&'a str> {
+    let mut table: toml::Table = text.parse().ok()?;
+    for o in overrides {
+        apply_override(&mut table, o).ok()?;
+        let merged = toml::to_string(&table).ok()?;
+        if toml::from_str::<Case>(&merged).is_err() {
+            return Some(o);
+        }
+    }
+    None
 }
 
 /// Sets `a.b.c = VALUE` in `table`; `VALUE` is read as a TOML value, or as a string when it

@@ -342,22 +342,22 @@ fn initial_fields<const D: usize>(
 
 /// Run-loop state a restart needs besides the simulation's (checkpoint section `RUN `).
 #[derive(Clone, Debug, Default, PartialEq)]
-struct LoopState {
+pub struct RunState {
     /// CFL step at the start of the run, the reference of `guard.min_dt_fraction`.
-    dt0: f64,
+    pub dt0: f64,
     /// Simulated time of the next VTK frame.
-    next_frame: f64,
+    pub next_frame: f64,
     /// Ordered pair interactions so far (summary).
-    pairs: f64,
+    pub pairs: f64,
     /// Wall seconds of the time loop in earlier processes of this run.
-    wall: f64,
+    pub wall: f64,
     /// Bytes of series.csv written when the checkpoint was taken.
-    series_bytes: u64,
+    pub series_bytes: u64,
     /// Frames so far (time, file relative to the output folder); their count numbers the next.
-    frames: Vec<(f64, String)>,
+    pub frames: Vec<(f64, String)>,
 }
 
-impl Checkpointable for LoopState {
+impl Checkpointable for RunState {
     const TAG: [u8; 4] = *b"RUN ";
 
     fn save(&self, s: &mut SectionWriter) {
@@ -374,7 +374,7 @@ impl Checkpointable for LoopState {
     }
 
     fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
-        let mut st = LoopState {
+        let mut st = RunState {
             dt0: r.f64()?,
             next_frame: r.f64()?,
             pairs: r.f64()?,
@@ -482,7 +482,7 @@ fn write_checkpoint<const D: usize>(
     case: &Case,
     out: &Path,
     sim: &Simulation<D>,
-    st: &LoopState,
+    st: &RunState,
     log: &mut CheckpointLog,
 ) -> Result<PathBuf, Error> {
     let t0 = Instant::now();
@@ -535,10 +535,10 @@ fn run_dim<const D: usize>(
         Some(path) => {
             let c = Checkpoint::read(path)?;
             let mut known = Simulation::<D>::CHECKPOINT_SECTIONS.to_vec();
-            known.push(LoopState::TAG);
+            known.push(RunState::TAG);
             c.expect(D, case.fingerprint(), &known)?;
             sim.load_checkpoint(&c)?;
-            let mut st = LoopState::default();
+            let mut st = RunState::default();
             c.load(&mut st)?;
             let series = SeriesWriter::resume(&series_path, &columns, st.series_bytes)
                 .map_err(io_err(&series_path))?;
@@ -566,7 +566,7 @@ fn run_dim<const D: usize>(
             };
             outs.row(&sim, 0.0, &m0)?;
             outs.frame(&sim)?;
-            let st = LoopState {
+            let st = RunState {
                 dt0: sim.time_step(),
                 next_frame: next_multiple(0.0, case.output_interval),
                 ..Default::default()
@@ -576,7 +576,7 @@ fn run_dim<const D: usize>(
     };
     let start = Instant::now();
     let wall0 = st.wall;
-    let snapshot = |st: &mut LoopState, outs: &Outputs| {
+    let snapshot = |st: &mut RunState, outs: &Outputs| {
         st.series_bytes = outs.series.bytes();
         st.frames = outs.pvd.frames().to_vec();
         st.wall = wall0 + start.elapsed().as_secs_f64();

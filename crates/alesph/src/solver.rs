@@ -255,13 +255,29 @@ impl<const D: usize> Simulation<D> {
         let mut p = Particles::default();
         c.read_section(*b"PART", |r| {
             checkpoint::Checkpointable::load(&mut p, r)?;
-            if p.len() == n {
-                Ok(())
-            } else {
-                Err(format!("{} particles, the case sets up {n}", p.len()))
+            if p.len() != n {
+                return Err(format!("{} particles, the case sets up {n}", p.len()));
+            }
+            // The state was valid when written; a file that passes the checksum yet holds
+            // an impossible state was written by something else.
+            let bad = (0..n).find(|&i| {
+                !(p.pos[i].is_finite()
+                    && p.mom[i].is_finite()
+                    && p.vol[i].is_finite()
+                    && p.vol[i] > 0.0
+                    && p.mass[i].is_finite()
+                    && p.mass[i] > 0.0)
+            });
+            match bad {
+                Some(i) => Err(format!(
+                    "particle {} (index {i}) has a non-finite or non-positive state",
+                    p.id[i]
+                )),
+                None => Ok(()),
             }
         })?;
         let domain = self.domain;
+        let want_radius = self.candidate_radius();
         let verlet = &mut self.ws.verlet;
         c.read_section(*b"VRLT", |r| {
             let radius = r.f64()?;
@@ -269,8 +285,12 @@ impl<const D: usize> Simulation<D> {
             if !at.is_empty() && at.len() != n {
                 return Err(format!("{} binning positions for {n} particles", at.len()));
             }
-            if !(radius.is_finite() && radius >= 0.0) {
-                return Err(format!("candidate radius {radius} is not finite and ≥ 0"));
+            // The radius follows from the case; another one (which would also size the cell
+            // grid) means the section is not this case's.
+            if !at.is_empty() && radius != want_radius {
+                return Err(format!(
+                    "candidate radius {radius}, the case gives {want_radius}"
+                ));
             }
             verlet
                 .restore(&domain, &at, radius)
