@@ -78,6 +78,7 @@ fn sample<const D: usize>(
         "steps_to_end": steps_to_end,
         "shifting": case.shifting_params().is_some(),
         "memory_bytes": sim.memory_bytes() + matrix,
+        "peak_memory_bytes": sim.memory_bytes() + matrix + 2 * sim.candidate_bytes(),
         "shifting_matrix_bytes": matrix,
         "checkpoint_bytes": w.bytes().len(),
         "frames": frames,
@@ -147,13 +148,14 @@ fn print_table(v: &serde_json::Value) {
         (
             "memory",
             format!(
-                "{} (particles, scratch arrays, neighbour lists{})",
+                "{} held (particles, scratch arrays, neighbour lists{}); peak about {} while the candidate list is rebuilt",
                 mb(f("memory_bytes")),
                 if f("shifting_matrix_bytes") > 0.0 {
                     ", shifting matrix"
                 } else {
                     ""
-                }
+                },
+                mb(f("peak_memory_bytes"))
             ),
         ),
         ("checkpoint", format!("{} each", mb(f("checkpoint_bytes")))),

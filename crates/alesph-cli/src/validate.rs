@@ -132,6 +132,22 @@ pub struct Dest {
 }
 
 impl Dest {
+    /// Full runs write into `docs/` (the committed results) unless `--out` says otherwise;
+    /// quick runs never do: they go to `--out`, default `runs/validate-quick/`, runs included.
+    fn new(out: Option<&Path>, quick: bool) -> Self {
+        let docs = match (out, quick) {
+            (Some(d), _) => d.to_path_buf(),
+            (None, true) => PathBuf::from("runs/validate-quick"),
+            (None, false) => PathBuf::from("docs"),
+        };
+        let runs = if quick {
+            docs.join("runs")
+        } else {
+            PathBuf::from("runs")
+        };
+        Self { docs, runs }
+    }
+
     fn md(&self) -> PathBuf {
         self.docs.join("validation.md")
     }
@@ -174,17 +190,7 @@ pub const STUDIES: &[Study] = &[
 /// `alesph validate NAME|--all`: full runs write into `docs/` (or `--out`); `--quick` runs
 /// write into `--out` (default `runs/validate-quick`), never over the committed results.
 pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
-    let docs = match (&a.out, a.quick) {
-        (Some(d), _) => d.clone(),
-        (None, true) => PathBuf::from("runs/validate-quick"),
-        (None, false) => PathBuf::from("docs"),
-    };
-    let runs = if a.quick {
-        docs.join("runs")
-    } else {
-        PathBuf::from("runs")
-    };
-    let dest = Dest { docs, runs };
+    let dest = Dest::new(a.out.as_deref(), a.quick);
     std::fs::create_dir_all(&dest.docs)
         .map_err(|e| CliError::Run(format!("{}: {e}", dest.docs.display())))?;
     let names = || {
@@ -679,4 +685,30 @@ fn cpu_name() -> String {
                 .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
         })
         .unwrap_or_else(|| "unknown CPU".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quick_runs_never_write_into_docs() {
+        let d = Dest::new(None, true);
+        assert!(!d.md().starts_with("docs") && !d.results("x.csv").starts_with("docs"));
+        assert!(!d.runs.starts_with("docs"));
+        let d = Dest::new(None, false);
+        assert_eq!(d.md(), Path::new("docs/validation.md"));
+        let d = Dest::new(Some(Path::new("/tmp/v")), true);
+        assert_eq!(d.md(), Path::new("/tmp/v/validation.md"));
+    }
+
+    #[test]
+    fn study_names_are_unique() {
+        let mut names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
+        let n = names.len();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), n);
+        assert!(names.contains(&"core") && names.contains(&"tgv"));
+    }
 }

@@ -354,6 +354,13 @@ impl<const D: usize> Simulation<D> {
             + vv(&ws.disp)
     }
 
+    /// Heap bytes of the Verlet candidate list alone: rebuilding it holds the old list, the
+    /// per-chunk pieces of the new one and the new one at once, so the peak during a rebuild
+    /// is about twice this above [`Self::memory_bytes`].
+    pub fn candidate_bytes(&self) -> usize {
+        self.ws.verlet.memory_bytes()
+    }
+
     /// Kernel support radius.
     pub fn support(&self) -> f64 {
         2.0 * self.params.h
