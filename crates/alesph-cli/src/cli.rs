@@ -76,7 +76,22 @@ pub struct Args {
     pub json: bool,
 }
 
-fn parse(args: &[String]) -> Result<Args, CliError> {
+/// Flags each command takes; any other is refused rather than ignored.
+const RUN_FLAGS: &[&str] = &["--out", "--set", "--threads", "--no-frames", "--restart"];
+const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps"];
+const INFO_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
+const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out"];
+
+fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError> {
+    for x in args {
+        let flag = x.split('=').next().unwrap_or(x);
+        if flag.starts_with("--") && !allowed.contains(&flag) {
+            return Err(CliError::Usage(format!(
+                "{cmd} does not take {flag} (it takes {})",
+                allowed.join(", ")
+            )));
+        }
+    }
     let mut it = args.iter();
     let mut a = Args {
         case: PathBuf::new(),
@@ -135,10 +150,13 @@ pub fn main(args: Vec<String>) -> Result<(), CliError> {
         return Err(CliError::Usage("missing a command".into()));
     };
     match cmd.as_str() {
-        "run" => with_pool(parse(&args[1..])?, run_cmd),
-        "bench" => with_pool(parse(&args[1..])?, crate::bench::bench_cmd),
+        "run" => with_pool(parse("run", &args[1..], RUN_FLAGS)?, run_cmd),
+        "bench" => with_pool(
+            parse("bench", &args[1..], BENCH_FLAGS)?,
+            crate::bench::bench_cmd,
+        ),
         "info" => {
-            let mut a = parse(&args[1..])?;
+            let mut a = parse("info", &args[1..], INFO_FLAGS)?;
             if !args.iter().any(|x| x == "--steps") {
                 a.steps = crate::info::DEFAULT_STEPS;
             }
@@ -154,7 +172,7 @@ pub fn main(args: Vec<String>) -> Result<(), CliError> {
             // The studies choose their own case files; parse the flags against a stand-in.
             let mut rest = vec!["cases/tgv2d.toml".to_string()];
             rest.extend(args.iter().skip(2).cloned());
-            let a = parse(&rest)?;
+            let a = parse("validate", &rest, VALIDATE_FLAGS)?;
             match a.threads {
                 Some(n) => alesph::parallel::with_threads(n, move || {
                     crate::validate::validate_cmd(&what, a)

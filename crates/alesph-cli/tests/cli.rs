@@ -189,6 +189,19 @@ fn bad_input_gets_a_clear_error() {
         &["bench", "cases/tgv2d.toml", "--threads", "0"],
         &["--threads"],
     );
+    // A flag another command takes is refused, not ignored.
+    fails_with(
+        &["bench", "cases/tgv2d.toml", "--restart", "x"],
+        &["bench does not take --restart"],
+    );
+    fails_with(
+        &["run", "cases/tgv2d.toml", "--restart", "no/such/checkpoint"],
+        &["no/such/checkpoint"],
+    );
+    fails_with(
+        &["run", "cases/lattice2d.toml", "--restart", "x"],
+        &["perturbed_lattice", "cannot be restarted"],
+    );
 }
 
 /// A case unstable on purpose (CFL 1 with c0 = 0.5 U: the step is twice the sound-crossing

@@ -295,42 +295,62 @@ impl Writer {
         self.section(T::TAG, |s| x.save(s));
     }
 
-    /// The file contents.
-    pub fn bytes(&self) -> Vec<u8> {
+    fn header(&self) -> Vec<u8> {
         let body: usize = self.sections.iter().map(|(_, b)| 12 + b.len()).sum();
         let total = HEADER + body + 4;
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&self.dimension.to_le_bytes());
-        out.extend_from_slice(&self.fingerprint.to_le_bytes());
-        out.extend_from_slice(&(total as u64).to_le_bytes());
-        out.extend_from_slice(&(self.sections.len() as u32).to_le_bytes());
+        let mut h = Vec::with_capacity(HEADER);
+        h.extend_from_slice(&MAGIC);
+        h.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        h.extend_from_slice(&self.dimension.to_le_bytes());
+        h.extend_from_slice(&self.fingerprint.to_le_bytes());
+        h.extend_from_slice(&(total as u64).to_le_bytes());
+        h.extend_from_slice(&(self.sections.len() as u32).to_le_bytes());
+        h
+    }
+
+    /// Streams the file to `out` (the sections are not copied again); returns its size.
+    fn write_to(&self, out: &mut impl Write) -> std::io::Result<u64> {
+        let mut crc = crc32fast::Hasher::new();
+        let mut n = 0u64;
+        let mut put = |out: &mut dyn Write, b: &[u8]| -> std::io::Result<()> {
+            crc.update(b);
+            n += b.len() as u64;
+            out.write_all(b)
+        };
+        put(out, &self.header())?;
         for (tag, b) in &self.sections {
-            out.extend_from_slice(tag);
-            out.extend_from_slice(&(b.len() as u64).to_le_bytes());
-            out.extend_from_slice(b);
+            put(out, tag)?;
+            put(out, &(b.len() as u64).to_le_bytes())?;
+            put(out, b)?;
         }
-        let crc = crc32fast::hash(&out);
-        out.extend_from_slice(&crc.to_le_bytes());
+        out.write_all(&crc.finalize().to_le_bytes())?;
+        Ok(n + 4)
+    }
+
+    /// The file contents.
+    pub fn bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.write_to(&mut out)
+            .expect("writing to memory cannot fail");
         out
     }
 
     /// Writes the checkpoint to `path` atomically (see [`write_atomic`]); returns its size.
     pub fn write(&self, path: &Path) -> Result<u64, Error> {
-        let bytes = self.bytes();
-        write_atomic(path, &bytes).map_err(|e| Error {
+        write_atomic(path, |f| self.write_to(f)).map_err(|e| Error {
             path: path.display().to_string(),
             problem: Problem::Io(e),
-        })?;
-        Ok(bytes.len() as u64)
+        })
     }
 }
 
-/// Writes `bytes` to `path` so that a crash leaves either the old file or the new one:
+/// Writes a file through `fill` so that a crash leaves either the old file or the new one:
 /// a temporary file in the same folder, fsync, rename over `path`, fsync of the folder (so the
-/// rename itself is durable).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+/// rename itself is durable). The temporary file is removed when anything fails.
+pub fn write_atomic<T>(
+    path: &Path,
+    fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<T>,
+) -> std::io::Result<T> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -339,15 +359,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .file_name()
         .ok_or_else(|| std::io::Error::other("the path names no file"))?;
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+    let result: std::io::Result<T> = (|| {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        let x = fill(&mut f)?;
+        let f = f.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        Ok(x)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path)?;
+    let x = result?;
     #[cfg(unix)]
     std::fs::File::open(&dir)?.sync_all()?;
-    Ok(())
+    Ok(x)
 }
 
 /// A checkpoint read back and checked (magic, version, length, checksum).
@@ -358,7 +384,9 @@ pub struct Checkpoint {
     pub dimension: u32,
     /// Fingerprint of its case.
     pub fingerprint: u64,
-    sections: Vec<([u8; 4], Vec<u8>)>,
+    bytes: Vec<u8>,
+    /// Tag and byte range of each section in `bytes`.
+    sections: Vec<([u8; 4], std::ops::Range<usize>)>,
 }
 
 impl Checkpoint {
@@ -368,11 +396,15 @@ impl Checkpoint {
             path: path.display().to_string(),
             problem: Problem::Io(e),
         })?;
-        Self::parse(&bytes, &path.display().to_string())
+        Self::from_bytes(bytes, &path.display().to_string())
     }
 
     /// Checks and splits checkpoint bytes; `path` names them in errors.
     pub fn parse(bytes: &[u8], path: &str) -> Result<Self, Error> {
+        Self::from_bytes(bytes.to_vec(), path)
+    }
+
+    fn from_bytes(bytes: Vec<u8>, path: &str) -> Result<Self, Error> {
         let fail = |problem| Error {
             path: path.to_string(),
             problem,
@@ -380,7 +412,7 @@ impl Checkpoint {
         let have = bytes.len() as u64;
         if bytes.len() < MAGIC.len() || bytes[..MAGIC.len()] != MAGIC {
             // A non-empty prefix of the magic is a checkpoint cut short.
-            if !bytes.is_empty() && MAGIC.starts_with(bytes) {
+            if !bytes.is_empty() && MAGIC.starts_with(&bytes) {
                 return Err(fail(Problem::Truncated {
                     have,
                     want: HEADER as u64 + 4,
@@ -442,7 +474,7 @@ impl Checkpoint {
             if sections.iter().any(|(t, _)| *t == tag) {
                 return Err(malformed(format!("{} appears twice", tag_name(tag))));
             }
-            sections.push((tag, body[o..o + len].to_vec()));
+            sections.push((tag, o..o + len));
             o += len;
         }
         if o != body.len() {
@@ -455,6 +487,7 @@ impl Checkpoint {
             path: path.to_string(),
             dimension,
             fingerprint,
+            bytes,
             sections,
         })
     }
@@ -517,10 +550,7 @@ impl Checkpoint {
             })
         };
         let data = self
-            .sections
-            .iter()
-            .find(|(t, _)| *t == tag)
-            .map(|(_, d)| d.as_slice())
+            .section_bytes(tag)
             .ok_or_else(|| malformed("missing".into()))?;
         let mut r = SectionReader { data, pos: 0 };
         let x = f(&mut r).map_err(malformed)?;
@@ -533,7 +563,7 @@ impl Checkpoint {
         self.sections
             .iter()
             .find(|(t, _)| *t == tag)
-            .map(|(_, d)| d.as_slice())
+            .map(|(_, r)| &self.bytes[r.clone()])
     }
 
     /// Loads a [`Checkpointable`] from its section.
