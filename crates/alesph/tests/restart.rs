@@ -319,3 +319,35 @@ fn inconsistent_sections_are_refused() {
     );
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// `checkpoint.wall_interval` alone schedules checkpoints (here after every step), and only
+/// the newest `checkpoint.keep` stay on disk.
+#[test]
+fn wall_clock_schedule_and_keep() {
+    let root = scratch("wall");
+    let case = load(
+        "cases/tgv2d.toml",
+        &[
+            "dx=0.05",
+            "t_end=0.02",
+            "checkpoint.wall_interval=1e-9",
+            "checkpoint.keep=2",
+        ],
+    );
+    let mut o = opts(&root);
+    o.frames = false;
+    let s = run(&case, "cases/tgv2d.toml", &o, &mut |_| {}).unwrap();
+    // One per step but the last, plus the final one.
+    assert_eq!(s.checkpoints_written, s.steps);
+    let mut left: Vec<String> = std::fs::read_dir(root.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    let want: Vec<String> = [s.steps - 1, s.steps]
+        .iter()
+        .map(|k| format!("checkpoint-{k:09}"))
+        .collect();
+    assert_eq!(left, want);
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -46,6 +46,12 @@ impl SeriesWriter {
             )));
         }
         let header = format!("{}\n", columns.join(","));
+        if bytes < header.len() as u64 {
+            return Err(bad(format!(
+                "the checkpoint was taken after {bytes} bytes, fewer than the header's {}",
+                header.len()
+            )));
+        }
         let mut head = vec![0u8; header.len().min(len as usize)];
         std::io::Read::read_exact(&mut f, &mut head)?;
         if head != header.as_bytes() {
