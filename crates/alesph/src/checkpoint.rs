@@ -360,7 +360,7 @@ pub fn write_atomic<T>(
         .ok_or_else(|| std::io::Error::other("the path names no file"))?;
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
     let result: std::io::Result<T> = (|| {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        let mut f = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(&tmp)?);
         let x = fill(&mut f)?;
         let f = f.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
