@@ -587,6 +587,7 @@ fn run_dim<const D: usize>(
     let mut last_wall_checkpoint = Instant::now();
     let t_end = case.t_end;
     let min_dt = case.guard.min_dt_fraction * st.dt0;
+    let first_step = sim.step;
     while sim.t < t_end * (1.0 - 1e-12) {
         let dt_cfl = sim.time_step();
         let mut failure = None;
@@ -677,8 +678,13 @@ fn run_dim<const D: usize>(
             });
         }
     }
-    outs.frame(&sim)?;
-    if ck.enabled() {
+    // A restart from a checkpoint already at t_end has written nothing new: its end frame
+    // and checkpoint exist.
+    let stepped = sim.step > first_step || opts.restart.is_none();
+    if stepped {
+        outs.frame(&sim)?;
+    }
+    if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
         write_checkpoint(case, out, &sim, &st, &mut log)?;
