@@ -95,6 +95,14 @@ impl<const D: usize> WallList<D> {
         self.k.len()
     }
 
+    /// Heap bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.start.capacity() * 8
+            + self.k.capacity() * 4
+            + self.dr.capacity() * std::mem::size_of::<Vector<D>>()
+            + self.r.capacity() * 8
+    }
+
     /// True when no particle is near a wall.
     pub fn is_empty(&self) -> bool {
         self.k.is_empty()

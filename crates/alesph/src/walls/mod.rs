@@ -96,6 +96,15 @@ impl<const D: usize> Walls<D> {
         }
     }
 
+    /// Heap bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        let v = std::mem::size_of::<Vector<D>>();
+        (self.pos.capacity() + self.normal.capacity() + self.vel.capacity()) * v
+            + (self.ref_pos.capacity() + self.ref_normal.capacity()) * v
+            + self.area.capacity() * 8
+            + self.group.capacity() * 2
+    }
+
     /// True when any group moves.
     pub fn moving(&self) -> bool {
         self.groups.iter().any(|g| g.motion != Motion::Fixed)
