@@ -529,10 +529,8 @@ fn run_case(file: &str, sets: &[&str], out: &str) -> alesph::run::Summary {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let case = alesph::config::Case::parse(&std::fs::read_to_string(&path).unwrap(), &path, &sets)
         .unwrap();
-    let opts = alesph::run::RunOptions {
-        out: std::env::temp_dir().join(out),
-        frames: false,
-    };
+    let mut opts = alesph::run::RunOptions::new(std::env::temp_dir().join(out));
+    opts.frames = false;
     alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
 }
 
