@@ -158,6 +158,9 @@ pub struct RunOptions {
     /// When raised (by a signal handler), the run finishes its step, writes a checkpoint and
     /// returns [`Error::Interrupted`].
     pub stop: Option<Arc<AtomicBool>>,
+    /// Also write the final particle state as `final_particles.csv` (position, pressure,
+    /// speed, density), for maps and post-processing without a VTK reader.
+    pub final_state: bool,
 }
 
 impl RunOptions {
@@ -168,6 +171,7 @@ impl RunOptions {
             frames: true,
             restart: None,
             stop: None,
+            final_state: false,
         }
     }
 }
@@ -804,6 +808,9 @@ fn run_dim<const D: usize>(
         write_checkpoint(case, out, &sim, obs, &st, &mut log)?;
     }
     metrics.extend(obs.final_metrics(&sim));
+    if opts.final_state {
+        write_final_state(&out.join("final_particles.csv"), &sim)?;
+    }
     metrics.push(("linf_gradc".into(), sim.linf_gradc()?));
     if shifting {
         metrics.push(("newton_iterations".into(), sim.newton_iterations as f64));
@@ -1232,4 +1239,21 @@ impl<const D: usize> Observer<D> for TankObserver {
         }
         out
     }
+}
+
+/// `x,y[,z],pressure,speed,density` of every particle.
+fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
+    use std::fmt::Write as _;
+    let (rho, vel, p) = sim.primitives();
+    let mut text = String::new();
+    let axes = ["x", "y", "z"];
+    text.push_str(&axes[..D].join(","));
+    text.push_str(",pressure,speed,density\n");
+    for i in 0..rho.len() {
+        for a in 0..D {
+            let _ = write!(text, "{:.6e},", sim.particles.pos[i].0[a]);
+        }
+        let _ = writeln!(text, "{:.6e},{:.6e},{:.6e}", p[i], vel[i].norm(), rho[i]);
+    }
+    std::fs::write(path, text).map_err(io_err(path))
 }
