@@ -14,7 +14,7 @@ usage:
                        [--restart DIR/checkpoints/checkpoint-N]
   alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
   alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
-  alesph validate core|tgv|--all [--quick] [--threads N] [--out DIR]
+  alesph validate core|tgv|moving-square|cube|--all [--quick] [--set KEY=VALUE]... [--threads N] [--out DIR]
   alesph help
 
 run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK frames
@@ -80,7 +80,7 @@ pub struct Args {
 const RUN_FLAGS: &[&str] = &["--out", "--set", "--threads", "--no-frames", "--restart"];
 const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps"];
 const INFO_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
-const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out"];
+const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out", "--set"];
 
 fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError> {
     for x in args {

@@ -5,6 +5,7 @@ mod bench;
 mod cli;
 mod info;
 mod validate;
+mod validate_walls;
 
 fn main() {
     if let Err(e) = cli::main(std::env::args().skip(1).collect()) {

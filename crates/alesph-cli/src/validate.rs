@@ -148,19 +148,19 @@ impl Dest {
         Self { docs, runs }
     }
 
-    fn md(&self) -> PathBuf {
+    pub fn md(&self) -> PathBuf {
         self.docs.join("validation.md")
     }
-    fn results(&self, file: &str) -> PathBuf {
+    pub fn results(&self, file: &str) -> PathBuf {
         self.docs.join("results").join(file)
     }
-    fn mkdir_results(&self) -> Result<(), CliError> {
+    pub fn mkdir_results(&self) -> Result<(), CliError> {
         let d = self.docs.join("results");
         std::fs::create_dir_all(&d).map_err(|e| CliError::Run(format!("{}: {e}", d.display())))
     }
 }
 
-fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
+pub fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
     std::fs::write(path, text).map_err(|e| CliError::Run(format!("{}: {e}", path.display())))
 }
 
@@ -184,6 +184,16 @@ pub const STUDIES: &[Study] = &[
         name: "tgv",
         about: "Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6",
         run: validate_tgv,
+    },
+    Study {
+        name: "moving-square",
+        about: "Moving square (SPHERIC Test 06), Re = 100: drag, maps, mass and volume errors, CPU ratio (paper §7.2)",
+        run: crate::validate_walls::validate_moving_square,
+    },
+    Study {
+        name: "cube",
+        about: "Walled cube, L-NIIPS alone: L∞(∇C) over 250 iterations, cost, memory (paper §5)",
+        run: crate::validate_walls::validate_cube,
     },
 ];
 
@@ -644,7 +654,7 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
 }
 
 /// Two columns of a `series.csv`.
-fn read_columns(path: &Path, a: &str, b: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+pub fn read_columns(path: &Path, a: &str, b: &str) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
     let mut lines = text.lines();
@@ -676,7 +686,7 @@ fn short(label: &str) -> String {
         .collect()
 }
 
-fn cpu_name() -> String {
+pub fn cpu_name() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|c| {

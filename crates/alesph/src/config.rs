@@ -4,6 +4,7 @@
 //! Unknown keys, wrong types and out-of-range values are errors naming the file, the key and
 //! what is allowed; nothing falls back silently.
 
+use crate::fluxes::WallPressure;
 use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
@@ -244,6 +245,14 @@ pub struct SchemeSpec {
     /// `"paper"` (default) or `"renormalised"`.
     #[serde(default = "default_volume")]
     pub volume: VolumeRate,
+    /// Wall pressure: `"pvrs"` (default, full acoustic term) or `"scheme"` (the `riemann`
+    /// solver on the mirror problem).
+    #[serde(default = "default_wall_pressure")]
+    pub wall_pressure: WallPressure,
+}
+
+fn default_wall_pressure() -> WallPressure {
+    Scheme::default().wall_pressure
 }
 
 impl Default for SchemeSpec {
@@ -255,6 +264,7 @@ impl Default for SchemeSpec {
             beta_min: s.beta_min,
             limiter: s.limiter,
             volume: s.volume,
+            wall_pressure: s.wall_pressure,
         }
     }
 }
@@ -991,6 +1001,7 @@ impl Case {
             beta_min: self.scheme.beta_min,
             limiter: self.scheme.limiter,
             volume: self.scheme.volume,
+            wall_pressure: self.scheme.wall_pressure,
         }
     }
 }

@@ -6,7 +6,7 @@ use crate::checkpoint::{self, Checkpoint};
 use crate::domain::Domain;
 use crate::eos::Tait;
 use crate::fluxes::{
-    ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, WallForce,
+    ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, WallForce, WallPressure,
 };
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
@@ -44,6 +44,8 @@ pub struct Scheme {
     pub limiter: LimiterChoice,
     /// Volume equation.
     pub volume: VolumeRate,
+    /// Wall pressure (the mirror Riemann problem).
+    pub wall_pressure: WallPressure,
 }
 
 /// Which discrete divergence drives the volume equation (case key `scheme.volume`).
@@ -66,6 +68,7 @@ impl Scheme {
             beta_min: 0.0,
             limiter: LimiterChoice::Minmod,
             volume: VolumeRate::Paper,
+            wall_pressure: WallPressure::Pvrs,
         }
     }
 }
@@ -844,7 +847,9 @@ impl<const D: usize> Simulation<D> {
                 &ws.wl,
                 &self.walls,
                 k,
+                r,
                 l,
+                s.wall_pressure,
                 &params,
                 &fields,
                 &mut ws.dvol,

@@ -559,13 +559,12 @@ fn walled_cube_recovers_regularity() {
 
 #[test]
 fn coarse_moving_square_drag_follows_the_reference() {
-    // SPHERIC Test 06 at Δ/L = 0.1 (10 particles across the square) to tU/L = 1.5. The shape
-    // must be right: the drag peak of the acceleration phase at the reference's time (±0.1),
-    // its height at most 70 % high, and from tU/L = 1.2 the drag within 80 % of the reference.
-    // Measured: peak 14.0 at 0.63 against 8.9 at 0.56, late error 0.68; at Δ/L = 0.05 the peak
-    // excess falls to 36 % (docs/validation.md), about first order. A likely cause: near the
-    // square's convex corners (bands of width ≈ 2h) the boundary-integral sums weight the wall
-    // pressure by about 3/4 of the kernel instead of the 1/2 of a flat wall.
+    // SPHERIC Test 06 at Δ/L = 0.1 (10 particles across the square) to tU/L = 1.5, with the
+    // case file's settings (low-dissipation solver on the walls' mirror problem). The shape must
+    // be right: the drag peak of the acceleration phase at the reference's time (±0.1), at most
+    // 40 % high, and from tU/L = 1.2 the drag within 50 % of the reference. Measured: peak 11.3
+    // at 0.62 against 8.9 at 0.56, late error 0.33, cd_rms_error 0.66 (with the PVRS wall
+    // pressure: peak 14.0, late error 0.68, RMS 1.44, since its acoustic penalty grows with c0).
     let out = std::env::temp_dir().join("alesph-test-ms01");
     let s = run_case(
         "moving_square.toml",

@@ -8,9 +8,11 @@
 //! - mass: no flux through an impermeable wall;
 //! - momentum: `d(m_i v_i)/dt += −ω_i Σ_k 2 p*_ik n_k W_ik s_k`, with `p*` the partial (mirror)
 //!   Riemann problem between the state of `i` extrapolated to the wall and its mirror image
-//!   moving with the wall's normal velocity, solved by PVRS: `p* = p_L + ρ_L c_L (v_L − v_k)·n_k`.
-//!   The acoustic term is kept in full with every fluid–fluid solver (the low-dissipation one
-//!   included): here it is not numerical dissipation but the impermeability of the wall;
+//!   moving with the wall's normal velocity ([`WallPressure`]): by default PVRS,
+//!   `p* = p_L + ρ_L c_L (v_L − v_k)·n_k` (METHOD.md §2), whose full acoustic term keeps particles
+//!   off the walls in violent impacts; or the flow's own interface solver (with the
+//!   low-dissipation one, the acoustic term acts on fast compressions only), which measured a
+//!   closer drag on the moving square but let particles touch the wall in the impact test;
 //! - no-slip viscosity: `d(m_i v_i)/dt += 2μ ω_i Σ_k s_k W_ik (v_k − v_i) d_k/(d_k² + 0.01h²)`,
 //!   `d_k = |(r_k − r_i)·n_k|` the distance to the element's plane. This is the wall closure of
 //!   the Morris operator of `ale_fluid`: for a linear shear flow over a wall the fluid sum leaves
@@ -28,8 +30,19 @@ use crate::kernel::Kernel;
 use crate::math::Vector;
 use crate::neighbors::WallList;
 use crate::reconstruct::Limiter;
+use crate::riemann::{RiemannSolver, Side};
 use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
+
+/// Interface pressure of the wall's mirror Riemann problem (case key `scheme.wall_pressure`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallPressure {
+    /// PVRS, full acoustic term: `p* = p_L + ρ_L c_L (v_L − v_k)·n_k` (default).
+    Pvrs,
+    /// The scheme's fluid–fluid interface solver on the mirror problem.
+    Scheme,
+}
 
 /// Force of the fluid on one wall group.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -42,11 +55,13 @@ pub struct WallForce<const D: usize> {
 
 /// Adds the fluid–wall terms to `dvol` and `dmom` and returns the force on each wall group.
 #[allow(clippy::too_many_arguments)]
-pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, L: Limiter>(
+pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     wl: &WallList<D>,
     walls: &Walls<D>,
     kernel: &K,
+    riemann: &R,
     limiter: &L,
+    wall_pressure: WallPressure,
     params: &FluxParams,
     f: &FluxFields<D>,
     dvol: &mut [f64],
@@ -85,9 +100,17 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, L: Limiter>(
                 }
                 let u = (v_l - vk).dot(&n);
                 let (pl, cl) = (eos.pressure(rho_l), eos.sound_speed(rho_l));
-                // PVRS of the mirror problem (METHOD.md §2): the full acoustic term, whatever the
-                // fluid–fluid solver, since it is the wall's impermeability condition.
-                let p_star = pl + rho_l * cl * u;
+                let left = Side {
+                    rho: rho_l,
+                    p: pl,
+                    u,
+                    c: cl,
+                };
+                let mirror = Side { u: -u, ..left };
+                let p_star = match wall_pressure {
+                    WallPressure::Pvrs => pl + rho_l * cl * u,
+                    WallPressure::Scheme => riemann.solve(&left, &mirror).p,
+                };
                 let fp = n * (2.0 * p_star * a);
                 let mut fv = Vector::<D>::ZERO;
                 if two_mu != 0.0 && no_slip[g as usize] {

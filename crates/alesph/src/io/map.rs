@@ -41,7 +41,8 @@ pub fn write_map(path: &Path, m: &Map) -> std::io::Result<()> {
     let h = ((m.hi.1 - m.lo.1) * sx).round().max(16.0) as usize;
     let mut px = vec![160u8; 3 * w * h];
     let span = (m.range.1 - m.range.0).max(1e-300);
-    let half = 0.5 * m.dx * sx;
+    // Slightly more than half a cell: a Lagrangian arrangement leaves no gaps between cells.
+    let half = 0.75 * m.dx * sx;
     for (&(x, y), &v) in m.pos.iter().zip(m.values) {
         let c = colour((v - m.range.0) / span);
         let (cx, cy) = ((x - m.lo.0) * sx, (m.hi.1 - y) * sx);

@@ -1,0 +1,386 @@
+//! `alesph validate moving-square` (paper §7.2, Fig. 11–14) and `alesph validate cube` (paper §5):
+//! the wall-bounded studies. Both take `--set` overrides of their case (e.g. a coarser `dx` on a
+//! small machine); the section written says which were used.
+
+use crate::cli::{Args, CliError};
+use crate::validate::{cpu_name, read_columns, write_file, write_section, Dest};
+use alesph::config::Case;
+use alesph::io::{write_map, write_png, Curve, Map, Plot};
+use alesph::run::{run, RunOptions, Summary};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn load(case_file: &str, sets: &[String]) -> Result<Case, CliError> {
+    Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))
+}
+
+fn go(
+    dest: &Dest,
+    study: &str,
+    label: &str,
+    case_file: &str,
+    sets: &[String],
+    final_state: bool,
+) -> Result<(Summary, PathBuf), CliError> {
+    let case = load(case_file, sets)?;
+    let out = dest.runs.join(format!("validate-{study}")).join(label);
+    eprintln!("validate {study}: {label} [{}]", sets.join(" "));
+    let mut opts = RunOptions::new(out.clone());
+    opts.frames = false;
+    opts.final_state = final_state;
+    let s = run(&case, case_file, &opts, &mut |_| {})
+        .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
+    Ok((s, out))
+}
+
+fn metric(s: &Summary, k: &str) -> f64 {
+    s.metrics.get(k).copied().unwrap_or(f64::NAN)
+}
+
+fn sets_text(sets: &[String]) -> String {
+    sets.iter()
+        .map(|s| format!("--set {s}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `x, y` columns and one value column of a `final_particles.csv`.
+fn final_field(dir: &Path, name: &str) -> Result<(Vec<(f64, f64)>, Vec<f64>), CliError> {
+    let path = dir.join("final_particles.csv");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let c = head
+        .iter()
+        .position(|h| *h == name)
+        .ok_or_else(|| CliError::Run(format!("{}: no column {name}", path.display())))?;
+    let (mut pos, mut v) = (Vec::new(), Vec::new());
+    for l in lines {
+        let f: Vec<f64> = l
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
+        pos.push((f[0], f[1]));
+        v.push(f[c]);
+    }
+    Ok((pos, v))
+}
+
+/// Paper §7.2 values: mass error %, volume error % (upper bound), CPU ratio.
+const PAPER_MASS: f64 = 0.0062;
+const PAPER_VOLUME: f64 = 0.0022;
+const PAPER_RATIO: f64 = 1.29;
+
+/// Moving square, Re = 100: the drag against the SPHERIC reference (RMS over tU/L ≥ 1), the
+/// velocity and pressure maps at the end with and without the ACS wall terms (Fig. 12), mass
+/// and volume errors over time (Fig. 13), and the CPU time relative to no shifting (Fig. 14).
+pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
+    let case_file = "cases/moving_square.toml";
+    let mut base: Vec<String> = if a.quick {
+        vec!["dx=0.1".into(), "t_end=1.5".into()]
+    } else {
+        Vec::new()
+    };
+    base.extend(a.sets.iter().cloned());
+    base.push("series_every=1".into());
+    let with = |extra: &[&str]| {
+        let mut s = base.clone();
+        s.extend(extra.iter().map(|x| x.to_string()));
+        s
+    };
+    let (full, full_dir) = go(
+        dest,
+        "moving-square",
+        "lniips-acs",
+        case_file,
+        &with(&[]),
+        true,
+    )?;
+    let (nowall, nowall_dir) = go(
+        dest,
+        "moving-square",
+        "lniips-acs-no-wall-terms",
+        case_file,
+        &with(&["acs.wall_terms=false"]),
+        true,
+    )?;
+    let (none, none_dir) = go(
+        dest,
+        "moving-square",
+        "no-shifting",
+        case_file,
+        &with(&["shifting.method=none"]),
+        true,
+    )?;
+    let case = load(case_file, &base)?;
+    let runs = [
+        ("L-NIIPS + ACS (Eq. 20, wall terms)", &full, &full_dir),
+        ("L-NIIPS + ACS without wall terms", &nowall, &nowall_dir),
+        ("no shifting", &none, &none_dir),
+    ];
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "## Moving square (SPHERIC Test 06), paper §7.2: Fig. 11–14\n"
+    );
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate moving-square{}{}` on {} ({} threads). Re = 100, Δ/L = {}, to tU/L = {}, \
+         threshold {} and limit {} Δ. Drag `C_D = −F_x/(½ρU²L)` of the square against `data/spheric_test06/Force_Re100.dat` \
+         (finite differences, incompressible); RMS over tU/L ∈ [1, t_end]. Mass error Eq. (26) and volume error Eq. (25) at the end, signed. \
+         CPU ratio: wall time over the run without shifting of the same invocation.\n",
+        if a.quick { " --quick" } else { "" },
+        if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
+        cpu_name(),
+        rayon::current_num_threads(),
+        case.dx,
+        case.t_end,
+        case.shifting.threshold,
+        match case.shifting.max_shift {
+            alesph::config::Limit::Fraction(f) => format!("{f}"),
+            alesph::config::Limit::Word(ref w) => w.clone(),
+        }
+    );
+    let _ = writeln!(o, "| run | C_D RMS error (goal ≤ 0.1) | mass error % (paper {PAPER_MASS}) | volume error % (paper ≤ {PAPER_VOLUME}) | L∞(∇C) end | particles | wall s | CPU ratio (paper {PAPER_RATIO}, goal ≤ 1.15) |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from("run,cd_rms_error,mass_error_pct,volume_error_pct,linf_gradc,particles,steps,wall_seconds,cpu_ratio\n");
+    for (label, s, _) in &runs {
+        let ratio = s.wall_seconds / none.wall_seconds;
+        let _ = writeln!(
+            o,
+            "| {label} | {:.3} | {:.2e} | {:.2e} | {:.4} | {} | {:.0} | {ratio:.2} |",
+            metric(s, "cd_rms_error"),
+            metric(s, "mass_error_pct"),
+            metric(s, "volume_error_pct"),
+            metric(s, "linf_gradc"),
+            s.particles,
+            s.wall_seconds
+        );
+        let _ = writeln!(
+            csv,
+            "{label},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.2},{ratio:.4}",
+            metric(s, "cd_rms_error"),
+            metric(s, "mass_error_pct"),
+            metric(s, "volume_error_pct"),
+            metric(s, "linf_gradc"),
+            s.particles,
+            s.steps,
+            s.wall_seconds
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nCommands: `alesph run {case_file} {}` and the same with `--set acs.wall_terms=false` or `--set shifting.method=none`.\n",
+        sets_text(&base)
+    );
+    dest.mkdir_results()?;
+    // Drag over time (Fig. 11 reference, our three runs).
+    let mut plot = Plot {
+        title: "Moving square, Re = 100: drag coefficient".into(),
+        xlabel: "t U/L".into(),
+        ylabel: "C_D".into(),
+        log_y: false,
+        curves: Vec::new(),
+    };
+    let reference = alesph::cases::read_table(Path::new("data/spheric_test06/Force_Re100.dat"), 3)
+        .map_err(|e| CliError::Run(e.to_string()))?;
+    let (rt, rc): (Vec<f64>, Vec<f64>) = reference
+        .iter()
+        .filter(|r| r[0] <= case.t_end)
+        .step_by(10)
+        .map(|r| (r[0], r[1] + r[2]))
+        .unzip();
+    plot.curves.push(Curve {
+        label: "SPHERIC reference (FDM)".into(),
+        x: rt,
+        y: rc,
+        markers: true,
+    });
+    for (label, _, dir) in &runs {
+        let (t, cd) = read_columns(&dir.join("series.csv"), "t", "cd")?;
+        plot.curves.push(Curve {
+            label: label.chars().take(30).collect(),
+            x: t,
+            y: cd,
+            markers: false,
+        });
+    }
+    let png = dest.results("moving_square_cd.png");
+    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    let _ = writeln!(
+        o,
+        "![Drag coefficient over time](results/moving_square_cd.png)\n"
+    );
+    // Mass and volume errors over time (Fig. 13).
+    for (what, col) in [("mass", "mass_error_pct"), ("volume", "volume_error_pct")] {
+        let mut p = Plot {
+            title: format!("Moving square: {what} error % over time (Fig. 13)"),
+            xlabel: "t U/L".into(),
+            ylabel: format!("{what} error %"),
+            log_y: false,
+            curves: Vec::new(),
+        };
+        for (label, _, dir) in &runs {
+            let (t, e) = read_columns(&dir.join("series.csv"), "t", col)?;
+            p.curves.push(Curve {
+                label: label.chars().take(30).collect(),
+                x: t,
+                y: e,
+                markers: false,
+            });
+        }
+        let png = dest.results(&format!("moving_square_{what}.png"));
+        write_png(&png, &p).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+        let _ = writeln!(
+            o,
+            "![{what} error over time](results/moving_square_{what}.png)\n"
+        );
+    }
+    // Fig. 12: maps at the end, with and without the ACS wall terms, on common colour limits.
+    let (lo, hi) = (
+        (case.domain.lo[0], case.domain.lo[1]),
+        (case.domain.hi[0], case.domain.hi[1]),
+    );
+    let _ = writeln!(
+        o,
+        "Maps at tU/L = {} (Fig. 12), blue → white → red between the limits given; grey: solid.\n",
+        case.t_end
+    );
+    for (field, name, range) in [
+        ("speed", "velocity magnitude", (0.0, 1.5)),
+        ("pressure", "pressure", (-1.0, 1.0)),
+    ] {
+        for (tag, label, dir) in [
+            ("acs", "with wall terms", &full_dir),
+            ("no_wall_terms", "without wall terms", &nowall_dir),
+        ] {
+            let (pos, v) = final_field(dir, field)?;
+            let png = dest.results(&format!("moving_square_{field}_{tag}.png"));
+            write_map(
+                &png,
+                &Map {
+                    lo,
+                    hi,
+                    dx: case.dx,
+                    pos: &pos,
+                    values: &v,
+                    range,
+                    width: 1000,
+                },
+            )
+            .map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+            let _ = writeln!(
+                o,
+                "{name}, {label} ([{}, {}] ρU^k): ![{name} {label}](results/moving_square_{field}_{tag}.png)\n",
+                range.0, range.1
+            );
+        }
+    }
+    let md = dest.md();
+    write_section(&md, "moving-square", &o)
+        .map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
+    write_file(&dest.results("moving_square.csv"), &csv)?;
+    println!(
+        "wrote {} (section moving-square) and results/moving_square_*",
+        md.display()
+    );
+    Ok(())
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), bytes.
+fn peak_rss() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = l.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// The walled cube of paper §5: L∞(∇C) over 250 Newton–Raphson iterations, the time per
+/// iteration split into ∇C, assembly and BiCGSTAB, and the peak memory.
+pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
+    let case_file = "cases/cube3d.toml";
+    let mut sets: Vec<String> = if a.quick {
+        vec!["dx=0.0625".into()]
+    } else {
+        Vec::new()
+    };
+    sets.extend(a.sets.iter().cloned());
+    let (s, dir) = go(dest, "cube", "cube", case_file, &sets, false)?;
+    let case = load(case_file, &sets)?;
+    let rss = peak_rss();
+    let its = metric(&s, "newton_iterations").max(1.0);
+    let per = metric(&s, "seconds_per_iteration_gradc")
+        + metric(&s, "seconds_per_iteration_assembly")
+        + metric(&s, "seconds_per_iteration_bicgstab");
+    let mut o = String::new();
+    let _ = writeln!(o, "## Walled cube, L-NIIPS alone (paper §5)\n");
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate cube{}{}` on {} ({} threads): unit cube with walls, Δ/L = {}, {} particles, ±{}Δ per component (seed {}), no limit, {} iterations. \
+         Paper: 10⁶ particles (Δ/L = 0.01), 0.186 → 0.00406 after 250 iterations.\n",
+        if a.quick { " --quick" } else { "" },
+        if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
+        cpu_name(),
+        rayon::current_num_threads(),
+        case.dx,
+        s.particles,
+        case.lattice.perturbation,
+        case.lattice.seed,
+        its
+    );
+    let _ = writeln!(o, "| L∞(∇C) start | end | factor | first below 0.004 (iteration) | worst particle from a wall | s per iteration (∇C / assembly / BiCGSTAB) | BiCGSTAB its/solve | matrix | peak memory |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        o,
+        "| {:.4} | {:.5} | {:.1} | {} | {:.2}Δ | {per:.3} ({:.3} / {:.3} / {:.3}) | {:.1} | {:.2} GB | {} |",
+        metric(&s, "linf_gradc_initial"),
+        metric(&s, "linf_gradc"),
+        metric(&s, "linf_gradc_initial") / metric(&s, "linf_gradc"),
+        metric(&s, "iterations_to_0.004"),
+        metric(&s, "worst_distance_to_box_face_dx"),
+        metric(&s, "seconds_per_iteration_gradc"),
+        metric(&s, "seconds_per_iteration_assembly"),
+        metric(&s, "seconds_per_iteration_bicgstab"),
+        metric(&s, "bicgstab_iterations_per_solve"),
+        metric(&s, "matrix_bytes") / 1e9,
+        rss.map(|b| format!("{:.2} GB", b / 1e9)).unwrap_or_else(|| "—".into())
+    );
+    let scale = 1e6 / s.particles as f64;
+    let _ = writeln!(
+        o,
+        "\nCommand: `alesph run {case_file} {}`. Extrapolated to the paper's 10⁶ particles (cost and matrix linear in the particle count): \
+         about {:.0} s per iteration, {:.0} min for 250, matrix {:.1} GB.\n",
+        sets_text(&sets),
+        per * scale,
+        per * scale * 250.0 / 60.0,
+        metric(&s, "matrix_bytes") / 1e9 * scale
+    );
+    let (k, l) = read_columns(&dir.join("series.csv"), "iteration", "linf_gradc")?;
+    let plot = Plot {
+        title: "Walled cube: Linf(grad C) over Newton-Raphson iterations".into(),
+        xlabel: "iteration".into(),
+        ylabel: "max h|grad C|".into(),
+        log_y: true,
+        curves: vec![Curve {
+            label: format!("{} particles", s.particles),
+            x: k,
+            y: l,
+            markers: false,
+        }],
+    };
+    dest.mkdir_results()?;
+    let png = dest.results("cube_linf.png");
+    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    let _ = writeln!(o, "![L∞(∇C) over iterations](results/cube_linf.png)\n");
+    let hist = std::fs::read_to_string(dir.join("series.csv"))
+        .map_err(|e| CliError::Run(format!("{}: {e}", dir.display())))?;
+    write_file(&dest.results("cube_linf.csv"), &hist)?;
+    let md = dest.md();
+    write_section(&md, "cube", &o).map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
+    println!(
+        "wrote {} (section cube) and results/cube_linf.*",
+        md.display()
+    );
+    Ok(())
+}
