@@ -44,8 +44,11 @@ fn sets_text(sets: &[String]) -> String {
         .join(" ")
 }
 
+/// Particle positions `(x, y)` and one field.
+type Field = (Vec<(f64, f64)>, Vec<f64>);
+
 /// `x, y` columns and one value column of a `final_particles.csv`.
-fn final_field(dir: &Path, name: &str) -> Result<(Vec<(f64, f64)>, Vec<f64>), CliError> {
+fn final_field(dir: &Path, name: &str) -> Result<Field, CliError> {
     let path = dir.join("final_particles.csv");
     let text = std::fs::read_to_string(&path)
         .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
