@@ -200,7 +200,9 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
         y: rc,
         markers: true,
     });
-    for (label, _, dir) in &runs {
+    // The unshifted run's drag (spikes when disordered particles hit the square) is in the
+    // table only: on the plot it would hide the comparison.
+    for (label, _, dir) in &runs[..2] {
         let (t, cd) = read_columns(&dir.join("series.csv"), "t", "cd")?;
         plot.curves.push(Curve {
             label: label.chars().take(30).collect(),

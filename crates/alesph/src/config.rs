@@ -245,8 +245,8 @@ pub struct SchemeSpec {
     /// `"paper"` (default) or `"renormalised"`.
     #[serde(default = "default_volume")]
     pub volume: VolumeRate,
-    /// Wall pressure: `"pvrs"` (default, full acoustic term) or `"scheme"` (the `riemann`
-    /// solver on the mirror problem).
+    /// Wall pressure: `"pvrs"` (default, full acoustic term), `"scheme"` (the `riemann`
+    /// solver on the mirror problem) or `"extrapolated"` (no impermeability term).
     #[serde(default = "default_wall_pressure")]
     pub wall_pressure: WallPressure,
 }

@@ -42,6 +42,9 @@ pub enum WallPressure {
     Pvrs,
     /// The scheme's fluid–fluid interface solver on the mirror problem.
     Scheme,
+    /// The extrapolated fluid pressure `p_L` alone: no impermeability term (particles cross
+    /// walls in impacts; kept to measure what the acoustic term costs).
+    Extrapolated,
 }
 
 /// Force of the fluid on one wall group.
@@ -110,6 +113,7 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                 let p_star = match wall_pressure {
                     WallPressure::Pvrs => pl + rho_l * cl * u,
                     WallPressure::Scheme => riemann.solve(&left, &mirror).p,
+                    WallPressure::Extrapolated => pl,
                 };
                 let fp = n * (2.0 * p_star * a);
                 let mut fv = Vector::<D>::ZERO;
