@@ -342,7 +342,10 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
         metric(&s, "linf_gradc_initial"),
         metric(&s, "linf_gradc"),
         metric(&s, "linf_gradc_initial") / metric(&s, "linf_gradc"),
-        metric(&s, "iterations_to_0.004"),
+        match metric(&s, "iterations_to_0.004") {
+            k if k >= 0.0 => format!("{k}"),
+            _ => "not reached".into(),
+        },
         metric(&s, "worst_distance_to_box_face_dx"),
         metric(&s, "seconds_per_iteration_gradc"),
         metric(&s, "seconds_per_iteration_assembly"),
