@@ -8,7 +8,7 @@ use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
 use crate::shifting::{self, AcsVolume, MatrixChoice};
-use crate::solver::{Scheme, VolumeRate};
+use crate::solver::{GradientCorrection, Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -101,6 +101,14 @@ pub struct SchemeSpec {
     /// `"paper"` (default) or `"renormalised"`.
     #[serde(default = "default_volume")]
     pub volume: VolumeRate,
+    /// `"none"` (default, the paper's `∇W_ij`) or `"symmetric"` (`½(L_i⁻¹ + L_j⁻¹)∇W_ij` in
+    /// the volume rate and the pressure flux).
+    #[serde(default = "default_correction")]
+    pub correction: GradientCorrection,
+    /// Remove the domain-mean volume rate (`false` by default; only for a domain filled
+    /// with fluid: periodic or closed by walls, no free surface).
+    #[serde(default)]
+    pub volume_closure: bool,
 }
 
 impl Default for SchemeSpec {
@@ -112,6 +120,8 @@ impl Default for SchemeSpec {
             beta_min: s.beta_min,
             limiter: s.limiter,
             volume: s.volume,
+            correction: s.correction,
+            volume_closure: s.volume_closure,
         }
     }
 }
@@ -367,6 +377,9 @@ fn default_limiter() -> LimiterChoice {
 fn default_volume() -> VolumeRate {
     Scheme::default().volume
 }
+fn default_correction() -> GradientCorrection {
+    Scheme::default().correction
+}
 fn default_shifting() -> ShiftingMethod {
     ShiftingMethod::None
 }
@@ -605,6 +618,8 @@ impl Case {
             beta_min: self.scheme.beta_min,
             limiter: self.scheme.limiter,
             volume: self.scheme.volume,
+            correction: self.scheme.correction,
+            volume_closure: self.scheme.volume_closure,
         }
     }
 }

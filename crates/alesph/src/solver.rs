@@ -12,7 +12,8 @@ use crate::neighbors::{self, CellGrid, NeighborList, VerletList};
 use crate::parallel::{Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::reconstruct::{
-    renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada,
+    renormalised_gradients_and_matrices, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited,
+    VanAlbada,
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
 use crate::shifting;
@@ -33,6 +34,21 @@ pub struct Scheme {
     pub limiter: LimiterChoice,
     /// Volume equation.
     pub volume: VolumeRate,
+    /// Kernel-gradient correction of the volume rate and the pressure flux.
+    pub correction: GradientCorrection,
+    /// Remove the domain-mean volume rate (only for a domain filled with fluid).
+    pub volume_closure: bool,
+}
+
+/// Kernel-gradient correction of the fluxes (case key `scheme.correction`; see
+/// `fluxes::ale_fluid`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GradientCorrection {
+    /// Paper Eq. (1): plain `∇W_ij`.
+    None,
+    /// `½(L_i⁻¹ + L_j⁻¹)∇W_ij` in the volume rate and the pressure flux.
+    Symmetric,
 }
 
 /// Which discrete divergence drives the volume equation (case key `scheme.volume`).
@@ -55,6 +71,8 @@ impl Scheme {
             beta_min: 0.0,
             limiter: LimiterChoice::Minmod,
             volume: VolumeRate::Paper,
+            correction: GradientCorrection::None,
+            volume_closure: false,
         }
     }
 }
@@ -161,6 +179,7 @@ struct Workspace<const D: usize> {
     vel: Vec<Vector<D>>,
     grad_rho: Vec<Vector<D>>,
     grad_vel: Vec<Matrix<D>>,
+    l_inv: Vec<Matrix<D>>,
     dvol: Vec<f64>,
     dmass: Vec<f64>,
     dmom: Vec<Vector<D>>,
@@ -523,6 +542,7 @@ impl<const D: usize> Simulation<D> {
             });
         ws.grad_rho.resize(n, Vector::ZERO);
         ws.grad_vel.resize(n, Matrix::ZERO);
+        ws.l_inv.resize(n, Matrix::ZERO);
         ws.dvol.resize(n, 0.0);
         ws.dmass.resize(n, 0.0);
         ws.dmom.resize(n, Vector::ZERO);
@@ -530,6 +550,9 @@ impl<const D: usize> Simulation<D> {
         match s.kernel {
             KernelChoice::WendlandC6 => self.rhs_kernel(&WendlandC6::<D>::new(self.params.h)),
             KernelChoice::WendlandC2 => self.rhs_kernel(&WendlandC2::<D>::new(self.params.h)),
+        }
+        if s.volume_closure {
+            self.close_volume();
         }
         let g = self.params.gravity;
         if g.norm2() > 0.0 {
@@ -541,6 +564,27 @@ impl<const D: usize> Simulation<D> {
                 .for_each(|(q, m)| *q += g * *m);
         }
         Ok(())
+    }
+
+    /// Volume closure (`scheme.volume_closure`): in a domain filled with fluid (periodic, or
+    /// closed by walls) `Σ ω_i` is the domain's measure at all times, but the discrete volume
+    /// rate `Σ_i dω_i/dt = −2 Σ_i ω_i v_i·∇C_i` (Eq. 1) is not zero: on the shifted,
+    /// flow-deformed arrangement it is a steady bias whose size is set by the shifting
+    /// threshold and does not fall with Δ (docs/validation.md), and through the stiff EOS
+    /// it becomes a growing mean-pressure error. The closure removes the mean rate,
+    /// `dω_i/dt −= ω_i (Σ_j dω_j/dt)/(Σ_j ω_j)`, which leaves every local volume rate's
+    /// deviation from the mean unchanged and keeps the total volume constant. Sums are in
+    /// particle order, so the result does not depend on the thread count.
+    fn close_volume(&mut self) {
+        let ws = &mut self.ws;
+        let vol = &self.particles.vol;
+        let mut v = [ws.dvol.iter().sum::<f64>(), vol.iter().sum::<f64>()];
+        self.comm.all_reduce_sum(&mut v);
+        let rate = v[0] / v[1];
+        ws.dvol
+            .par_iter_mut()
+            .zip(vol.par_iter())
+            .for_each(|(dw, w)| *dw -= w * rate);
     }
 
     fn rhs_kernel<K: Kernel<D>>(&mut self, k: &K) {
@@ -571,8 +615,12 @@ impl<const D: usize> Simulation<D> {
         let ws = &mut self.ws;
         let vol = &self.particles.vol;
         let s = self.params.scheme;
-        if s.limiter != LimiterChoice::FirstOrder || s.volume == VolumeRate::Renormalised {
-            renormalised_gradients(
+        let corrected = s.correction == GradientCorrection::Symmetric;
+        if s.limiter != LimiterChoice::FirstOrder
+            || s.volume == VolumeRate::Renormalised
+            || corrected
+        {
+            renormalised_gradients_and_matrices(
                 &ws.nl,
                 k,
                 vol,
@@ -580,6 +628,7 @@ impl<const D: usize> Simulation<D> {
                 &ws.vel,
                 &mut ws.grad_rho,
                 &mut ws.grad_vel,
+                corrected.then_some(&mut ws.l_inv[..]),
             );
         }
         let t1 = std::time::Instant::now();
@@ -596,6 +645,7 @@ impl<const D: usize> Simulation<D> {
             vel: &ws.vel,
             grad_rho: &ws.grad_rho,
             grad_vel: &ws.grad_vel,
+            l_inv: corrected.then_some(&ws.l_inv[..]),
         };
         let out = FluxOutput {
             dvol: &mut ws.dvol,

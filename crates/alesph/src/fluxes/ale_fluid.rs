@@ -15,6 +15,19 @@
 //! through the stiff equation of state, the mean pressure with it (docs/validation.md).
 //! The option `scheme.volume = "renormalised"` uses `ω_i tr(∇v_i)` instead.
 //!
+//! Kernel-gradient correction (`scheme.correction = "symmetric"`, off by default): the
+//! volume rate and the pressure flux use `∇̃W_ij = ½(L_i⁻¹ + L_j⁻¹)∇W_ij` with the
+//! renormalisation matrices of the MUSCL gradients. The pair
+//! `dω_i/dt = ω_i Σ_j (v_j − v_i)·∇̃W_ij ω_j`, `−ω_i Σ_j 2p^E ∇̃W_ij ω_j` keeps the three
+//! properties of the plain pair: `∇̃W_ij = −∇̃W_ji` (momentum conserved pair by pair), the
+//! divergence and the pressure gradient are minus each other's adjoint (the pressure work
+//! `Σ p_i dω_i` balances the kinetic energy exchange, so the correction does not feed
+//! acoustic energy, which the one-sided `ω_i tr(∇v_i)` does), and, in addition, the
+//! divergence of a linear velocity field is exact up to `O(h ∇L)` on a stretched lattice
+//! (the `L_i⁻¹` half is exact, the `L_j⁻¹` half differs by the variation of `L` across the
+//! support). The mass flux and the convective momentum flux, which in the Lagrangian frame
+//! are the Riemann solver's dissipation along `e`, use the normal part `e·∇̃W_ij`.
+//!
 //! Viscosity (finite Re): the paper does not name its operator; we use the Morris, Fox & Zhu
 //! (1997, J. Comput. Phys. 136) Laplacian in conservative pairwise form,
 //! `d(m_i v_i)/dt += 2μ ω_i Σ_j ω_j (v_i − v_j) (r_ij·∇W_ij)/(r_ij² + 0.01h²)`,
@@ -40,6 +53,9 @@ pub struct FluxFields<'a, const D: usize> {
     pub grad_rho: &'a [Vector<D>],
     /// Velocity gradients (row `a` is `∇v_a`).
     pub grad_vel: &'a [Matrix<D>],
+    /// Inverse renormalisation matrices `L_i⁻¹` when the symmetric kernel-gradient correction
+    /// is on (`Scheme::correction`), `None` for the paper's plain `∇W_ij`.
+    pub l_inv: Option<&'a [Matrix<D>]>,
 }
 
 /// Rates of change the fluxes write, one entry per particle.
@@ -137,6 +153,12 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
                     let e = dr * (-inv_r);
                     let w_j = f.vol[j];
                     let a = -fw * r * w_i * w_j;
+                    // Corrected direction ẽ = ½(L_i⁻¹ + L_j⁻¹) e (e itself without correction).
+                    let e_c = match f.l_inv {
+                        Some(li) => (li[i].mul_vec(&e) + li[j].mul_vec(&e)) * 0.5,
+                        None => e,
+                    };
+                    let a_n = a * e_c.dot(&e);
                     let (rho_j, v_j) = (f.rho[j], f.vel[j]);
                     // MUSCL along r_ji = r e.
                     let d_rho = rho_j - rho_i;
@@ -173,15 +195,15 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
                     let rho_e = wl * star.rho_l + wr * star.rho_r;
                     let v_side = v_l * wl + v_r * wr;
                     let v_e = v_side + e * (v0n + star.u - v_side.dot(&e));
-                    // 2 ρ^E (v^E − v0)·∇W_ij ω_i ω_j = 2 ρ^E u* a
-                    let mflux = 2.0 * rho_e * star.u * a;
-                    let mut q = v_e * mflux + e * (2.0 * star.p * a);
+                    // 2 ρ^E (v^E − v0)·∇W_ij ω_i ω_j = 2 ρ^E u* a (a_n = a uncorrected)
+                    let mflux = 2.0 * rho_e * star.u * a_n;
+                    let mut q = v_e * mflux + e_c * (2.0 * star.p * a);
                     if two_mu != 0.0 {
                         // (r_ij·∇W_ij) = W'(r) r = fw r²
                         let visc = two_mu * w_i * w_j * fw * r * r / (r * r + eta2);
                         q -= (v_i - v_j) * visc;
                     }
-                    let dv = (v_j - v_i).dot(&e) * a;
+                    let dv = (v_j - v_i).dot(&e_c) * a;
                     sm -= mflux;
                     sq -= q;
                     sv += dv;

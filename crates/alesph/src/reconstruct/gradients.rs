@@ -20,11 +20,37 @@ pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
     grad_rho: &mut [Vector<D>],
     grad_vel: &mut [Matrix<D>],
 ) {
+    renormalised_gradients_and_matrices(nl, kernel, vol, rho, vel, grad_rho, grad_vel, None);
+}
+
+/// [`renormalised_gradients`], also writing `L_i⁻¹` (the identity where `L_i` is singular) into
+/// `l_inv` when given: the kernel-gradient correction of `Scheme::correction`.
+#[allow(clippy::too_many_arguments)]
+pub fn renormalised_gradients_and_matrices<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    kernel: &K,
+    vol: &[f64],
+    rho: &[f64],
+    vel: &[Vector<D>],
+    grad_rho: &mut [Vector<D>],
+    grad_vel: &mut [Matrix<D>],
+    l_inv: Option<&mut [Matrix<D>]>,
+) {
+    let mut dummy: Vec<Matrix<D>> = Vec::new();
+    let store = l_inv.is_some();
+    let l_inv: &mut [Matrix<D>] = match l_inv {
+        Some(m) => m,
+        None => {
+            dummy.resize(grad_rho.len(), Matrix::ZERO);
+            &mut dummy
+        }
+    };
     grad_rho
         .par_iter_mut()
         .zip(grad_vel.par_iter_mut())
+        .zip(l_inv.par_iter_mut())
         .enumerate()
-        .for_each(|(i, (gr, gv))| {
+        .for_each(|(i, ((gr, gv), li))| {
             let mut l = Matrix::<D>::ZERO;
             let mut sr = Vector::<D>::ZERO;
             let mut sv = Matrix::<D>::ZERO;
@@ -48,6 +74,9 @@ pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
                 }
             }
             let linv = l.inverse().unwrap_or_else(Matrix::identity);
+            if store {
+                *li = linv;
+            }
             // ∇φ = L⁻¹ s; for the velocity, row a: ∇v_a = L⁻¹ (sv row a).
             *gr = linv.mul_vec(&sr);
             for a in 0..D {

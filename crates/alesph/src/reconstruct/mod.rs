@@ -3,5 +3,5 @@
 mod gradients;
 mod muscl;
 
-pub use gradients::renormalised_gradients;
+pub use gradients::{renormalised_gradients, renormalised_gradients_and_matrices};
 pub use muscl::{FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada};
