@@ -10,7 +10,7 @@ pub const USAGE: &str = "\
 usage:
   alesph run CASE.toml [--out DIR] [--set KEY=VALUE]... [--threads N] [--no-frames]
   alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
-  alesph validate core [--quick] [--threads N]
+  alesph validate core|tgv|tgv-convergence|tgv-volume [--quick] [--reuse] [--threads N]
   alesph help
 
 run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK frames
@@ -18,7 +18,8 @@ run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK fra
 bench  times full RK3 steps of a case and prints one JSON object
        (particle_steps_per_second, pair_interactions_per_second, phase times).
 validate  reruns a validation study and writes its section of docs/validation.md
-       and its table under docs/results/ (run from the repository root).
+       and its table under docs/results/ (run from the repository root);
+       --reuse reads runs already under runs/ whose resolved case is the same.
 --set  overrides any case key, e.g. --set dx=0.02 --set scheme.limiter=van_albada";
 
 /// A command-line failure.
@@ -57,6 +58,8 @@ pub struct Args {
     pub steps: usize,
     pub frames: bool,
     pub quick: bool,
+    /// `validate`: read runs already in `runs/` whose resolved case is the same.
+    pub reuse: bool,
 }
 
 fn parse(args: &[String]) -> Result<Args, CliError> {
@@ -69,6 +72,7 @@ fn parse(args: &[String]) -> Result<Args, CliError> {
         steps: 20,
         frames: true,
         quick: false,
+        reuse: false,
     };
     let mut case = None;
     let value = |it: &mut std::slice::Iter<String>, flag: &str| {
@@ -94,6 +98,7 @@ fn parse(args: &[String]) -> Result<Args, CliError> {
             }
             "--no-frames" => a.frames = false,
             "--quick" => a.quick = true,
+            "--reuse" => a.reuse = true,
             s if s.starts_with("--set=") => a.sets.push(s["--set=".len()..].to_string()),
             s if s.starts_with('-') => return Err(CliError::Usage(format!("unknown option {s}"))),
             s => {

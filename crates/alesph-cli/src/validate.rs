@@ -126,9 +126,11 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
     match what {
         "core" => {}
         "tgv" => return validate_tgv(&a),
+        "tgv-convergence" => return validate_tgv_convergence(a.quick, a.reuse),
+        "tgv-volume" => return validate_tgv_volume(a.quick, a.reuse),
         _ => {
             return Err(CliError::Usage(format!(
-                "unknown validation `{what}`: available: core, tgv"
+                "unknown validation `{what}`: available: core, tgv, tgv-convergence, tgv-volume"
             )))
         }
     }
@@ -542,4 +544,309 @@ fn cpu_name() -> String {
                 .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
         })
         .unwrap_or_else(|| "unknown CPU".into())
+}
+
+/// The most accurate TGV scheme measured in docs/validation.md ("What limits the accuracy
+/// now"): symmetric kernel-gradient correction of the volume rate and the pressure flux,
+/// consistent ACS volume flux, volume closure, unlimited MUSCL and a floor of 0.05 under the
+/// low-dissipation switch.
+pub const ACCURATE_TGV: [&str; 5] = [
+    "scheme.correction=symmetric",
+    "shifting.acs_volume=consistent",
+    "scheme.volume_closure=true",
+    "scheme.limiter=none",
+    "scheme.beta_min=0.05",
+];
+
+/// Runs `cases/tgv2d.toml` with `sets` into `runs/<group>/<label>`; with `reuse`, a
+/// `summary.json` already there whose resolved case is the same is read instead.
+fn tgv_run(group: &str, label: &str, sets: &[String], reuse: bool) -> Result<Summary, CliError> {
+    let case_file = "cases/tgv2d.toml";
+    let case = Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))?;
+    let out = Path::new("runs").join(group).join(label);
+    if reuse {
+        if let Some(s) = reused(&out, &case) {
+            eprintln!("{group}: {label}: reused {}", out.display());
+            return Ok(s);
+        }
+    }
+    eprintln!("{group}: {label} [{}]", sets.join(" "));
+    let opts = RunOptions {
+        out: out.clone(),
+        frames: false,
+    };
+    run(&case, case_file, &opts, &mut |_| {}).map_err(|e| CliError::Run(format!("{label}: {e}")))
+}
+
+/// The summary of an earlier run in `out` if it ran the same resolved case to its end.
+fn reused(out: &Path, case: &Case) -> Option<Summary> {
+    let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let same = v.get("resolved_case")? == &serde_json::to_value(case).ok()?;
+    let t_end = v.get("t_end")?.as_f64()?;
+    if !same || t_end < case.t_end * (1.0 - 1e-9) {
+        return None;
+    }
+    let metrics = v
+        .get("metrics")?
+        .as_object()?
+        .iter()
+        .filter_map(|(k, x)| Some((k.clone(), x.as_f64()?)))
+        .collect();
+    let u = |k: &str| v.get(k).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
+    Some(Summary {
+        case: case.case,
+        case_file: v.get("case_file")?.as_str()?.to_string(),
+        dimension: u("dimension"),
+        particles: u("particles"),
+        steps: u("steps"),
+        t_end,
+        wall_seconds: v.get("wall_seconds")?.as_f64()?,
+        pair_interactions: v.get("pair_interactions")?.as_f64()?,
+        threads: u("threads"),
+        metrics,
+        resolved_case: case.clone(),
+    })
+}
+
+fn sets_of(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+fn set_flags(sets: &[String]) -> String {
+    sets.iter()
+        .map(|s| format!("--set {s}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `alesph validate tgv-convergence`: paper Fig. 7, the mid-point pressure error Eq. (24) at
+/// tU/L = 1 of the inviscid TGV against Δ/L for Cases 1 and 4 with the accurate scheme,
+/// with the observed order between successive resolutions. `quick`: Δ/L = 0.04 and 0.02.
+pub fn validate_tgv_convergence(quick: bool, reuse: bool) -> Result<(), CliError> {
+    // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005 for Case 1 only: one
+    // Case 1 run at 0.01 takes about 9 min on one thread of the 2-core development machine, and
+    // each halving of Δ costs 8× (4× the particles, 2× the steps), so 0.005 is about 75 min
+    // and 0.0025 about 10 h; Case 4 costs about 1.5× Case 1 (Table 1 CPU ratios).
+    let plan: [(usize, f64, &[f64]); 2] = if quick {
+        [(1, 0.004, &[0.04, 0.02]), (4, 0.001, &[0.04, 0.02])]
+    } else {
+        [(1, 0.004, &[0.02, 0.01, 0.005]), (4, 0.001, &[0.02, 0.01])]
+    };
+    let mut o = String::new();
+    let mut csv = String::from(
+        "case,threshold,dx,particles,steps,wall_seconds,threads,p_mid_error_pct,l2_p,l2_u,volume_error_pct,observed_order\n",
+    );
+    let _ = writeln!(o, "## Mid-point pressure convergence: paper Fig. 7\n");
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate tgv-convergence{}` on {}. Inviscid TGV, tU/L = 1, \
+         shift limit 2 % Δ, scheme `{}` (see \"What limits the accuracy now\"). \
+         Order: `log(ε(2Δ)/ε(Δ))/log 2` between successive rows. Each row's thread count is its own \
+         (runs under `runs/validate-tgv-convergence/` are read back with `--reuse` when their resolved \
+         case is the same).\n",
+        if quick { " --quick" } else { "" },
+        cpu_name(),
+        ACCURATE_TGV.join(" ")
+    );
+    let _ = writeln!(
+        o,
+        "| case | Δ/L | particles | p(½,½) error % | order | L2(p) | L2(u) | wall s (threads) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+    let mut plot = Plot {
+        title: "Inviscid TGV: mid-point pressure error at tU/L = 1 (paper Fig. 7)".into(),
+        xlabel: "log10(dx/L)".into(),
+        ylabel: "p(L/2,L/2) error %".into(),
+        log_y: true,
+        curves: Vec::new(),
+    };
+    let mut cmds = String::new();
+    let mut first_err = None;
+    for (k, thr, dxs) in plan {
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        let mut prev: Option<f64> = None;
+        for &dx in dxs {
+            let mut sets = vec![
+                format!("dx={dx}"),
+                "t_end=1.0".into(),
+                "re=0".into(),
+                "shifting.method=lniips".into(),
+                format!("shifting.threshold={thr}"),
+                "shifting.max_shift=0.02".into(),
+            ];
+            sets.extend(sets_of(&ACCURATE_TGV));
+            let label = format!("case{k}-dx{dx}").replace('.', "_");
+            let s = tgv_run("validate-tgv-convergence", &label, &sets, reuse)?;
+            let e = m(&s, "p_mid_error_pct");
+            first_err.get_or_insert((dx, e));
+            let order = prev.map(|p| (p / e).ln() / 2f64.ln());
+            prev = Some(e);
+            let ord = order
+                .map(|x| format!("{x:.2}"))
+                .unwrap_or_else(|| "—".into());
+            let _ = writeln!(
+                o,
+                "| {k} | {dx} | {} | {e:.3} | {ord} | {:.4} | {:.4} | {:.0} ({} thr) |",
+                s.particles,
+                m(&s, "l2_p"),
+                m(&s, "l2_u"),
+                s.wall_seconds,
+                s.threads
+            );
+            let _ = writeln!(
+                csv,
+                "{k},{thr},{dx},{},{},{:.3},{},{e:.6e},{:.6e},{:.6e},{:.6e},{}",
+                s.particles,
+                s.steps,
+                s.wall_seconds,
+                s.threads,
+                m(&s, "l2_p"),
+                m(&s, "l2_u"),
+                m(&s, "volume_error_pct"),
+                order.map(|x| format!("{x:.4}")).unwrap_or_default()
+            );
+            let _ = writeln!(
+                cmds,
+                "- Case {k}, Δ/L = {dx}: `alesph run cases/tgv2d.toml {}`",
+                set_flags(&sets)
+            );
+            xs.push(dx.log10());
+            ys.push(e);
+        }
+        plot.curves.push(Curve {
+            label: format!("Case {k} (threshold {thr})"),
+            x: xs,
+            y: ys,
+            markers: false,
+        });
+    }
+    // Slope-2 guide through the coarsest Case 1 point.
+    if let Some((d0, e0)) = first_err {
+        let x0 = d0.log10();
+        let xs: Vec<f64> = plan[0].2.iter().map(|d| d.log10()).collect();
+        let ys = xs.iter().map(|x| e0 * 10f64.powf(2.0 * (x - x0))).collect();
+        plot.curves.push(Curve {
+            label: "slope 2".into(),
+            x: xs,
+            y: ys,
+            markers: true,
+        });
+    }
+    let _ = writeln!(o, "\n{cmds}");
+    std::fs::create_dir_all("docs/results")
+        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    write_png(Path::new("docs/results/tgv_convergence.png"), &plot)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_convergence.png: {e}")))?;
+    let _ = writeln!(
+        o,
+        "![Mid-point pressure error against Δ/L](results/tgv_convergence.png)\n"
+    );
+    write_section("docs/validation.md", "tgv-convergence", &o)
+        .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
+    std::fs::write("docs/results/tgv_convergence.csv", csv)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_convergence.csv: {e}")))?;
+    println!("wrote docs/validation.md (section tgv-convergence), docs/results/tgv_convergence.csv and .png");
+    Ok(())
+}
+
+/// `alesph validate tgv-volume`: paper Fig. 9, the volume error Eq. (25) over time of the
+/// viscous TGV (Re = 100) with L-NIIPS + ACS (Case 1 parameters), for alesph's default scheme
+/// and the accurate scheme without its volume closure (with it, Eq. (25) is zero by
+/// construction). Δ/L = 0.01 (`quick`: 0.02): the paper's 0.0025 would take about 10 h a run
+/// on the 2-core development machine (see `validate_tgv_convergence`).
+pub fn validate_tgv_volume(quick: bool, reuse: bool) -> Result<(), CliError> {
+    let dx = if quick { 0.02 } else { 0.01 };
+    let accurate: Vec<&str> = ACCURATE_TGV
+        .iter()
+        .copied()
+        .filter(|s| !s.starts_with("scheme.volume_closure"))
+        .collect();
+    let variants: [(&str, &str, Vec<&str>); 2] = [
+        (
+            "default",
+            "alesph default (low-dissipation PVRS + minmod, paper ACS)",
+            vec![],
+        ),
+        ("accurate", "accurate scheme without closure", accurate),
+    ];
+    let mut o = String::new();
+    let _ = writeln!(o, "## Volume error of the viscous TGV: paper Fig. 9\n");
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate tgv-volume{}` on {}. TGV, Re = 100, Δ/L = {dx} \
+         (paper: 0.0025, too long here), L-NIIPS + ACS with the Case 1 parameters, tU/L = 1. Volume error \
+         Eq. (25) `|Σω/L² − 1|·100`; the series is `docs/results/tgv_volume.csv`.\n",
+        if quick { " --quick" } else { "" },
+        cpu_name()
+    );
+    let _ = writeln!(
+        o,
+        "| scheme | max volume error % | at tU/L | volume error % at tU/L = 1 | L2(u) | L2(p) | p(½,½) error % | wall s (threads) |"
+    );
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
+    let mut plot = Plot {
+        title: format!("Viscous TGV Re=100, dx/L={dx}: volume error Eq. (25) (paper Fig. 9)"),
+        xlabel: "t U/L".into(),
+        ylabel: "volume error %".into(),
+        log_y: true,
+        curves: Vec::new(),
+    };
+    let mut csv = String::from("scheme,t,volume_error_pct\n");
+    let mut cmds = String::new();
+    for (name, label, extra) in variants {
+        let mut sets = vec![
+            format!("dx={dx}"),
+            "t_end=1.0".into(),
+            "re=100".into(),
+            "series_every=5".into(),
+            "shifting.method=lniips".into(),
+        ];
+        sets.extend(sets_of(&extra));
+        let s = tgv_run("validate-tgv-volume", name, &sets, reuse)?;
+        let dir = Path::new("runs/validate-tgv-volume").join(name);
+        let (t, ev) = read_columns(&dir.join("series.csv"), "t", "volume_error_pct")?;
+        let (imax, emax) =
+            ev.iter()
+                .copied()
+                .enumerate()
+                .fold((0, 0.0), |a, (i, e)| if e > a.1 { (i, e) } else { a });
+        let _ = writeln!(
+            o,
+            "| {label} | {emax:.2e} | {:.3} | {:.2e} | {:.4} | {:.4} | {:.2} | {:.0} ({} thr) |",
+            t.get(imax).copied().unwrap_or(f64::NAN),
+            m(&s, "volume_error_pct"),
+            m(&s, "l2_u"),
+            m(&s, "l2_p"),
+            m(&s, "p_mid_error_pct"),
+            s.wall_seconds,
+            s.threads
+        );
+        for (a, b) in t.iter().zip(&ev) {
+            let _ = writeln!(csv, "{name},{a},{b:.6e}");
+        }
+        let _ = writeln!(
+            cmds,
+            "- {label}: `alesph run cases/tgv2d.toml {}`",
+            set_flags(&sets)
+        );
+        plot.curves.push(Curve {
+            label: label.to_string(),
+            x: t,
+            y: ev,
+            markers: false,
+        });
+    }
+    let _ = writeln!(o, "\n{cmds}");
+    std::fs::create_dir_all("docs/results")
+        .map_err(|e| CliError::Run(format!("docs/results: {e}")))?;
+    write_png(Path::new("docs/results/tgv_volume.png"), &plot)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_volume.png: {e}")))?;
+    let _ = writeln!(o, "![Volume error over time](results/tgv_volume.png)\n");
+    write_section("docs/validation.md", "tgv-volume", &o)
+        .map_err(|e| CliError::Run(format!("docs/validation.md: {e}")))?;
+    std::fs::write("docs/results/tgv_volume.csv", csv)
+        .map_err(|e| CliError::Run(format!("docs/results/tgv_volume.csv: {e}")))?;
+    println!("wrote docs/validation.md (section tgv-volume), docs/results/tgv_volume.csv and .png");
+    Ok(())
 }
