@@ -358,7 +358,9 @@ const FIG5: [Option<f64>; 4] = [Some(1.42), None, None, Some(1.61)];
 pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
     let case_file = "cases/tgv2d.toml";
     let dx = if a.quick { "0.02" } else { "0.01" };
-    let base = vec![format!("dx={dx}"), "t_end=1.0".into(), "re=0".into()];
+    let mut base = vec![format!("dx={dx}"), "t_end=1.0".into(), "re=0".into()];
+    // `--set KEY=VALUE` overrides apply to every run (e.g. the settings of `ACCURATE_TGV`).
+    base.extend(a.sets.iter().cloned());
     let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
         let mut sets = base.clone();
         sets.extend_from_slice(extra);
@@ -391,12 +393,22 @@ pub fn validate_tgv(a: &Args) -> Result<(), CliError> {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = 1, default scheme \
-         (low-dissipation PVRS + minmod). Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
+        "Written by `alesph validate tgv{}{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = 1, {}. \
+         Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
          the run over the run without shifting made in the same invocation.\n",
         if a.quick { " --quick" } else { "" },
+        if a.sets.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", set_flags(&a.sets))
+        },
         cpu_name(),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if a.sets.is_empty() {
+            "default scheme (low-dissipation PVRS + minmod)".to_string()
+        } else {
+            format!("default scheme with `{}`", a.sets.join(" "))
+        }
     );
     let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | CPU ratio |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
