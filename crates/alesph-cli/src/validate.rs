@@ -558,8 +558,8 @@ fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
-/// The most accurate TGV scheme measured in docs/validation.md ("What limits the accuracy
-/// now"): symmetric kernel-gradient correction of the volume rate and the pressure flux,
+/// The most accurate TGV scheme measured in docs/validation.md ("Table 1 Case 1 toward the
+/// paper", row 25): symmetric kernel-gradient correction of the volume rate and the pressure flux,
 /// consistent ACS volume flux, volume closure, unlimited MUSCL and a floor of 0.05 under the
 /// low-dissipation switch.
 pub const ACCURATE_TGV: [&str; 5] = [
@@ -653,7 +653,7 @@ pub fn validate_tgv_convergence(quick: bool, reuse: bool) -> Result<(), CliError
     let _ = writeln!(
         o,
         "Written by `alesph validate tgv-convergence{}` on {}. Inviscid TGV, tU/L = 1, \
-         shift limit 2 % Δ, scheme `{}` (see \"What limits the accuracy now\"). \
+         shift limit 2 % Δ, scheme `{}` (see \"Table 1 Case 1 toward the paper\"). \
          Order: `log(ε(2Δ)/ε(Δ))/log 2` between successive rows. Each row's thread count is its own \
          (runs under `runs/validate-tgv-convergence/` are read back with `--reuse` when their resolved \
          case is the same).\n",
