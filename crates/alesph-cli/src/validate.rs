@@ -636,10 +636,11 @@ fn set_flags(sets: &[String]) -> String {
 /// tU/L = 1 of the inviscid TGV against Δ/L for Cases 1 and 4 with the accurate scheme,
 /// with the observed order between successive resolutions. `quick`: Δ/L = 0.04 and 0.02.
 pub fn validate_tgv_convergence(quick: bool, reuse: bool) -> Result<(), CliError> {
-    // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005 for Case 1 only: one
-    // Case 1 run at 0.01 takes about 9 min on one thread of the 2-core development machine, and
-    // each halving of Δ costs 8× (4× the particles, 2× the steps), so 0.005 is about 75 min
-    // and 0.0025 about 10 h; Case 4 costs about 1.5× Case 1 (Table 1 CPU ratios).
+    // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005 for Case 1 only: on the
+    // 2-core development machine (2 threads, shared) Case 1 at 0.005 took 24 min, each halving
+    // of Δ costs about 8× (4× the particles, 2× the steps), so 0.0025 would take about 3 h;
+    // Case 4 took 2.6× Case 1 at Δ/L = 0.02 (124 s against 48 s), so Case 4 at 0.005 would
+    // take about an hour, more than the study had left.
     let plan: [(usize, f64, &[f64]); 2] = if quick {
         [(1, 0.004, &[0.04, 0.02]), (4, 0.001, &[0.04, 0.02])]
     } else {
