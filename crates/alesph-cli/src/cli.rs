@@ -14,7 +14,8 @@ usage:
                        [--restart DIR/checkpoints/checkpoint-N]
   alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
   alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
-  alesph validate core|tgv|moving-square|cube|--all [--quick] [--set KEY=VALUE]... [--threads N] [--out DIR]
+  alesph validate core|tgv|tgv-convergence|tgv-volume|moving-square|cube|--all [--quick] [--reuse]
+                  [--set KEY=VALUE]... [--threads N] [--out DIR]
   alesph help
 
 run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK frames
@@ -29,7 +30,8 @@ bench  times full RK3 steps of a case and prints one JSON object
 validate  reruns a validation study (--all: every one) and writes its section of
        docs/validation.md and its tables under docs/results/ (run from the
        repository root). --quick runs reduced versions into --out
-       (default runs/validate-quick), leaving docs/ alone.
+       (default runs/validate-quick), leaving docs/ alone; --reuse reads runs
+       already under runs/ whose resolved case is the same.
 --set  overrides any case key, e.g. --set dx=0.02 --set scheme.limiter=van_albada";
 
 /// A command-line failure.
@@ -74,13 +76,15 @@ pub struct Args {
     pub quick: bool,
     pub restart: Option<PathBuf>,
     pub json: bool,
+    /// `validate`: read runs already in `runs/` whose resolved case is the same.
+    pub reuse: bool,
 }
 
 /// Flags each command takes; any other is refused rather than ignored.
 const RUN_FLAGS: &[&str] = &["--out", "--set", "--threads", "--no-frames", "--restart"];
 const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps"];
 const INFO_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
-const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out", "--set"];
+const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out", "--set", "--reuse"];
 
 fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError> {
     for x in args {
@@ -103,6 +107,7 @@ fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError>
         quick: false,
         restart: None,
         json: false,
+        reuse: false,
     };
     let mut case = None;
     let value = |it: &mut std::slice::Iter<String>, flag: &str| {
@@ -130,6 +135,7 @@ fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError>
             "--json" => a.json = true,
             "--no-frames" => a.frames = false,
             "--quick" => a.quick = true,
+            "--reuse" => a.reuse = true,
             s if s.starts_with("--set=") => a.sets.push(s["--set=".len()..].to_string()),
             s if s.starts_with('-') => return Err(CliError::Usage(format!("unknown option {s}"))),
             s => {

@@ -5,6 +5,7 @@ mod bench;
 mod cli;
 mod info;
 mod validate;
+mod validate_tgv_study;
 mod validate_walls;
 
 fn main() {

@@ -186,6 +186,16 @@ pub const STUDIES: &[Study] = &[
         run: validate_tgv,
     },
     Study {
+        name: "tgv-convergence",
+        about: "Taylor–Green mid-point pressure error against Δ/L, Cases 1 and 4 (paper Fig. 7)",
+        run: crate::validate_tgv_study::validate_tgv_convergence,
+    },
+    Study {
+        name: "tgv-volume",
+        about: "Taylor–Green volume error over time, Re = 100, with shifting (paper Fig. 9)",
+        run: crate::validate_tgv_study::validate_tgv_volume,
+    },
+    Study {
         name: "moving-square",
         about: "Moving square (SPHERIC Test 06), Re = 100: drag, maps, mass and volume errors, CPU ratio (paper §7.2)",
         run: crate::validate_walls::validate_moving_square,
@@ -351,7 +361,7 @@ fn core_run_dir(dest: &Dest, row: &Row) -> PathBuf {
         .join(row.sets.join("_").replace(['=', '.'], "-"))
 }
 
-fn m(s: &Summary, k: &str) -> f64 {
+pub fn m(s: &Summary, k: &str) -> f64 {
     s.metrics.get(k).copied().unwrap_or(f64::NAN)
 }
 
@@ -505,11 +515,13 @@ const FIG5: [Option<f64>; 4] = [Some(1.42), None, None, Some(1.61)];
 /// L∞(∇C) histories of Cases 1–4 (Fig. 6) as CSV.
 fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let case_file = "cases/tgv2d.toml";
-    let base: Vec<String> = if a.quick {
+    let mut base: Vec<String> = if a.quick {
         vec![QUICK[0].into(), QUICK[1].into(), "re=0".into()]
     } else {
         vec!["dx=0.01".into(), "t_end=1.0".into(), "re=0".into()]
     };
+    // `--set KEY=VALUE` overrides apply to every run (e.g. the settings of `ACCURATE_TGV`).
+    base.extend(a.sets.iter().cloned());
     let dx = &base[0]["dx=".len()..];
     let t_end = &base[1]["t_end=".len()..];
     let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
@@ -542,12 +554,25 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = {t_end}, default scheme \
-         (low-dissipation PVRS + minmod). Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
+        "Written by `alesph validate tgv{}{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = {t_end}, {}. \
+         Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
          the run over the run without shifting made in the same invocation.\n",
         if a.quick { " --quick" } else { "" },
+        if a.sets.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " {}",
+                a.sets.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" ")
+            )
+        },
         cpu_name(),
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if a.sets.is_empty() {
+            "default scheme (low-dissipation PVRS + minmod)".to_string()
+        } else {
+            format!("default scheme with `{}`", a.sets.join(" "))
+        }
     );
     let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | CPU ratio |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");

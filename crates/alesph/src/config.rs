@@ -9,7 +9,7 @@ use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
 use crate::shifting::{self, AcsVolume, MatrixChoice};
-use crate::solver::{Scheme, VolumeRate};
+use crate::solver::{GradientCorrection, Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -249,6 +249,14 @@ pub struct SchemeSpec {
     /// solver on the mirror problem) or `"extrapolated"` (no impermeability term).
     #[serde(default = "default_wall_pressure")]
     pub wall_pressure: WallPressure,
+    /// `"none"` (default, the paper's `∇W_ij`) or `"symmetric"` (`½(L_i⁻¹ + L_j⁻¹)∇W_ij` in
+    /// the volume rate and the pressure flux).
+    #[serde(default = "default_correction")]
+    pub correction: GradientCorrection,
+    /// Remove the domain-mean volume rate (`false` by default; only for a domain filled
+    /// with fluid: periodic or closed by walls, no free surface).
+    #[serde(default)]
+    pub volume_closure: bool,
 }
 
 fn default_wall_pressure() -> WallPressure {
@@ -265,6 +273,8 @@ impl Default for SchemeSpec {
             limiter: s.limiter,
             volume: s.volume,
             wall_pressure: s.wall_pressure,
+            correction: s.correction,
+            volume_closure: s.volume_closure,
         }
     }
 }
@@ -608,6 +618,9 @@ fn default_limiter() -> LimiterChoice {
 }
 fn default_volume() -> VolumeRate {
     Scheme::default().volume
+}
+fn default_correction() -> GradientCorrection {
+    Scheme::default().correction
 }
 fn default_shifting() -> ShiftingMethod {
     ShiftingMethod::None
@@ -1002,6 +1015,8 @@ impl Case {
             limiter: self.scheme.limiter,
             volume: self.scheme.volume,
             wall_pressure: self.scheme.wall_pressure,
+            correction: self.scheme.correction,
+            volume_closure: self.scheme.volume_closure,
         }
     }
 }
