@@ -444,43 +444,49 @@ fn particles_never_cross_the_walls_in_a_violent_impact() {
     // Fluid thrown at 3 U (Mach 0.3) against the right wall of a closed box, inviscid, with
     // shifting: the impact pressure ρ0 c0 u = 30 ρ0U² raises the density by about a third. The
     // tank is pressurised (p = 40 ρ0U²) so that the rarefaction leaving the left wall, −ρ0 c0 u,
-    // does not put the fluid in tension (a weakly compressible fluid does not cavitate). Every
-    // particle must stay inside the box, at least a tenth of Δ from each wall, over the impact
-    // and the rebound.
-    let case = tank_case(
-        "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[shifting]\nmethod = \"lniips\"",
-    );
-    let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+    // does not put the fluid in tension (a weakly compressible fluid does not cavitate). With the
+    // default wall pressure every particle must stay inside the box, at least a tenth of Δ from
+    // each wall, over the impact and the rebound. The other `scheme.wall_pressure` choices are
+    // run and printed for docs/validation.md, not asserted: they have no impermeability for slow
+    // approaches, which is why they are not the default.
     let dx = 0.05;
-    let mut closest = f64::INFINITY;
-    let mut rho_max: f64 = 0.0;
-    while sim.t < 0.4 {
-        let dt = sim.time_step();
-        sim.advance(dt).unwrap();
-        for (i, x) in sim.particles.pos.iter().enumerate() {
-            let d = x.0[0].min(1.0 - x.0[0]).min(x.0[1]).min(1.0 - x.0[1]);
-            if d < closest && d < 0.2 * dx {
-                eprintln!(
-                    "t={:.4} step {} particle at {:?} d={:.3}Δ",
-                    sim.t,
-                    sim.step,
-                    x,
-                    d / dx
-                );
+    for wp in ["pvrs", "scheme", "extrapolated"] {
+        let case = tank_case(&format!(
+            "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[scheme]\nwall_pressure = \"{wp}\"\n[shifting]\nmethod = \"lniips\""
+        ));
+        let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+        let mut closest = f64::INFINITY;
+        let mut rho_max: f64 = 0.0;
+        let mut stopped = None;
+        while sim.t < 0.4 {
+            let dt = sim.time_step();
+            if let Err(e) = sim.advance(dt) {
+                stopped = Some(e.to_string());
+                break;
             }
-            closest = closest.min(d);
-            rho_max = rho_max.max(sim.particles.rho(i));
+            for (i, x) in sim.particles.pos.iter().enumerate() {
+                let d = x.0[0].min(1.0 - x.0[0]).min(x.0[1]).min(1.0 - x.0[1]);
+                closest = closest.min(d);
+                rho_max = rho_max.max(sim.particles.rho(i));
+            }
+        }
+        eprintln!(
+            "impact, wall_pressure = {wp}: closest approach {:.3}Δ, largest density {rho_max:.3}{}",
+            closest / dx,
+            stopped
+                .as_deref()
+                .map(|e| format!(", stopped: {e}"))
+                .unwrap_or_default()
+        );
+        if wp == "pvrs" {
+            assert!(stopped.is_none(), "{stopped:?}");
+            assert!(rho_max > 1.3, "no impact happened: {rho_max}");
+            assert!(
+                closest > 0.1 * dx,
+                "a particle came within {closest} of a wall"
+            );
         }
     }
-    eprintln!(
-        "impact: closest approach {:.3}Δ, largest density {rho_max:.3}",
-        closest / dx
-    );
-    assert!(rho_max > 1.3, "no impact happened: {rho_max}");
-    assert!(
-        closest > 0.1 * dx,
-        "a particle came within {closest} of a wall"
-    );
 }
 
 #[test]
