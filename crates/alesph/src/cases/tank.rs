@@ -89,17 +89,11 @@ pub fn build_walls<const D: usize>(
                     vector::<D>(spec.hi.as_deref().unwrap_or_default()),
                 );
                 let inside = spec.fluid == Some(FluidSide::Inside);
-                let el = lift(if D == 2 {
-                    walls::box_2d(drop2(lo), drop2(hi), inside, dx)
-                        .into_iter()
-                        .map(|e| widen(e.pos, e.normal, e.area))
-                        .collect()
+                let el = if D == 2 {
+                    cast(walls::box_2d(drop2(lo), drop2(hi), inside, dx))
                 } else {
-                    walls::box_3d(drop3(lo), drop3(hi), inside, dx)
-                        .into_iter()
-                        .map(|e| widen(e.pos, e.normal, e.area))
-                        .collect()
-                });
+                    cast(walls::box_3d(drop3(lo), drop3(hi), inside, dx))
+                };
                 let solid = if inside {
                     Solid::OutsideBox(lo, hi)
                 } else {
@@ -114,10 +108,7 @@ pub fn build_walls<const D: usize>(
                     .flatten()
                     .map(|p| vector::<2>(p))
                     .collect();
-                let el = walls::polyline_2d(&v, spec.closed, dx)
-                    .into_iter()
-                    .map(|e| widen(e.pos, e.normal, e.area))
-                    .collect();
+                let el = cast(walls::polyline_2d(&v, spec.closed, dx));
                 let solid = if spec.closed {
                     let area: f64 = (0..v.len())
                         .map(|k| {
@@ -130,7 +121,7 @@ pub fn build_walls<const D: usize>(
                 } else {
                     Solid::None
                 };
-                (lift(el), solid)
+                (el, solid)
             }
             WallShape::Polygon => {
                 let v: Vec<Vector<3>> = spec
@@ -140,11 +131,8 @@ pub fn build_walls<const D: usize>(
                     .map(|p| vector::<3>(p))
                     .collect();
                 let el = walls::planar_polygon(&v, dx)
-                    .ok_or_else(|| err(format!("{key}: the polygon's vertices span no area")))?
-                    .into_iter()
-                    .map(|e| widen(e.pos, e.normal, e.area))
-                    .collect();
-                (lift(el), Solid::None)
+                    .ok_or_else(|| err(format!("{key}: the polygon's vertices span no area")))?;
+                (cast(el), Solid::None)
             }
         };
         let motion = match &spec.motion {
@@ -201,26 +189,19 @@ pub fn build_walls<const D: usize>(
 }
 
 // Dimension plumbing: the geometry builders are dimension-specific (2D polylines, 3D faces);
-// these move their elements into the generic `D` (a no-op copy when the dimensions agree).
+// `cast` moves their elements into the generic `D` (only ever called with E = D).
 fn drop2<const D: usize>(v: Vector<D>) -> Vector<2> {
     Vector([v.0[0], v.0[1.min(D - 1)]])
 }
 fn drop3<const D: usize>(v: Vector<D>) -> Vector<3> {
     Vector([v.0[0], v.0[1.min(D - 1)], v.0[2.min(D - 1)]])
 }
-fn widen<const E: usize>(
-    pos: Vector<E>,
-    normal: Vector<E>,
-    area: f64,
-) -> (Vec<f64>, Vec<f64>, f64) {
-    (pos.0.to_vec(), normal.0.to_vec(), area)
-}
-fn lift<const D: usize>(v: Vec<(Vec<f64>, Vec<f64>, f64)>) -> Vec<Element<D>> {
+fn cast<const E: usize, const D: usize>(v: Vec<Element<E>>) -> Vec<Element<D>> {
     v.into_iter()
-        .map(|(p, n, area)| Element {
-            pos: vector::<D>(&p),
-            normal: vector::<D>(&n),
-            area,
+        .map(|e| Element {
+            pos: vector::<D>(&e.pos.0),
+            normal: vector::<D>(&e.normal.0),
+            area: e.area,
         })
         .collect()
 }
