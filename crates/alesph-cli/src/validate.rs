@@ -3,6 +3,7 @@
 //! other validation sections stay) and as CSV into `docs/results/core.csv`.
 
 use crate::cli::{Args, CliError};
+use crate::validate_tgv_study::{set_flags, tgv_baseline, tgv_run, ACCURATE_TGV};
 use alesph::config::Case;
 use alesph::io::{write_png, Curve, Plot};
 use alesph::run::{run, RunOptions, Summary};
@@ -510,9 +511,11 @@ const TABLE1: [(f64, f64, f64, f64, f64); 6] = [
 /// Paper Fig. 5: CPU time relative to no shifting, Cases 1–4 (Case 1 and 4 given in the text).
 const FIG5: [Option<f64>; 4] = [Some(1.42), None, None, Some(1.61)];
 
-/// `alesph validate tgv`: paper Table 1 (six shifting set-ups, inviscid, tU/L = 1), the CPU
-/// time relative to a run without shifting made in the same invocation (Fig. 5), and the
-/// L∞(∇C) histories of Cases 1–4 (Fig. 6) as CSV.
+/// `alesph validate tgv`: paper Table 1 (six shifting set-ups, inviscid, tU/L = 1) with the
+/// accurate TGV scheme ([`ACCURATE_TGV`]; `--set` overrides go on top), the CPU cost per step
+/// relative to the run without shifting made in the same invocation (Fig. 5), and the L∞(∇C)
+/// histories of Cases 1–4 (Fig. 6) as CSV and PNG. With `--reuse`, case runs already under
+/// `runs/validate-tgv/` whose resolved case is the same are read back.
 fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let case_file = "cases/tgv2d.toml";
     let mut base: Vec<String> = if a.quick {
@@ -520,32 +523,22 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     } else {
         vec!["dx=0.01".into(), "t_end=1.0".into(), "re=0".into()]
     };
-    // `--set KEY=VALUE` overrides apply to every run (e.g. the settings of `ACCURATE_TGV`).
+    base.extend(ACCURATE_TGV.iter().map(|s| s.to_string()));
     base.extend(a.sets.iter().cloned());
-    let dx = &base[0]["dx=".len()..];
-    let t_end = &base[1]["t_end=".len()..];
-    let go = |label: &str, extra: &[String]| -> Result<(Vec<String>, Summary, PathBuf), CliError> {
-        let mut sets = base.clone();
-        sets.extend_from_slice(extra);
-        let case =
-            Case::load(Path::new(case_file), &sets).map_err(|e| CliError::Run(e.to_string()))?;
-        let out = dest.runs.join("validate-tgv").join(label);
-        eprintln!("validate tgv: {label} [{}]", sets.join(" "));
-        let mut opts = RunOptions::new(out.clone());
-        opts.frames = false;
-        let s = run(&case, case_file, &opts, &mut |_| {})
-            .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
-        Ok((sets, s, out))
-    };
-    let (base_sets, none, _) = go("no-shifting", &[])?;
+    let dx = base[0]["dx=".len()..].to_string();
+    let t_end = base[1]["t_end=".len()..].to_string();
+    let none = tgv_baseline(dest, "validate-tgv", "no-shifting", &base)?;
     let mut rows = Vec::new();
     for (k, (thr, lim, ..)) in TABLE1.iter().enumerate() {
-        let extra = vec![
+        let mut sets = base.clone();
+        sets.extend([
             "shifting.method=lniips".to_string(),
             format!("shifting.threshold={thr}"),
             format!("shifting.max_shift={lim}"),
-        ];
-        rows.push(go(&format!("case{}", k + 1), &extra)?);
+        ]);
+        let label = format!("case{}", k + 1);
+        let s = tgv_run(dest, "validate-tgv", &label, &sets, a.reuse)?;
+        rows.push((sets, s, dest.runs.join("validate-tgv").join(label)));
     }
     let mut o = String::new();
     let _ = writeln!(
@@ -554,40 +547,55 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv{}{}` on {} ({} threads). Inviscid, Δ/L = {dx}, tU/L = {t_end}, {}. \
-         Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio: wall time of \
-         the run over the run without shifting made in the same invocation.\n",
+        "Written by `alesph validate tgv{}{}{}` on {}. Inviscid, Δ/L = {dx}, tU/L = {t_end}, \
+         accurate TGV scheme `{}` (\"Table 1 Case 1 toward the paper\" below){}. \
+         Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio (Fig. 5): wall seconds per \
+         time step over those of the run without shifting made in the same invocation{}; the last \
+         column is the overhead from each run alone, its wall time over its wall time less the \
+         shifting phase (∇C check, L-NIIPS, ACS).\n",
         if a.quick { " --quick" } else { "" },
+        if a.reuse { " --reuse" } else { "" },
         if a.sets.is_empty() {
             String::new()
         } else {
-            format!(
-                " {}",
-                a.sets.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" ")
-            )
+            format!(" {}", set_flags(&a.sets))
         },
         cpu_name(),
-        rayon::current_num_threads(),
+        ACCURATE_TGV.join(" "),
         if a.sets.is_empty() {
-            "default scheme (low-dissipation PVRS + minmod)".to_string()
+            String::new()
         } else {
-            format!("default scheme with `{}`", a.sets.join(" "))
+            format!(", with `{}` on top", a.sets.join(" "))
+        },
+        if a.reuse {
+            " (`--reuse`: a case read back from `runs/validate-tgv/` keeps the wall time of its own run)"
+        } else {
+            ""
         }
     );
-    let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | CPU ratio |");
-    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | s per step (threads) | CPU ratio | wall / (wall − shifting) |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let metric = |k: &str, digits: usize| match &none.summary {
+        Some(s) => format!("{:.*}", digits, m(s, k)),
+        None => "—".into(),
+    };
     let _ = writeln!(
         o,
-        "| no shifting | — | — | {:.2} | {:.4} | {:.4} | {:.4} | — | 1 ({:.0} s) |",
-        m(&none, "p_mid_error_pct"),
-        m(&none, "l2_p"),
-        m(&none, "l2_u"),
-        m(&none, "linf_gradc"),
-        none.wall_seconds
+        "| no shifting | — | — | {} | {} | {} | {} | — | {:.4} ({}) | 1 | 1 |",
+        metric("p_mid_error_pct", 2),
+        metric("l2_p", 4),
+        metric("l2_u", 4),
+        metric("linf_gradc", 4),
+        none.seconds_per_step(),
+        none.threads
     );
-    let mut csv = String::from("case,threshold,max_shift,p_mid_error_pct,l2_p,l2_u,linf_gradc,newton_iterations,steps,wall_seconds,cpu_ratio,paper_p_error_pct,paper_l2_p,paper_l2_u\n");
+    let mut csv = String::from("case,threshold,max_shift,p_mid_error_pct,l2_p,l2_u,linf_gradc,newton_iterations,steps,wall_seconds,cpu_ratio,own_ratio,paper_p_error_pct,paper_l2_p,paper_l2_u\n");
     for (k, ((_, s, _), (thr, lim, pe, lp, lu))) in rows.iter().zip(TABLE1).enumerate() {
-        let ratio = s.wall_seconds / none.wall_seconds;
+        let per_step = s.wall_seconds / s.steps.max(1) as f64;
+        let ratio = per_step / none.seconds_per_step();
+        // The same overhead from the run alone (its time in the shifting phase), which other
+        // load on the machine does not bias the way it can bias a ratio of two runs.
+        let own = s.wall_seconds / (s.wall_seconds - m(s, "shifting_seconds"));
         let paper_ratio = FIG5
             .get(k)
             .copied()
@@ -596,7 +604,7 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
             .unwrap_or_default();
         let _ = writeln!(
             o,
-            "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {:.2}{} |",
+            "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {per_step:.4} ({}) | {:.2}{} | {own:.2} |",
             k + 1,
             lim * 100.0,
             m(s, "p_mid_error_pct"),
@@ -604,12 +612,13 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
             m(s, "l2_u"),
             m(s, "linf_gradc"),
             m(s, "newton_iterations") / s.steps as f64,
+            s.threads,
             ratio,
             paper_ratio
         );
         let _ = writeln!(
             csv,
-            "{},{thr},{lim},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.3},{:.4},{pe},{lp},{lu}",
+            "{},{thr},{lim},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.3},{:.4},{own:.4},{pe},{lp},{lu}",
             k + 1,
             m(s, "p_mid_error_pct"),
             m(s, "l2_p"),
@@ -621,29 +630,23 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
             ratio
         );
     }
-    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", base_sets.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" "));
+    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", set_flags(&base));
+    if let Some(stop) = &none.stop {
+        let _ = writeln!(
+            o,
+            "\nThe run without shifting does not reach tU/L = {t_end}: without shifting the Lagrangian \
+             lattice breaks up and the guard stopped it after {} steps, at tU/L = {:.3} ({stop}). \
+             Its errors are therefore not given; its cost per step is still the baseline of the \
+             CPU ratio.",
+            none.steps, none.t
+        );
+    }
     let _ = writeln!(
         o,
-        "L∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n"
+        "\nL∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n"
     );
-    // Fig. 6 data: L∞ after shifting per series row of Cases 1–4.
+    // Fig. 6: L∞ after shifting per series row of Cases 1–4.
     let mut fig6 = String::from("case,t,linf_gradc_after\n");
-    for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
-        let text = std::fs::read_to_string(out.join("series.csv"))
-            .map_err(|e| CliError::Run(format!("{}: {e}", out.display())))?;
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-        let (Some(ti), Some(li)) = (
-            header.iter().position(|c| *c == "t"),
-            header.iter().position(|c| *c == "linf_gradc_after"),
-        ) else {
-            continue;
-        };
-        for l in lines.skip(1) {
-            let f: Vec<&str> = l.split(',').collect();
-            let _ = writeln!(fig6, "{},{},{}", k + 1, f[ti], f[li]);
-        }
-    }
     let mut plot = Plot {
         title: "Inviscid TGV: Linf(grad C) after shifting (paper Fig. 6)".into(),
         xlabel: "t U/L".into(),
@@ -653,6 +656,9 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
     };
     for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
         let (t, l) = read_columns(&out.join("series.csv"), "t", "linf_gradc_after")?;
+        for (a, b) in t.iter().zip(&l) {
+            let _ = writeln!(fig6, "{},{a},{b}", k + 1);
+        }
         let (thr, lim, ..) = TABLE1[k];
         plot.curves.push(Curve {
             label: format!("Case {}: {thr}, {}%", k + 1, lim * 100.0),

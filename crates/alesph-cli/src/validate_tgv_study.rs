@@ -6,7 +6,8 @@ use crate::cli::{Args, CliError};
 use crate::validate::{cpu_name, m, read_columns, write_file, write_section, Dest};
 use alesph::config::Case;
 use alesph::io::{write_png, Curve, Plot};
-use alesph::run::{run, RunOptions, Summary};
+use alesph::run::{run, Error as RunError, RunOptions, Summary};
+use alesph::solver::Error as SolverError;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -24,7 +25,7 @@ pub const ACCURATE_TGV: [&str; 5] = [
 
 /// Runs `cases/tgv2d.toml` with `sets` into `runs/<group>/<label>`; with `reuse`, a
 /// `summary.json` already there whose resolved case is the same is read instead.
-fn tgv_run(
+pub fn tgv_run(
     dest: &Dest,
     group: &str,
     label: &str,
@@ -46,47 +47,91 @@ fn tgv_run(
     run(&case, case_file, &opts, &mut |_| {}).map_err(|e| CliError::Run(format!("{label}: {e}")))
 }
 
+/// A run that the blow-up guard may stop before its end: how far it got and at what cost.
+pub struct Baseline {
+    /// The summary when the run reached its end.
+    pub summary: Option<Summary>,
+    /// Simulated time reached (of the last good state when stopped).
+    pub t: f64,
+    /// Time steps taken.
+    pub steps: usize,
+    /// Wall seconds of the call, set-up included.
+    pub wall_seconds: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// What the guard saw, when it stopped the run.
+    pub stop: Option<String>,
+}
+
+impl Baseline {
+    /// Wall seconds per time step: the denominator of the CPU ratios (Fig. 5).
+    pub fn seconds_per_step(&self) -> f64 {
+        self.wall_seconds / self.steps.max(1) as f64
+    }
+}
+
+/// Runs `cases/tgv2d.toml` with `sets` into `runs/<group>/<label>` (never reused: it is the
+/// timing baseline of the same invocation) and accepts a stop by the guard, which a scheme
+/// without shifting may meet when its Lagrangian lattice breaks up.
+pub fn tgv_baseline(
+    dest: &Dest,
+    group: &str,
+    label: &str,
+    sets: &[String],
+) -> Result<Baseline, CliError> {
+    let case_file = "cases/tgv2d.toml";
+    let case = Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))?;
+    let out = dest.runs.join(group).join(label);
+    eprintln!("{group}: {label} [{}]", sets.join(" "));
+    let mut opts = RunOptions::new(out);
+    opts.frames = false;
+    let threads = rayon::current_num_threads();
+    let start = std::time::Instant::now();
+    match run(&case, case_file, &opts, &mut |_| {}) {
+        Ok(s) => Ok(Baseline {
+            t: s.t_end,
+            steps: s.steps,
+            wall_seconds: s.wall_seconds,
+            threads: s.threads,
+            stop: None,
+            summary: Some(s),
+        }),
+        Err(RunError::Guard {
+            source, t, step, ..
+        }) => Ok(Baseline {
+            summary: None,
+            t,
+            steps: step,
+            wall_seconds: start.elapsed().as_secs_f64(),
+            threads,
+            stop: Some(match *source {
+                SolverError::Unstable { what, .. } => what,
+                e => e.to_string(),
+            }),
+        }),
+        Err(e) => Err(CliError::Run(format!("{label}: {e}"))),
+    }
+}
+
 /// The summary of an earlier run in `out` if it ran the same resolved case to its end.
 fn reused(out: &Path, case: &Case) -> Option<Summary> {
     let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    let same = v.get("resolved_case")? == &serde_json::to_value(case).ok()?;
-    let t_end = v.get("t_end")?.as_f64()?;
-    if !same || t_end < case.t_end * (1.0 - 1e-9) {
-        return None;
-    }
-    let metrics = v
-        .get("metrics")?
-        .as_object()?
-        .iter()
-        .filter_map(|(k, x)| Some((k.clone(), x.as_f64()?)))
-        .collect();
-    let u = |k: &str| v.get(k).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
-    Some(Summary {
-        case: case.case,
-        case_file: v.get("case_file")?.as_str()?.to_string(),
-        dimension: u("dimension"),
-        particles: u("particles"),
-        steps: u("steps"),
-        t_end,
-        wall_seconds: v.get("wall_seconds")?.as_f64()?,
-        pair_interactions: v.get("pair_interactions")?.as_f64()?,
-        threads: u("threads"),
-        metrics,
-        checkpoints_written: 0,
-        checkpoint_seconds: 0.0,
-        checkpoint_bytes: 0,
-        last_checkpoint: None,
-        restarted_from: None,
-        resolved_case: case.clone(),
-    })
+    let s: Summary = serde_json::from_str(&text).ok()?;
+    (s.resolved_case == *case && s.t_end >= case.t_end * (1.0 - 1e-9)).then_some(s)
 }
 
 fn sets_of(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
 
-fn set_flags(sets: &[String]) -> String {
+/// The value of the last `key=value` in `sets`.
+fn last_value<'a>(sets: &'a [String], key: &str) -> Option<&'a str> {
+    sets.iter()
+        .rev()
+        .find_map(|s| s.strip_prefix(key)?.strip_prefix('='))
+}
+
+pub fn set_flags(sets: &[String]) -> String {
     sets.iter()
         .map(|s| format!("--set {s}"))
         .collect::<Vec<_>>()
@@ -95,18 +140,22 @@ fn set_flags(sets: &[String]) -> String {
 
 /// `alesph validate tgv-convergence`: paper Fig. 7, the mid-point pressure error Eq. (24) at
 /// tU/L = 1 of the inviscid TGV against Δ/L for Cases 1 and 4 with the accurate scheme,
-/// with the observed order between successive resolutions. `quick`: Δ/L = 0.04 and 0.02.
+/// with the observed order between successive resolutions. `quick`: Δ/L = 0.04 and 0.02 to
+/// tU/L = 0.2 (a smoke check).
 pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let (quick, reuse) = (a.quick, a.reuse);
-    // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005 for Case 1 only: on the
-    // 2-core development machine (2 threads, shared) Case 1 at 0.005 took 24 min, each halving
-    // of Δ costs about 8× (4× the particles, 2× the steps), so 0.0025 would take about 3 h;
-    // Case 4 took 2.6× Case 1 at Δ/L = 0.02 (124 s against 48 s), so Case 4 at 0.005 would
-    // take about an hour, more than the study had left.
+    // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005: each halving of Δ
+    // costs about 8× (4× the particles, 2× the steps), and on the 2-core development machine
+    // (1 thread a run) Case 1 at 0.01 takes about 4 min and Case 4 about 2.6× that, so 0.0025
+    // would take about 4 h for Case 1 alone.
+    let t_end = if quick { "t_end=0.2" } else { "t_end=1.0" };
     let plan: [(usize, f64, &[f64]); 2] = if quick {
         [(1, 0.004, &[0.04, 0.02]), (4, 0.001, &[0.04, 0.02])]
     } else {
-        [(1, 0.004, &[0.02, 0.01, 0.005]), (4, 0.001, &[0.02, 0.01])]
+        [
+            (1, 0.004, &[0.02, 0.01, 0.005]),
+            (4, 0.001, &[0.02, 0.01, 0.005]),
+        ]
     };
     let mut o = String::new();
     let mut csv = String::from(
@@ -115,13 +164,14 @@ pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let _ = writeln!(o, "## Mid-point pressure convergence: paper Fig. 7\n");
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv-convergence{}` on {}. Inviscid TGV, tU/L = 1, \
+        "Written by `alesph validate tgv-convergence{}` on {}. Inviscid TGV, tU/L = {}, \
          shift limit 2 % Δ, scheme `{}` (see \"Table 1 Case 1 toward the paper\"). \
          Order: `log(ε(2Δ)/ε(Δ))/log 2` between successive rows. Each row's thread count is its own \
          (runs under `runs/validate-tgv-convergence/` are read back with `--reuse` when their resolved \
          case is the same).\n",
         if quick { " --quick" } else { "" },
         cpu_name(),
+        &t_end["t_end=".len()..],
         ACCURATE_TGV.join(" ")
     );
     let _ = writeln!(
@@ -144,7 +194,7 @@ pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
         for &dx in dxs {
             let mut sets = vec![
                 format!("dx={dx}"),
-                "t_end=1.0".into(),
+                t_end.into(),
                 "re=0".into(),
                 "shifting.method=lniips".into(),
                 format!("shifting.threshold={thr}"),
@@ -231,11 +281,21 @@ pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
 /// `alesph validate tgv-volume`: paper Fig. 9, the volume error Eq. (25) over time of the
 /// viscous TGV (Re = 100) with L-NIIPS + ACS (Case 1 parameters), for alesph's default scheme
 /// and the accurate scheme without its volume closure (with it, Eq. (25) is zero by
-/// construction). Δ/L = 0.01 (`quick`: 0.02): the paper's 0.0025 would take about 10 h a run
+/// construction). Δ/L = 0.01 unless `--set dx=…` (`quick`: 0.04 to tU/L = 0.2); the paper's 0.0025
+/// would take about 10 h a run
 /// on the 2-core development machine (see `validate_tgv_convergence`).
 pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let (quick, reuse) = (a.quick, a.reuse);
-    let dx = if quick { 0.02 } else { 0.01 };
+    // `--set dx=…` (the finest resolution that fits the time at hand) overrides the default.
+    let dx_set = last_value(&a.sets, "dx");
+    let dx = match dx_set {
+        Some(v) => v
+            .parse::<f64>()
+            .map_err(|_| CliError::Usage(format!("--set dx={v}: not a number")))?,
+        None if quick => 0.04,
+        None => 0.01,
+    };
+    let t_end = if quick { 0.2 } else { 1.0 };
     let accurate: Vec<&str> = ACCURATE_TGV
         .iter()
         .copied()
@@ -253,15 +313,21 @@ pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let _ = writeln!(o, "## Volume error of the viscous TGV: paper Fig. 9\n");
     let _ = writeln!(
         o,
-        "Written by `alesph validate tgv-volume{}` on {}. TGV, Re = 100, Δ/L = {dx} \
-         (paper: 0.0025, too long here), L-NIIPS + ACS with the Case 1 parameters, tU/L = 1. Volume error \
+        "Written by `alesph validate tgv-volume{}{}{}` on {}. TGV, Re = 100, Δ/L = {dx} \
+         (paper: 0.0025, too long here), L-NIIPS + ACS with the Case 1 parameters, to tU/L = {t_end}. Volume error \
          Eq. (25) `|Σω/L² − 1|·100`; the series is `docs/results/tgv_volume.csv`.\n",
         if quick { " --quick" } else { "" },
+        if reuse { " --reuse" } else { "" },
+        if a.sets.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", set_flags(&a.sets))
+        },
         cpu_name()
     );
     let _ = writeln!(
         o,
-        "| scheme | max volume error % | at tU/L | volume error % at tU/L = 1 | L2(u) | L2(p) | p(½,½) error % | wall s (threads) |"
+        "| scheme | max volume error % | at tU/L | volume error % at the end | L2(u) | L2(p) | p(½,½) error % | wall s (threads) |"
     );
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
     let mut plot = Plot {
@@ -276,12 +342,13 @@ pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
     for (name, label, extra) in variants {
         let mut sets = vec![
             format!("dx={dx}"),
-            "t_end=1.0".into(),
+            format!("t_end={t_end}"),
             "re=100".into(),
             "series_every=5".into(),
             "shifting.method=lniips".into(),
         ];
         sets.extend(sets_of(&extra));
+        sets.extend(a.sets.iter().cloned());
         let s = tgv_run(dest, "validate-tgv-volume", name, &sets, reuse)?;
         let dir = dest.runs.join("validate-tgv-volume").join(name);
         let (t, ev) = read_columns(&dir.join("series.csv"), "t", "volume_error_pct")?;

@@ -15,7 +15,7 @@ use crate::math::Vector;
 use crate::particles::Particles;
 use crate::solver::{self, FlowParams, Simulation};
 use crate::walls::Walls;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -93,8 +93,8 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     }
 }
 
-/// What a finished run reports (`summary.json`).
-#[derive(Clone, Debug, Serialize)]
+/// What a finished run reports (`summary.json`; read back by `validate --reuse`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
     /// Case kind.
     pub case: CaseKind,
@@ -114,7 +114,8 @@ pub struct Summary {
     pub pair_interactions: f64,
     /// Threads used.
     pub threads: usize,
-    /// The case's metrics at the end.
+    /// The case's metrics at the end (JSON writes a non-finite one as `null`, read back as NaN).
+    #[serde(deserialize_with = "metrics_with_nan")]
     pub metrics: BTreeMap<String, f64>,
     /// Checkpoints written by this process.
     pub checkpoints_written: usize,
@@ -128,6 +129,15 @@ pub struct Summary {
     pub restarted_from: Option<String>,
     /// The resolved case (defaults filled in).
     pub resolved_case: Case,
+}
+
+fn metrics_with_nan<'de, De: serde::Deserializer<'de>>(
+    d: De,
+) -> Result<BTreeMap<String, f64>, De::Error> {
+    let m: BTreeMap<String, Option<f64>> = Deserialize::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+        .collect())
 }
 
 /// Live state passed to the progress callback after every step.

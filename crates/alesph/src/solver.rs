@@ -192,6 +192,10 @@ struct Workspace<const D: usize> {
     verlet: VerletList<D>,
     nl: NeighborList<D>,
     wl: WallList<D>,
+    /// Particle and wall-element positions at which `nl` and `wl` were built by the
+    /// shifting's last neighbour refresh: the next step's first stage reuses the lists when
+    /// both are still the same.
+    lists_at: Option<(Vec<Vector<D>>, Vec<Vector<D>>)>,
     before_shift: Pairs<D>,
     shift_scratch: Pairs<D>,
     stage_forces: Vec<WallForce<D>>,
@@ -628,6 +632,9 @@ impl<const D: usize> Simulation<D> {
             verlet,
             before_shift,
             shift_scratch,
+            nl,
+            wl,
+            lists_at,
             ..
         } = &mut self.ws;
         let walls = &self.walls;
@@ -664,6 +671,17 @@ impl<const D: usize> Simulation<D> {
                 p,
             );
         }
+        // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
+        // when it evaluated ∇C once (nothing moved), `shift_scratch` otherwise. Hand them to
+        // the next step's first stage; the ACS above was the last user of `before_shift`.
+        let last = if info.history.len() == 1 {
+            before_shift
+        } else {
+            shift_scratch
+        };
+        std::mem::swap(nl, &mut last.fluid);
+        std::mem::swap(wl, &mut last.wall);
+        *lists_at = Some((p.pos.clone(), walls.pos.clone()));
         Ok(info)
     }
 
@@ -751,9 +769,15 @@ impl<const D: usize> Simulation<D> {
         }
         let p = &self.particles;
         let ws = &mut self.ws;
-        ws.verlet
-            .pairs(&self.domain, &p.pos, radius, support, &mut ws.nl)?;
-        ws.wl = WallList::build(&self.domain, &p.pos, &self.walls.pos, support)?;
+        // The shifting ends with a refresh of the lists at the final positions (the same
+        // `pairs` call on the same input, hence the same lists): reuse them once.
+        let current = matches!(ws.lists_at.take(),
+            Some((at, walls_at)) if at == p.pos && walls_at == self.walls.pos);
+        if !current {
+            ws.verlet
+                .pairs(&self.domain, &p.pos, radius, support, &mut ws.nl)?;
+            ws.wl = WallList::build(&self.domain, &p.pos, &self.walls.pos, support)?;
+        }
         self.pairs_last_stage = ws.nl.pairs();
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         let n = p.len();
