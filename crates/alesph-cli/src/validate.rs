@@ -246,10 +246,10 @@ pub fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
     let mut md = String::from("## Validation run overview\n\n");
     let _ = writeln!(
         md,
-        "Written by `alesph validate --all{}` on {} ({} threads).\n\n| study | what | result | wall s |\n|---|---|---|---|",
+        "Written by `alesph validate --all{}` on {} ({}).\n\n| study | what | result | wall s |\n|---|---|---|---|",
         if a.quick { " --quick" } else { "" },
         cpu_name(),
-        rayon::current_num_threads()
+        threads_label(rayon::current_num_threads())
     );
     for (study, secs, err) in &done {
         let result = match err {
@@ -387,11 +387,11 @@ fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate core{}` on {} ({} threads). Each row's command is below its table. \
+        "Written by `alesph validate core{}` on {} ({}). Each row's command is below its table. \
          KE loss is `1 − E/E0` in %; `exact` is the loss of the analytic solution, `exp(−16π²t/Re)`.{}\n",
         if quick { " --quick" } else { "" },
         host,
-        rayon::current_num_threads(),
+        threads_label(rayon::current_num_threads()),
         if quick {
             " Quick mode: the rows to tU/L = 1 run at Δ/L = 0.04 to tU/L = 0.2 instead (a smoke check, not the study)."
         } else {
@@ -715,6 +715,15 @@ fn short(label: &str) -> String {
         .chars()
         .take(26)
         .collect()
+}
+
+/// "1 thread" or "N threads".
+pub fn threads_label(n: usize) -> String {
+    if n == 1 {
+        "1 thread".into()
+    } else {
+        format!("{n} threads")
+    }
 }
 
 pub fn cpu_name() -> String {

@@ -3,7 +3,7 @@
 //! small machine); the section written says which were used.
 
 use crate::cli::{Args, CliError};
-use crate::validate::{cpu_name, read_columns, write_file, write_section, Dest};
+use crate::validate::{cpu_name, read_columns, threads_label, write_file, write_section, Dest};
 use alesph::config::Case;
 use alesph::io::{write_map, write_png, Curve, Map, Plot};
 use alesph::run::{run, RunOptions, Summary};
@@ -129,14 +129,14 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
     );
     let _ = writeln!(
         o,
-        "Written by `alesph validate moving-square{}{}` on {} ({} threads). Re = 100, Δ/L = {}, to tU/L = {}, \
+        "Written by `alesph validate moving-square{}{}` on {} ({}). Re = 100, Δ/L = {}, to tU/L = {}, \
          threshold {} and limit {} Δ. Drag `C_D = −F_x/(½ρU²L)` of the square against `data/spheric_test06/Force_Re100.dat` \
          (finite differences, incompressible); RMS over tU/L ∈ [1, t_end]. Mass error Eq. (26) and volume error Eq. (25) at the end, signed. \
          CPU ratio: wall time over the run without shifting of the same invocation.\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
         cpu_name(),
-        rayon::current_num_threads(),
+        threads_label(rayon::current_num_threads()),
         case.dx,
         case.t_end,
         case.shifting.threshold,
@@ -322,12 +322,12 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let _ = writeln!(o, "## Walled cube, L-NIIPS alone (paper §5)\n");
     let _ = writeln!(
         o,
-        "Written by `alesph validate cube{}{}` on {} ({} threads): unit cube with walls, Δ/L = {}, {} particles, ±{}Δ per component (seed {}), no limit, {} iterations. \
+        "Written by `alesph validate cube{}{}` on {} ({}): unit cube with walls, Δ/L = {}, {} particles, ±{}Δ per component (seed {}), no limit, {} iterations. \
          Paper: 10⁶ particles (Δ/L = 0.01), 0.186 → 0.00406 after 250 iterations.\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
         cpu_name(),
-        rayon::current_num_threads(),
+        threads_label(rayon::current_num_threads()),
         case.dx,
         s.particles,
         case.lattice.perturbation,
