@@ -348,7 +348,8 @@ pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
             "shifting.method=lniips".into(),
         ];
         sets.extend(sets_of(&extra));
-        sets.extend(a.sets.iter().cloned());
+        // `dx` is already the first entry.
+        sets.extend(a.sets.iter().filter(|s| !s.starts_with("dx=")).cloned());
         let s = tgv_run(dest, "validate-tgv-volume", name, &sets, reuse)?;
         let dir = dest.runs.join("validate-tgv-volume").join(name);
         let (t, ev) = read_columns(&dir.join("series.csv"), "t", "volume_error_pct")?;
