@@ -455,6 +455,8 @@ impl<const D: usize> Simulation<D> {
             let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
             let order = grid.cell_order().to_vec();
             self.particles.permute(&order);
+            // New candidates order the pairs anew: the shifting's lists are not reused.
+            self.ws.lists_at = None;
             self.ws
                 .verlet
                 .rebuild(&self.domain, &self.particles.pos, radius)?;
