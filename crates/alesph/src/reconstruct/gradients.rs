@@ -50,75 +50,86 @@ pub fn renormalised_gradients_and_matrices<const D: usize, K: Kernel<D>>(
     grad_vel: &mut [Matrix<D>],
     l_inv: Option<&mut [Matrix<D>]>,
 ) {
-    let mut dummy: Vec<Matrix<D>> = Vec::new();
-    let store = l_inv.is_some();
-    let l_inv: &mut [Matrix<D>] = match l_inv {
-        Some(m) => m,
-        None => {
-            dummy.resize(grad_rho.len(), Matrix::ZERO);
-            &mut dummy
-        }
-    };
-    grad_rho
+    let at = |i: usize| gradients_at(i, nl, no_slip, kernel, vol, rho, vel);
+    let rows = grad_rho
         .par_iter_mut()
         .zip(grad_vel.par_iter_mut())
-        .zip(l_inv.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, ((gr, gv), li))| {
-            let mut l = Matrix::<D>::ZERO;
-            let mut sr = Vector::<D>::ZERO;
-            let mut sv = Matrix::<D>::ZERO;
-            for p in nl.range(i) {
-                let j = nl.j[p] as usize;
-                let dr = nl.dr[p];
-                // ω_j ∇W_ij = ω_j (W'/r) dr
-                let g = dr * (vol[j] * kernel.dw_over_r(nl.r[p]));
-                // L += g ⊗ (r_j − r_i) = −g ⊗ dr
-                for a in 0..D {
-                    for b in 0..D {
-                        l.0[a][b] -= g.0[a] * dr.0[b];
-                    }
-                }
-                sr += g * (rho[j] - rho[i]);
-                let dv = vel[j] - vel[i];
-                for a in 0..D {
-                    for b in 0..D {
-                        sv.0[a][b] += dv.0[a] * g.0[b];
-                    }
-                }
+        .enumerate();
+    match l_inv {
+        Some(m) => rows
+            .zip(m.par_iter_mut())
+            .for_each(|((i, (gr, gv)), li)| (*gr, *gv, *li) = at(i)),
+        None => rows.for_each(|(i, (gr, gv))| {
+            let (r, v, _) = at(i);
+            *gr = r;
+            *gv = v;
+        }),
+    }
+}
+
+/// `(∇ρ_i, ∇v_i, L_i⁻¹)` of particle `i`.
+#[allow(clippy::too_many_arguments)]
+fn gradients_at<const D: usize, K: Kernel<D>>(
+    i: usize,
+    nl: &NeighborList<D>,
+    no_slip: Option<(&WallList<D>, &Walls<D>, &[bool])>,
+    kernel: &K,
+    vol: &[f64],
+    rho: &[f64],
+    vel: &[Vector<D>],
+) -> (Vector<D>, Matrix<D>, Matrix<D>) {
+    let mut l = Matrix::<D>::ZERO;
+    let mut sr = Vector::<D>::ZERO;
+    let mut sv = Matrix::<D>::ZERO;
+    for p in nl.range(i) {
+        let j = nl.j[p] as usize;
+        let dr = nl.dr[p];
+        // ω_j ∇W_ij = ω_j (W'/r) dr
+        let g = dr * (vol[j] * kernel.dw_over_r(nl.r[p]));
+        // L += g ⊗ (r_j − r_i) = −g ⊗ dr
+        for a in 0..D {
+            for b in 0..D {
+                l.0[a][b] -= g.0[a] * dr.0[b];
             }
-            let linv = l.inverse().unwrap_or_else(Matrix::identity);
-            if store {
-                *li = linv;
+        }
+        sr += g * (rho[j] - rho[i]);
+        let dv = vel[j] - vel[i];
+        for a in 0..D {
+            for b in 0..D {
+                sv.0[a][b] += dv.0[a] * g.0[b];
             }
-            // ∇φ = L⁻¹ s; for the velocity, row a: ∇v_a = L⁻¹ (sv row a).
-            *gr = linv.mul_vec(&sr);
-            let mut lv_inv = linv;
-            if let Some((wl, walls, prescribed)) = no_slip {
-                let mut lw = l;
-                let mut any = false;
-                for p in wl.range(i) {
-                    let k = wl.k[p] as usize;
-                    if !prescribed[walls.group[k] as usize] {
-                        continue;
-                    }
-                    any = true;
-                    let g = walls.normal[k] * (walls.area[k] * kernel.w(wl.r[p]));
-                    let dr = wl.dr[p];
-                    let dv = walls.vel[k] - vel[i];
-                    for a in 0..D {
-                        for b in 0..D {
-                            lw.0[a][b] -= g.0[a] * dr.0[b];
-                            sv.0[a][b] += dv.0[a] * g.0[b];
-                        }
-                    }
-                }
-                if any {
-                    lv_inv = lw.inverse().unwrap_or_else(Matrix::identity);
-                }
+        }
+    }
+    let linv = l.inverse().unwrap_or_else(Matrix::identity);
+    // ∇φ = L⁻¹ s; for the velocity, row a: ∇v_a = L⁻¹ (sv row a).
+    let gr = linv.mul_vec(&sr);
+    let mut lv_inv = linv;
+    if let Some((wl, walls, prescribed)) = no_slip {
+        let mut lw = l;
+        let mut any = false;
+        for p in wl.range(i) {
+            let k = wl.k[p] as usize;
+            if !prescribed[walls.group[k] as usize] {
+                continue;
             }
+            any = true;
+            let g = walls.normal[k] * (walls.area[k] * kernel.w(wl.r[p]));
+            let dr = wl.dr[p];
+            let dv = walls.vel[k] - vel[i];
             for a in 0..D {
-                gv.0[a] = lv_inv.mul_vec(&Vector(sv.0[a])).0;
+                for b in 0..D {
+                    lw.0[a][b] -= g.0[a] * dr.0[b];
+                    sv.0[a][b] += dv.0[a] * g.0[b];
+                }
             }
-        });
+        }
+        if any {
+            lv_inv = lw.inverse().unwrap_or_else(Matrix::identity);
+        }
+    }
+    let mut gv = Matrix::<D>::ZERO;
+    for a in 0..D {
+        gv.0[a] = lv_inv.mul_vec(&Vector(sv.0[a])).0;
+    }
+    (gr, gv, linv)
 }
