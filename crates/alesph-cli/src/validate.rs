@@ -159,6 +159,38 @@ impl Dest {
         let d = self.docs.join("results");
         std::fs::create_dir_all(&d).map_err(|e| CliError::Run(format!("{}: {e}", d.display())))
     }
+
+    /// Draws `plot` into `results/FILE`.
+    pub fn plot(&self, file: &str, plot: &Plot) -> Result<(), CliError> {
+        self.mkdir_results()?;
+        let png = self.results(file);
+        write_png(&png, plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))
+    }
+
+    /// Rewrites the study's section of `validation.md` with `body`, writes its tables
+    /// `(file, text)` under `results/`, and says so.
+    pub fn publish(
+        &self,
+        section: &str,
+        body: &str,
+        tables: &[(&str, &str)],
+    ) -> Result<(), CliError> {
+        self.mkdir_results()?;
+        let md = self.md();
+        write_section(&md, section, body)
+            .map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
+        for (file, text) in tables {
+            write_file(&self.results(file), text)?;
+        }
+        let names: Vec<&str> = tables.iter().map(|(f, _)| *f).collect();
+        println!(
+            "wrote {} (section {section}) and {} under {}",
+            md.display(),
+            names.join(", "),
+            self.docs.join("results").display()
+        );
+        Ok(())
+    }
 }
 
 pub fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
@@ -340,20 +372,9 @@ fn validate_core(a: &Args, dest: &Dest) -> Result<(), CliError> {
             markers: false,
         });
     }
-    dest.mkdir_results()?;
-    let png = dest.results("core_energy.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("core_energy.png", &plot)?;
     md.push_str("![Kinetic energy over time](results/core_energy.png)\n\n");
-    let md_path = dest.md();
-    write_section(&md_path, "core", &md)
-        .map_err(|e| CliError::Run(format!("{}: {e}", md_path.display())))?;
-    write_file(&dest.results("core.csv"), &render_csv(&results))?;
-    println!(
-        "wrote {} (section core) and {}",
-        md_path.display(),
-        dest.results("core.csv").display()
-    );
-    Ok(())
+    dest.publish("core", &md, &[("core.csv", &render_csv(&results))])
 }
 
 fn core_run_dir(dest: &Dest, row: &Row) -> PathBuf {
@@ -667,21 +688,13 @@ fn validate_tgv(a: &Args, dest: &Dest) -> Result<(), CliError> {
             markers: false,
         });
     }
-    dest.mkdir_results()?;
-    let png = dest.results("tgv_linf.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("tgv_linf.png", &plot)?;
     let _ = writeln!(o, "![L∞(∇C) over time, Cases 1–4](results/tgv_linf.png)\n");
-    let md_path = dest.md();
-    write_section(&md_path, "tgv", &o)
-        .map_err(|e| CliError::Run(format!("{}: {e}", md_path.display())))?;
-    write_file(&dest.results("tgv_table1.csv"), &csv)?;
-    write_file(&dest.results("tgv_linf.csv"), &fig6)?;
-    println!(
-        "wrote {} (section tgv) and {}/tgv_*.csv",
-        md_path.display(),
-        dest.docs.join("results").display()
-    );
-    Ok(())
+    dest.publish(
+        "tgv",
+        &o,
+        &[("tgv_table1.csv", &csv), ("tgv_linf.csv", &fig6)],
+    )
 }
 
 /// Two columns of a `series.csv`.

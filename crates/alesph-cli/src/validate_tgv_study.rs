@@ -3,9 +3,9 @@
 //! TGV scheme measured in docs/validation.md.
 
 use crate::cli::{Args, CliError};
-use crate::validate::{cpu_name, m, read_columns, write_file, write_section, Dest};
+use crate::validate::{cpu_name, m, read_columns, Dest};
 use alesph::config::Case;
-use alesph::io::{write_png, Curve, Plot};
+use alesph::io::{Curve, Plot};
 use alesph::run::{run, Error as RunError, RunOptions, Summary};
 use alesph::solver::Error as SolverError;
 use std::fmt::Write as _;
@@ -259,23 +259,12 @@ pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
         });
     }
     let _ = writeln!(o, "\n{cmds}");
-    dest.mkdir_results()?;
-    let png = dest.results("tgv_convergence.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("tgv_convergence.png", &plot)?;
     let _ = writeln!(
         o,
         "![Mid-point pressure error against Δ/L](results/tgv_convergence.png)\n"
     );
-    let md = dest.md();
-    write_section(&md, "tgv-convergence", &o)
-        .map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
-    write_file(&dest.results("tgv_convergence.csv"), &csv)?;
-    println!(
-        "wrote {} (section tgv-convergence) and {}/tgv_convergence.csv and .png",
-        dest.md().display(),
-        dest.docs.join("results").display()
-    );
-    Ok(())
+    dest.publish("tgv-convergence", &o, &[("tgv_convergence.csv", &csv)])
 }
 
 /// `alesph validate tgv-volume`: paper Fig. 9, the volume error Eq. (25) over time of the
@@ -385,18 +374,7 @@ pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
         });
     }
     let _ = writeln!(o, "\n{cmds}");
-    dest.mkdir_results()?;
-    let png = dest.results("tgv_volume.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("tgv_volume.png", &plot)?;
     let _ = writeln!(o, "![Volume error over time](results/tgv_volume.png)\n");
-    let md = dest.md();
-    write_section(&md, "tgv-volume", &o)
-        .map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
-    write_file(&dest.results("tgv_volume.csv"), &csv)?;
-    println!(
-        "wrote {} (section tgv-volume) and {}/tgv_volume.csv and .png",
-        dest.md().display(),
-        dest.docs.join("results").display()
-    );
-    Ok(())
+    dest.publish("tgv-volume", &o, &[("tgv_volume.csv", &csv)])
 }

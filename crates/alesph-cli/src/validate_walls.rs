@@ -3,9 +3,9 @@
 //! small machine); the section written says which were used.
 
 use crate::cli::{Args, CliError};
-use crate::validate::{cpu_name, read_columns, threads_label, write_file, write_section, Dest};
+use crate::validate::{cpu_name, read_columns, threads_label, Dest};
 use alesph::config::Case;
-use alesph::io::{write_map, write_png, Curve, Map, Plot};
+use alesph::io::{write_map, Curve, Map, Plot};
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -177,7 +177,6 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
         "\nCommands: `alesph run {case_file} {}` and the same with `--set acs.wall_terms=false` or `--set shifting.method=none`.\n",
         sets_text(&base)
     );
-    dest.mkdir_results()?;
     // Drag over time (Fig. 11 reference, our three runs).
     let mut plot = Plot {
         title: "Moving square, Re = 100: drag coefficient".into(),
@@ -211,8 +210,7 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
             markers: false,
         });
     }
-    let png = dest.results("moving_square_cd.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("moving_square_cd.png", &plot)?;
     let _ = writeln!(
         o,
         "![Drag coefficient over time](results/moving_square_cd.png)\n"
@@ -235,8 +233,7 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
                 markers: false,
             });
         }
-        let png = dest.results(&format!("moving_square_{what}.png"));
-        write_png(&png, &p).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+        dest.plot(&format!("moving_square_{what}.png"), &p)?;
         let _ = writeln!(
             o,
             "![{what} error over time](results/moving_square_{what}.png)\n"
@@ -282,15 +279,7 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
             );
         }
     }
-    let md = dest.md();
-    write_section(&md, "moving-square", &o)
-        .map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
-    write_file(&dest.results("moving_square.csv"), &csv)?;
-    println!(
-        "wrote {} (section moving-square) and results/moving_square_*",
-        md.display()
-    );
-    Ok(())
+    dest.publish("moving-square", &o, &[("moving_square.csv", &csv)])
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.
@@ -377,18 +366,9 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
             markers: false,
         }],
     };
-    dest.mkdir_results()?;
-    let png = dest.results("cube_linf.png");
-    write_png(&png, &plot).map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+    dest.plot("cube_linf.png", &plot)?;
     let _ = writeln!(o, "![L∞(∇C) over iterations](results/cube_linf.png)\n");
     let hist = std::fs::read_to_string(dir.join("series.csv"))
         .map_err(|e| CliError::Run(format!("{}: {e}", dir.display())))?;
-    write_file(&dest.results("cube_linf.csv"), &hist)?;
-    let md = dest.md();
-    write_section(&md, "cube", &o).map_err(|e| CliError::Run(format!("{}: {e}", md.display())))?;
-    println!(
-        "wrote {} (section cube) and results/cube_linf.*",
-        md.display()
-    );
-    Ok(())
+    dest.publish("cube", &o, &[("cube_linf.csv", &hist)])
 }
