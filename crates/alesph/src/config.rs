@@ -149,14 +149,17 @@ fn default_slip() -> crate::walls::Slip {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AcsSpec {
-    /// Include the wall terms of Eq. (20) (default); `false`: the paper's comparison without.
-    #[serde(default = "yes")]
+    /// Include the wall terms of Eq. (20) (`false` by default): they carry mass through the
+    /// walls, so a closed tank's mass drifts with the shifting (`shifting/acs.rs`). With the
+    /// consistent volume flux (`shifting.acs_volume`, the default) the ACS keeps a uniform
+    /// density uniform next to walls without them, and conserves mass exactly.
+    #[serde(default)]
     pub wall_terms: bool,
 }
 
 impl Default for AcsSpec {
     fn default() -> Self {
-        Self { wall_terms: true }
+        Self { wall_terms: false }
     }
 }
 
@@ -257,6 +260,25 @@ pub struct SchemeSpec {
     /// with fluid: periodic or closed by walls, no free surface).
     #[serde(default)]
     pub volume_closure: bool,
+    /// Gravity: `"well_balanced"` (default: the pressure fluxes subtract the hydrostatic
+    /// reference, see `hydrostatic.rs`) or `"plain"` (`m g` on every particle, the pressure
+    /// gradient of the whole pressure).
+    #[serde(default = "default_gravity_form")]
+    pub gravity: GravityForm,
+}
+
+/// How gravity enters the momentum equation (key `scheme.gravity`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GravityForm {
+    /// `−∇(p − p_h) + (ρ − ρ_h) g` with the hydrostatic `p_h` (default).
+    WellBalanced,
+    /// `−∇p + ρ g`.
+    Plain,
+}
+
+fn default_gravity_form() -> GravityForm {
+    GravityForm::WellBalanced
 }
 
 fn default_wall_pressure() -> WallPressure {
@@ -275,6 +297,7 @@ impl Default for SchemeSpec {
             wall_pressure: s.wall_pressure,
             correction: s.correction,
             volume_closure: s.volume_closure,
+            gravity: default_gravity_form(),
         }
     }
 }
@@ -387,9 +410,15 @@ pub struct InitialSpec {
     /// Uniform velocity (uniform case; tank, default rest).
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
-    /// Uniform pressure (uniform and tank cases).
+    /// Uniform pressure (uniform and tank cases); with `hydrostatic`, the pressure at the
+    /// top of the fluid.
     #[serde(default)]
     pub pressure: f64,
+    /// Tank: start from the hydrostatic state of the Tait fluid under `gravity` (density and
+    /// pressure from `hydrostatic.rs`, `pressure` at the top of the fluid). Default: `true`
+    /// when the case has gravity, `false` otherwise.
+    #[serde(default)]
+    pub hydrostatic: Option<bool>,
     /// Tank: relax the lattice to the walls before t = 0 with L-NIIPS (no limit, no ACS), since
     /// a cell-centred lattice next to a wall has h|∇C| ≈ 0.04 (the boundary-integral quadrature
     /// defect), above the shifting threshold.
@@ -408,6 +437,7 @@ impl Default for InitialSpec {
         Self {
             velocity: None,
             pressure: 0.0,
+            hydrostatic: None,
             relax: true,
             relax_to: default_relax_to(),
             relax_iterations: default_relax_iterations(),

@@ -2,13 +2,14 @@
 //! (`summary.json`, `series.csv`, VTK frames with a `.pvd` collection).
 
 use crate::cases::{
-    build_walls, lattice, mls_quadratic, read_table, Beltrami, LatticeError, TankError,
-    TaylorGreen, Uniform,
+    build_walls, lattice, mls_quadratic, read_table, still_water, Beltrami, LatticeError,
+    TankError, TaylorGreen, Uniform,
 };
 use crate::checkpoint::{self, Checkpoint, Checkpointable, SectionReader, SectionWriter};
-use crate::config::{Case, CaseKind};
+use crate::config::{Case, CaseKind, GravityForm};
 use crate::domain::Domain;
 use crate::eos::Tait;
+use crate::hydrostatic::Hydrostatic;
 use crate::io::{write_vtu, PvdWriter, SeriesWriter};
 use crate::kernel::WendlandC6;
 use crate::math::Vector;
@@ -377,8 +378,42 @@ fn fluid_in_walls<const D: usize>(
     Ok((domain, pos, vol, params, walls))
 }
 
-/// A tank: fluid at `initial.velocity` (default rest) and the hydrostatic-free pressure
-/// `initial.pressure`, inside walls.
+/// The hydrostatic state of a case with gravity along some non-periodic axis: gravity without
+/// its periodic components, anchored at the top of the fluid `pos` (half a spacing above the
+/// highest particle against gravity) with the pressure `initial.pressure`. `None` without such
+/// gravity.
+fn hydrostatic_of<const D: usize>(
+    case: &Case,
+    domain: &Domain<D>,
+    params: &FlowParams<D>,
+    pos: &[Vector<D>],
+) -> Option<Hydrostatic<D>> {
+    let mut g = params.gravity;
+    for a in 0..D {
+        if domain.periodic[a] {
+            g.0[a] = 0.0;
+        }
+    }
+    if g.norm2() == 0.0 || pos.is_empty() {
+        return None;
+    }
+    let up = g * (-1.0 / g.norm());
+    let top = pos
+        .iter()
+        .map(|x| x.dot(&up))
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.5 * case.dx;
+    Some(Hydrostatic::new(
+        params.eos,
+        g,
+        up * top,
+        case.initial.pressure,
+    ))
+}
+
+/// A tank: fluid at `initial.velocity` (default rest) inside walls, at the uniform pressure
+/// `initial.pressure` or, with gravity (`initial.hydrostatic`), in hydrostatic balance with
+/// `initial.pressure` at the top of the fluid.
 fn tank<const D: usize>(
     case: &Case,
     file: &str,
@@ -390,6 +425,7 @@ fn tank<const D: usize>(
     }
     let rho0 = params.eos.density(case.initial.pressure);
     let n = pos.len();
+    let reference = hydrostatic_of(case, &domain, &params, &pos);
     let parts = Particles::new(pos, vec![vol; n], &vec![rho0; n], &vec![v; n]);
     let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
     let mut relax = Vec::new();
@@ -410,6 +446,21 @@ fn tank<const D: usize>(
                 info.newton_iterations as f64,
             ),
         ];
+    }
+    if let Some(h) = reference {
+        let gravity = case.gravity.is_some();
+        if case.initial.hydrostatic.unwrap_or(gravity) {
+            // At the relaxed positions: the state the first step starts from is in balance.
+            let p = &mut sim.particles;
+            for i in 0..p.len() {
+                let rho = h.density(p.pos[i]);
+                p.mass[i] = p.vol[i] * rho;
+                p.mom[i] = v * p.mass[i];
+            }
+        }
+        if case.scheme.gravity == GravityForm::WellBalanced {
+            sim = sim.with_hydrostatic(h);
+        }
     }
     let d = sim.diagnostics();
     let drag = match &case.drag {
@@ -444,6 +495,7 @@ fn tank<const D: usize>(
         Box::new(TankObserver {
             mass0: d.mass,
             volume0: d.volume,
+            gravity: reference.map(|h| h.g.0.to_vec()),
             drag,
             relax,
         }),
@@ -1144,6 +1196,8 @@ impl Drag {
 struct TankObserver {
     mass0: f64,
     volume0: f64,
+    /// Gravity along the non-periodic axes (still-water metrics), if any.
+    gravity: Option<Vec<f64>>,
     drag: Option<Drag>,
     /// What the relaxation before t = 0 did.
     relax: Vec<(String, f64)>,
@@ -1158,7 +1212,28 @@ impl<const D: usize> Observer<D> for TankObserver {
                 "volume_error_pct".into(),
                 (d.volume / self.volume0 - 1.0) * 100.0,
             ),
+            ("max_speed".into(), d.max_speed),
         ];
+        if let Some(g) = &self.gravity {
+            let mut gv = Vector::<D>::ZERO;
+            gv.0.copy_from_slice(g);
+            let (_, _, p) = sim.primitives();
+            let w = still_water(
+                &sim.domain,
+                &sim.particles.pos,
+                &p,
+                d.mass,
+                d.volume,
+                gv,
+                2.0 * sim.params.h,
+            );
+            m.push(("bottom_pressure".into(), w.bottom_pressure));
+            m.push((
+                "bottom_pressure_error_pct".into(),
+                w.bottom_pressure_error_pct,
+            ));
+            m.push(("interior_dpdy_error_pct".into(), w.interior_dpdy_error_pct));
+        }
         for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
             let total = f.pressure + f.viscous;
             for a in 0..D {

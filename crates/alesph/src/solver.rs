@@ -6,8 +6,10 @@ use crate::checkpoint::{self, Checkpoint};
 use crate::domain::Domain;
 use crate::eos::Tait;
 use crate::fluxes::{
-    ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, WallForce, WallPressure,
+    ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, HydrostaticFields,
+    WallForce, WallPressure,
 };
+use crate::hydrostatic::Hydrostatic;
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
@@ -204,6 +206,11 @@ struct Workspace<const D: usize> {
     grad_rho: Vec<Vector<D>>,
     grad_vel: Vec<Matrix<D>>,
     l_inv: Vec<Matrix<D>>,
+    /// Hydrostatic reference at the particles: potential, density, and `ρ − ρ_h` (whose
+    /// gradient is the MUSCL slope of the well-balanced form).
+    a_h: Vec<f64>,
+    rho_h: Vec<f64>,
+    rho_dev: Vec<f64>,
     dvol: Vec<f64>,
     dmass: Vec<f64>,
     dmom: Vec<Vector<D>>,
@@ -241,6 +248,8 @@ pub struct Simulation<const D: usize> {
     pub newton_iterations: usize,
     /// Wall seconds spent in shifting and the ACS over the run.
     pub shifting_seconds: f64,
+    /// Hydrostatic reference of the well-balanced gravity form (`None`: plain gravity).
+    pub hydrostatic: Option<Hydrostatic<D>>,
     comm: Box<dyn Communicator>,
     ws: Workspace<D>,
 }
@@ -261,6 +270,7 @@ impl<const D: usize> Simulation<D> {
             last_shift: None,
             newton_iterations: 0,
             shifting_seconds: 0.0,
+            hydrostatic: None,
             comm: Box::new(SerialComm),
             ws: Workspace::default(),
         }
@@ -270,6 +280,13 @@ impl<const D: usize> Simulation<D> {
     pub fn with_walls(mut self, walls: Walls<D>) -> Self {
         self.wall_forces = vec![WallForce::default(); walls.groups.len()];
         self.walls = walls;
+        self
+    }
+
+    /// The same simulation with the well-balanced gravity form: the fluxes subtract the
+    /// hydrostatic reference `h` (see [`crate::hydrostatic`]).
+    pub fn with_hydrostatic(mut self, h: Hydrostatic<D>) -> Self {
+        self.hydrostatic = Some(h);
         self
     }
 
@@ -796,6 +813,21 @@ impl<const D: usize> Simulation<D> {
         ws.grad_rho.resize(n, Vector::ZERO);
         ws.grad_vel.resize(n, Matrix::ZERO);
         ws.l_inv.resize(n, Matrix::ZERO);
+        if let Some(hs) = &self.hydrostatic {
+            ws.a_h.resize(n, 0.0);
+            ws.rho_h.resize(n, 0.0);
+            ws.rho_dev.resize(n, 0.0);
+            ws.a_h
+                .par_iter_mut()
+                .zip(ws.rho_h.par_iter_mut())
+                .zip(ws.rho_dev.par_iter_mut())
+                .enumerate()
+                .for_each(|(i, ((a, rh), dev))| {
+                    *a = hs.potential(p.pos[i]);
+                    *rh = hs.density_at(*a);
+                    *dev = ws.rho[i] - *rh;
+                });
+        }
         ws.dvol.resize(n, 0.0);
         ws.dmass.resize(n, 0.0);
         ws.dmom.resize(n, Vector::ZERO);
@@ -808,7 +840,17 @@ impl<const D: usize> Simulation<D> {
             self.close_volume();
         }
         let g = self.params.gravity;
-        if g.norm2() > 0.0 {
+        if let Some(hs) = &self.hydrostatic {
+            // Well-balanced form: gravity on the departure from the reference's mass.
+            let p = &self.particles;
+            let gh = hs.g;
+            self.ws
+                .dmom
+                .par_iter_mut()
+                .zip(p.mass.par_iter())
+                .zip(p.vol.par_iter().zip(self.ws.rho_h.par_iter()))
+                .for_each(|((q, m), (w, rh))| *q += g * *m - gh * (w * rh));
+        } else if g.norm2() > 0.0 {
             let p = &self.particles;
             self.ws
                 .dmom
@@ -884,12 +926,17 @@ impl<const D: usize> Simulation<D> {
             || s.volume == VolumeRate::Renormalised
             || corrected
         {
+            // Well-balanced form: the slope of the departure from the hydrostatic state.
+            let rho_slope = match self.hydrostatic {
+                Some(_) => &ws.rho_dev,
+                None => &ws.rho,
+            };
             renormalised_gradients_and_matrices(
                 &ws.nl,
                 no_slip,
                 k,
                 vol,
-                &ws.rho,
+                rho_slope,
                 &ws.vel,
                 &mut ws.grad_rho,
                 &mut ws.grad_vel,
@@ -911,6 +958,11 @@ impl<const D: usize> Simulation<D> {
             grad_rho: &ws.grad_rho,
             grad_vel: &ws.grad_vel,
             l_inv: corrected.then_some(&ws.l_inv[..]),
+            hydrostatic: self.hydrostatic.as_ref().map(|hs| HydrostaticFields {
+                state: hs,
+                potential: &ws.a_h[..],
+                density: &ws.rho_h[..],
+            }),
         };
         let out = FluxOutput {
             dvol: &mut ws.dvol,

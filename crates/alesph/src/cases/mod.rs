@@ -3,6 +3,7 @@
 mod beltrami;
 mod lattice;
 mod mls;
+mod still_water;
 mod tank;
 mod taylor_green;
 mod uniform;
@@ -10,6 +11,7 @@ mod uniform;
 pub use beltrami::Beltrami;
 pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
+pub use still_water::{still_water, StillWater};
 pub use tank::{build_walls, read_table, TankError};
 pub use taylor_green::TaylorGreen;
 pub use uniform::Uniform;

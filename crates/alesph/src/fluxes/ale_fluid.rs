@@ -32,6 +32,11 @@
 //! (1997, J. Comput. Phys. 136) Laplacian in conservative pairwise form,
 //! `d(m_i v_i)/dt += 2μ ω_i Σ_j ω_j (v_i − v_j) (r_ij·∇W_ij)/(r_ij² + 0.01h²)`,
 //! which is exact for quadratic fields on a regular lattice in 2D and 3D.
+//!
+//! Gravity, well-balanced form (`scheme.gravity = "well_balanced"`, the default; see
+//! [`crate::hydrostatic`]): the pressure flux carries `p^E − p_h(r_ij)` and the solver adds
+//! `(m_i − ω_i ρ_h,i) g`, an exact rewriting of `−∇p + ρg` whose discrete pressure gradient
+//! sees only the departure from hydrostatic equilibrium.
 
 use crate::eos::Tait;
 use crate::kernel::Kernel;
@@ -56,6 +61,22 @@ pub struct FluxFields<'a, const D: usize> {
     /// Inverse renormalisation matrices `L_i⁻¹` when the symmetric kernel-gradient correction
     /// is on (`Scheme::correction`), `None` for the paper's plain `∇W_ij`.
     pub l_inv: Option<&'a [Matrix<D>]>,
+    /// The hydrostatic reference of the well-balanced gravity form (`None`: plain gravity).
+    pub hydrostatic: Option<HydrostaticFields<'a, D>>,
+}
+
+/// The hydrostatic reference state at the particles (see [`crate::hydrostatic`]). With it the
+/// MUSCL states are the reference at the interface plus the reconstructed departure
+/// `ρ − ρ_h` (whose gradient is then `grad_rho`), and the pressure fluxes carry `p^E − p_h` at
+/// the interface, so that the hydrostatic state is an exact discrete equilibrium.
+#[derive(Clone, Copy)]
+pub struct HydrostaticFields<'a, const D: usize> {
+    /// The reference.
+    pub state: &'a crate::hydrostatic::Hydrostatic<D>,
+    /// Its potential at the particles ([`crate::hydrostatic::Hydrostatic::potential`]).
+    pub potential: &'a [f64],
+    /// `ρ_h(r_i)`.
+    pub density: &'a [f64],
 }
 
 /// Rates of change the fluxes write, one entry per particle.
@@ -161,9 +182,30 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
                     let a_n = a * e_c.dot(&e);
                     let (rho_j, v_j) = (f.rho[j], f.vel[j]);
                     // MUSCL along r_ji = r e.
-                    let d_rho = rho_j - rho_i;
-                    let rho_l = rho_i + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho);
-                    let rho_r = rho_j - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho);
+                    // With the hydrostatic reference: the reference at the midpoint (exact, from
+                    // the mean potential) plus the reconstructed departures.
+                    let (rho_l, rho_r, p_ref) = match &f.hydrostatic {
+                        None => {
+                            let d_rho = rho_j - rho_i;
+                            (
+                                rho_i + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho),
+                                rho_j - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho),
+                                0.0,
+                            )
+                        }
+                        Some(hs) => {
+                            let (di, dj) = (rho_i - hs.density[i], rho_j - hs.density[j]);
+                            let d_rho = dj - di;
+                            let mid = hs
+                                .state
+                                .density_at(0.5 * (hs.potential[i] + hs.potential[j]));
+                            (
+                                mid + di + 0.5 * limiter.limit(gr_i.dot(&e) * r, d_rho),
+                                mid + dj - 0.5 * limiter.limit(f.grad_rho[j].dot(&e) * r, d_rho),
+                                eos.pressure(mid),
+                            )
+                        }
+                    };
                     let gv_j = &f.grad_vel[j];
                     let mut v_l = v_i;
                     let mut v_r = v_j;
@@ -197,7 +239,10 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
                     let v_e = v_side + e * (v0n + star.u - v_side.dot(&e));
                     // 2 ρ^E (v^E − v0)·∇W_ij ω_i ω_j = 2 ρ^E u* a (a_n = a uncorrected)
                     let mflux = 2.0 * rho_e * star.u * a_n;
-                    let mut q = v_e * mflux + e_c * (2.0 * star.p * a);
+                    // Well-balanced gravity: the interface pressure less the hydrostatic one at
+                    // the pair's midpoint (the same seen from either side: antisymmetric).
+                    let p_e = star.p - p_ref;
+                    let mut q = v_e * mflux + e_c * (2.0 * p_e * a);
                     if two_mu != 0.0 {
                         // (r_ij·∇W_ij) = W'(r) r = fw r²
                         let visc = two_mu * w_i * w_j * fw * r * r / (r * r + eta2);

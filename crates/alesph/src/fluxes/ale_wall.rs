@@ -23,6 +23,13 @@
 //! `φ_L = φ_i + lim(∇φ_i·n_k d_k)`, with the renormalised gradients of the MUSCL step (the
 //! first-order scheme uses `φ_i`). The force on each wall group is the opposite of what its
 //! elements give the fluid: pressure `Σ 2 ω_i p* W_ik s_k n_k` and the viscous part.
+//!
+//! With the well-balanced gravity form ([`crate::hydrostatic`]) the fluid's pressure term
+//! carries `p* − p_h` at the foot of the normal on the wall plane, and the reference's own
+//! resultant reaches the fluid as the body force `−ω_i ρ_h,i g` instead; the wall still feels
+//! the whole `p*`. The two agree to the boundary quadrature: the fluid's momentum balance
+//! against the reported wall forces then closes to `Σ_i ω_i ρ_h,i g − Σ 2 ω_i p_h W_ik s_k n_k`,
+//! the discrete error of `∮ p_h n = ∫ ρ_h g`.
 
 use super::FluxParams;
 use crate::fluxes::FluxFields;
@@ -95,7 +102,17 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                 let a = w_i * walls.area[k] * kernel.w(wl.r[p]);
                 // Distance to the element's plane along n (r_k − r_i = −dr).
                 let d = (-wl.dr[p]).dot(&n).abs();
-                let rho_l = rho_i + limiter.limit(gr_i.dot(&n) * d, gr_i.dot(&n) * d);
+                // With the hydrostatic reference: the reference at the foot of the normal on the
+                // wall plane (exact) plus the extrapolated departure.
+                let (rho_base, p_ref) = match &f.hydrostatic {
+                    None => (rho_i, 0.0),
+                    Some(hs) => {
+                        let a = hs.potential[i] + hs.state.potential_gradient().dot(&n) * d;
+                        let foot = hs.state.density_at(a);
+                        (foot + rho_i - hs.density[i], eos.pressure(foot))
+                    }
+                };
+                let rho_l = rho_base + limiter.limit(gr_i.dot(&n) * d, gr_i.dot(&n) * d);
                 let mut v_l = v_i;
                 for c in 0..D {
                     let s = Vector(gv_i.0[c]).dot(&n) * d;
@@ -115,12 +132,16 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                     WallPressure::Scheme => riemann.solve(&left, &mirror).p,
                     WallPressure::Extrapolated => pl,
                 };
+                // Well-balanced gravity: the fluid feels p* less the hydrostatic pressure at
+                // the foot; the wall feels the whole p*.
+                let p_fluid = p_star - p_ref;
                 let fp = n * (2.0 * p_star * a);
+                let fp_fluid = n * (2.0 * p_fluid * a);
                 let mut fv = Vector::<D>::ZERO;
                 if two_mu != 0.0 && no_slip[g as usize] {
                     fv = (vk - v_i) * (two_mu * a * d / (d * d + eta2));
                 }
-                *dq += fv - fp;
+                *dq += fv - fp_fluid;
                 *dw += a * (vk - v_i).dot(&n);
                 match row.iter_mut().find(|(h, _)| *h == g) {
                     Some((_, wf)) => {
