@@ -19,64 +19,13 @@
 //! Determinism: the neighbour list, the gradients and the fluxes are gathers in a fixed order
 //! and the sums are serial, so one and two threads must give bit-identical particles.
 
-use alesph::cases::{lattice, Beltrami, TaylorGreen};
-use alesph::domain::Domain;
-use alesph::eos::Tait;
-use alesph::math::Vector;
+mod support;
+
+use alesph::cases::Beltrami;
 use alesph::parallel::with_threads;
 use alesph::particles::Particles;
-use alesph::solver::{FlowParams, Scheme, Simulation, VolumeRate};
-
-/// Verlet skin (fraction of the support), as the CLI uses: candidate lists are then reused
-/// over several stages, and reordered at rebuilds, which the checks must survive.
-const SKIN: f64 = 0.1;
-
-fn params<const D: usize>(eos: Tait, dx: f64, scheme: Scheme) -> FlowParams<D> {
-    FlowParams {
-        eos,
-        nu: 0.0,
-        gravity: Vector::ZERO,
-        h: 2.0 * dx,
-        h_over_dx: 2.0,
-        shifting: None,
-        cfl: 0.2,
-        scheme,
-        density_band: (0.5, 2.0),
-        skin: SKIN,
-        acs_wall_terms: true,
-    }
-}
-
-fn unit_box<const D: usize>() -> Domain<D> {
-    Domain {
-        lo: Vector::ZERO,
-        hi: Vector::splat(1.0),
-        periodic: [true; D],
-    }
-}
-
-/// Inviscid Taylor–Green vortex on the periodic unit square (c0 = 10, Ma = 0.1).
-fn taylor_green(dx: f64, scheme: Scheme) -> Simulation<2> {
-    let domain = unit_box::<2>();
-    let (pos, vol) = lattice(&domain, dx).expect("lattice");
-    let eos = Tait::new(1.0, 10.0, 7.0);
-    let tg = TaylorGreen {
-        l: 1.0,
-        u: 1.0,
-        rho0: 1.0,
-        c0: 10.0,
-        nu: 0.0,
-    };
-    let (vel, rho): (Vec<_>, Vec<_>) = pos
-        .iter()
-        .map(|x| {
-            let (v, p) = tg.solution(*x, 0.0);
-            (v, eos.density(p))
-        })
-        .unzip();
-    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
-    Simulation::new(domain, particles, params(eos, dx, scheme))
-}
+use alesph::solver::{Scheme, Simulation, VolumeRate};
+use support::{advance, periodic_flow, taylor_green};
 
 /// 3D spacing: the Verlet radius `(1 + SKIN)·4dx` must fit 3 times in the periodic unit
 /// cube, so 1/12 (exactly 3 supports) is refused with `PeriodicAxisTooShort`; 1/14 is the
@@ -85,31 +34,13 @@ const DX_3D: f64 = 1.0 / 14.0;
 
 /// Inviscid ABC flow on the periodic unit cube (c0 = 10, U = 1).
 fn beltrami(dx: f64, scheme: Scheme) -> Simulation<3> {
-    let domain = unit_box::<3>();
-    let (pos, vol) = lattice(&domain, dx).expect("lattice");
-    let eos = Tait::new(1.0, 10.0, 7.0);
     let b = Beltrami {
         l: 1.0,
         u: 1.0,
         rho0: 1.0,
         nu: 0.0,
     };
-    let (vel, rho): (Vec<_>, Vec<_>) = pos
-        .iter()
-        .map(|x| {
-            let (v, p) = b.solution(*x, 0.0);
-            (v, eos.density(p))
-        })
-        .unzip();
-    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
-    Simulation::new(domain, particles, params(eos, dx, scheme))
-}
-
-fn run<const D: usize>(sim: &mut Simulation<D>, steps: usize) {
-    for _ in 0..steps {
-        let dt = sim.time_step();
-        sim.advance(dt).expect("stable step");
-    }
+    periodic_flow(dx, scheme, |x| b.solution(x, 0.0))
 }
 
 /// Advances `steps` steps and checks mass and momentum after every step.
@@ -203,7 +134,7 @@ fn one_and_two_threads_give_identical_particles() {
     let tg = |threads| {
         with_threads(threads, || {
             let mut sim = taylor_green(0.05, Scheme::default());
-            run(&mut sim, 20);
+            advance(&mut sim, 20);
             sim.particles
         })
     };
@@ -214,7 +145,7 @@ fn one_and_two_threads_give_identical_particles() {
     let abc = |threads| {
         with_threads(threads, || {
             let mut sim = beltrami(DX_3D, Scheme::paper());
-            run(&mut sim, 12);
+            advance(&mut sim, 12);
             sim.particles
         })
     };

@@ -17,17 +17,17 @@
 //!   100 steps; measured 1.2e-14); without it the same run changes it by far more (asserted
 //!   > 1e-9; measured 3.0e-3 at this coarse Δ/L = 0.05), so the closure check can fail.
 
-use alesph::cases::{lattice, TaylorGreen};
+mod support;
+
+use alesph::cases::lattice;
 use alesph::domain::Domain;
-use alesph::eos::Tait;
 use alesph::fluxes::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams};
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{CellGrid, NeighborList};
-use alesph::particles::Particles;
 use alesph::reconstruct::{renormalised_gradients_and_matrices, Unlimited};
 use alesph::riemann::LowDissipationPvrs;
-use alesph::solver::{FlowParams, GradientCorrection, Scheme, Simulation};
+use alesph::solver::{GradientCorrection, Scheme, Simulation};
+use support::{neighbours, taylor_green};
 
 /// `dω_i/dt / ω_i` for `v = A r`, uniform density, on the stretched patch, for the particles
 /// at least two supports from the edges, with or without the correction; and `tr A`.
@@ -52,8 +52,7 @@ fn volume_rates(corrected: bool) -> (Vec<f64>, f64) {
     };
     let kernel = WendlandC6::<2>::new(2.0 * dx);
     let radius = kernel.support();
-    let grid = CellGrid::build(&stretched, &pos, radius).expect("cell grid");
-    let nl = NeighborList::build(&grid, &stretched, &pos, radius);
+    let nl = neighbours(&stretched, &pos, radius);
     let a = Matrix([[0.7, 0.3], [-0.2, 0.4]]);
     let n = pos.len();
     let vols = vec![vol; n];
@@ -82,7 +81,7 @@ fn volume_rates(corrected: bool) -> (Vec<f64>, f64) {
         l_inv: corrected.then_some(&l_inv[..]),
     };
     let params = FluxParams {
-        eos: Tait::new(1.0, 10.0, 7.0),
+        eos: support::tait(),
         mu: 0.0,
         h: 2.0 * dx,
         renormalised_divergence: false,
@@ -132,46 +131,6 @@ fn corrected_volume_rate_is_exact_for_linear_velocity_on_a_stretched_lattice() {
     );
 }
 
-fn taylor_green(scheme: Scheme) -> Simulation<2> {
-    let dx = 0.05;
-    let domain = Domain::<2> {
-        lo: Vector::ZERO,
-        hi: Vector::splat(1.0),
-        periodic: [true, true],
-    };
-    let (pos, vol) = lattice(&domain, dx).expect("lattice");
-    let eos = Tait::new(1.0, 10.0, 7.0);
-    let tg = TaylorGreen {
-        l: 1.0,
-        u: 1.0,
-        rho0: 1.0,
-        c0: 10.0,
-        nu: 0.0,
-    };
-    let (vel, rho): (Vec<_>, Vec<_>) = pos
-        .iter()
-        .map(|x| {
-            let (v, p) = tg.solution(*x, 0.0);
-            (v, eos.density(p))
-        })
-        .unzip();
-    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
-    let params = FlowParams {
-        eos,
-        nu: 0.0,
-        gravity: Vector::ZERO,
-        h: 2.0 * dx,
-        h_over_dx: 2.0,
-        shifting: None,
-        cfl: 0.2,
-        scheme,
-        density_band: (0.5, 2.0),
-        skin: 0.1,
-        acs_wall_terms: true,
-    };
-    Simulation::new(domain, particles, params)
-}
-
 /// Worst relative errors of mass, momentum (against `Σ m|v|`) and total volume over `steps`.
 fn drift(mut sim: Simulation<2>, steps: usize) -> (f64, f64, f64) {
     let d0 = sim.diagnostics();
@@ -196,7 +155,7 @@ fn symmetric_correction_conserves_and_closure_keeps_the_volume() {
         beta_min: 0.05,
         ..Scheme::default()
     };
-    let (em, eq, ev) = drift(taylor_green(accurate), 100);
+    let (em, eq, ev) = drift(taylor_green(0.05, accurate), 100);
     eprintln!("closure: mass {em:.2e}, momentum {eq:.2e}, volume {ev:.2e}");
     assert!(em < 1e-12 && eq < 1e-12, "mass {em:.3e}, momentum {eq:.3e}");
     assert!(ev < 1e-12, "volume with closure {ev:.3e}");
@@ -204,7 +163,7 @@ fn symmetric_correction_conserves_and_closure_keeps_the_volume() {
         volume_closure: false,
         ..accurate
     };
-    let (_, _, ev_open) = drift(taylor_green(open), 100);
+    let (_, _, ev_open) = drift(taylor_green(0.05, open), 100);
     eprintln!("no closure: volume {ev_open:.2e}");
     assert!(ev_open > 1e-9, "volume without closure {ev_open:.3e}");
 }

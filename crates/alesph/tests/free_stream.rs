@@ -15,15 +15,15 @@
 //! velocity by `Δt · p/(ρ h)` ≈ 4e-2 per step, and a relative error of 1e-6 in the
 //! position update already fails.
 
+mod support;
+
 use alesph::cases::{lattice, Uniform};
 use alesph::domain::Domain;
-use alesph::eos::Tait;
 use alesph::math::Vector;
 use alesph::particles::Particles;
-use alesph::solver::{FlowParams, Scheme, Simulation, VolumeRate};
+use alesph::solver::{Scheme, Simulation, VolumeRate};
+use support::{flow_params, tait};
 
-/// Verlet skin (fraction of the support), as the CLI uses.
-const SKIN: f64 = 0.1;
 const STEPS: usize = 50;
 const TOL: f64 = 1e-10;
 
@@ -67,7 +67,7 @@ fn check_free_stream<const D: usize>(
     what: &str,
 ) {
     let (pos, vol0) = lattice(&domain, dx).expect("lattice");
-    let eos = Tait::new(1.0, 10.0, 7.0);
+    let eos = tait();
     let (rho, vel) = state.initial(&eos, pos.len());
     let rho0 = rho[0];
     assert!(
@@ -76,20 +76,7 @@ fn check_free_stream<const D: usize>(
     );
     let pos0 = pos.clone();
     let particles = Particles::new(pos, vec![vol0; rho.len()], &rho, &vel);
-    let params = FlowParams {
-        eos,
-        nu: 0.0,
-        gravity: Vector::ZERO,
-        h: 2.0 * dx,
-        h_over_dx: 2.0,
-        shifting: None,
-        cfl: 0.2,
-        scheme,
-        density_band: (0.5, 2.0),
-        skin: SKIN,
-        acs_wall_terms: true,
-    };
-    let mut sim = Simulation::new(domain, particles, params);
+    let mut sim = Simulation::new(domain, particles, flow_params(eos, dx, scheme));
     let mut worst = Deviation::default();
     for _ in 0..STEPS {
         let dt = sim.time_step();

@@ -3,32 +3,16 @@
 //! name the file and the problem. A fixed seed and fixed iteration counts keep it a few
 //! seconds and reproducible; a failure prints the iteration and the mutated input.
 
+mod support;
+
 use alesph::checkpoint::Checkpoint;
 use alesph::config::Case;
 use alesph::run::{run, Error, RunOptions, RunState};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-/// xorshift64 (Marsaglia 2003).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use support::{repo, scratch, XorShift64};
 
 const CASES: [&str; 4] = [
     "cases/tgv2d.toml",
@@ -53,7 +37,7 @@ fn parse_checked(text: &str, file: &str, sets: &[String], what: &str) -> Result<
 
 #[test]
 fn case_parser_survives_byte_flips_and_truncations() {
-    let mut rng = Rng(0x5eed_0001);
+    let mut rng = XorShift64(0x5eed_0001);
     let mut errors = 0;
     for file in CASES {
         let good = std::fs::read(repo().join(file)).unwrap();
@@ -115,7 +99,7 @@ const VALUES: [&str; 20] = [
 /// its key in the message (serde's type errors and the schema's range errors both quote it).
 #[test]
 fn case_parser_names_the_key_of_a_bad_value() {
-    let mut rng = Rng(0x5eed_0002);
+    let mut rng = XorShift64(0x5eed_0002);
     for file in CASES {
         let text = std::fs::read_to_string(repo().join(file)).unwrap();
         let case = Case::parse(&text, file, &[]).unwrap();
@@ -169,12 +153,11 @@ fn checkpoint_bytes(root: &Path) -> (Case, Vec<u8>) {
 /// decoders, which must refuse or accept without panicking.
 #[test]
 fn checkpoint_reader_survives_corruption() {
-    let root = std::env::temp_dir().join(format!("alesph-fuzz-checkpoint-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = scratch("fuzz-checkpoint");
     let (case, good) = checkpoint_bytes(&root);
     let name = "fuzzed-checkpoint";
     assert!(Checkpoint::parse(&good, name).is_ok());
-    let mut rng = Rng(0x5eed_0003);
+    let mut rng = XorShift64(0x5eed_0003);
     for it in 0..5000 {
         let mut b = good.clone();
         match it % 3 {

@@ -17,31 +17,15 @@
 //!   particles included, so that is checked on a perturbed non-periodic patch to 1e-10
 //!   relative (what remains is rounding in `L⁻¹`; measured ≤ 1e-14).
 
+mod support;
+
 use alesph::cases::lattice;
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{CellGrid, NeighborList};
 use alesph::reconstruct::renormalised_gradients;
 use std::f64::consts::PI;
-
-/// Marsaglia's xorshift64*: deterministic, good enough for test perturbations.
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-
-    /// Uniform in `[-1, 1)`.
-    fn symmetric(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        2.0 * ((x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)) - 1.0
-    }
-}
+use support::{neighbours, perturb, unit_box, XorShift64Star};
 
 /// A scalar field (the density) and a vector field (the velocity) with exact gradients.
 trait Fields<const D: usize> {
@@ -178,8 +162,7 @@ fn gradient_errors<const D: usize>(
 ) -> GradError {
     let kernel = WendlandC6::<D>::new(2.0 * dx);
     let radius = kernel.support();
-    let grid = CellGrid::build(domain, pos, radius).expect("cell grid");
-    let nl = NeighborList::build(&grid, domain, pos, radius);
+    let nl = neighbours(domain, pos, radius);
     let n = pos.len();
     let vols = vec![vol; n];
     let rho: Vec<f64> = pos.iter().map(|x| f.rho(*x)).collect();
@@ -220,14 +203,6 @@ fn gradient_errors<const D: usize>(
     }
 }
 
-fn unit_box<const D: usize>(periodic: bool) -> Domain<D> {
-    Domain {
-        lo: Vector::ZERO,
-        hi: Vector::splat(1.0),
-        periodic: [periodic; D],
-    }
-}
-
 /// The lattice of spacing `dx` on `domain`, each position moved by up to `amp·dx` per
 /// component (and wrapped back into the box).
 fn perturbed_lattice<const D: usize>(
@@ -237,13 +212,8 @@ fn perturbed_lattice<const D: usize>(
     seed: u64,
 ) -> (Vec<Vector<D>>, f64) {
     let (mut pos, vol) = lattice(domain, dx).expect("lattice");
-    let mut rng = Rng::new(seed);
-    for x in &mut pos {
-        for a in 0..D {
-            x.0[a] += amp * dx * rng.symmetric();
-        }
-        *x = domain.wrap(*x);
-    }
+    let mut rng = XorShift64Star::new(seed);
+    perturb(domain, &mut pos, || amp * dx * rng.symmetric());
     (pos, vol)
 }
 

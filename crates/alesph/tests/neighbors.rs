@@ -14,32 +14,17 @@
 //! `NeighborList::refine`d at positions moved by less than half the skin) must meet the same
 //! checks at the new positions.
 
+mod support;
+
 use alesph::domain::Domain;
 use alesph::math::Vector;
 use alesph::neighbors::{naive_neighbors, CellGrid, Error, NeighborList};
 use alesph::parallel::with_threads;
-
-/// Marsaglia's xorshift64*: deterministic, good enough for test points.
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-
-    /// Uniform in `[0, 1)`.
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
-        (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-}
+use support::{neighbours, perturb, XorShift64Star};
 
 /// `n` random points in `[lo, hi)`, then a few on the faces `lo` and just below `hi`.
 fn random_points<const D: usize>(domain: &Domain<D>, n: usize, seed: u64) -> Vec<Vector<D>> {
-    let mut rng = Rng::new(seed);
+    let mut rng = XorShift64Star::new(seed);
     let len = domain.lengths();
     let mut pos: Vec<Vector<D>> = (0..n)
         .map(|_| {
@@ -61,11 +46,6 @@ fn random_points<const D: usize>(domain: &Domain<D>, n: usize, seed: u64) -> Vec
         pos.push(x);
     }
     pos
-}
-
-fn build<const D: usize>(domain: &Domain<D>, pos: &[Vector<D>], radius: f64) -> NeighborList<D> {
-    let grid = CellGrid::build(domain, pos, radius).expect("cell grid");
-    NeighborList::build(&grid, domain, pos, radius)
 }
 
 /// `nl` holds exactly the pairs of the naive search, and every stored separation is the
@@ -124,7 +104,7 @@ fn check_list<const D: usize>(
 /// The cell list equals the naive search on random points.
 fn check_against_naive<const D: usize>(domain: &Domain<D>, n: usize, radius: f64, seed: u64) {
     let pos = random_points(domain, n, seed);
-    let nl = build(domain, &pos, radius);
+    let nl = neighbours(domain, &pos, radius);
     assert_eq!(nl.start[0], 0);
     check_list(&nl, domain, &pos, radius);
 }
@@ -134,20 +114,12 @@ fn check_against_naive<const D: usize>(domain: &Domain<D>, n: usize, radius: f64
 fn check_refine<const D: usize>(domain: &Domain<D>, n: usize, radius: f64, seed: u64) {
     let skin = 0.2;
     let pos0 = random_points(domain, n, seed);
-    let candidates = build(domain, &pos0, radius * (1.0 + skin));
-    let mut rng = Rng::new(seed + 1000);
+    let candidates = neighbours(domain, &pos0, radius * (1.0 + skin));
+    let mut rng = XorShift64Star::new(seed + 1000);
     let max_move = 0.499 * skin * radius / (D as f64).sqrt();
-    let pos1: Vec<Vector<D>> = pos0
-        .iter()
-        .map(|x| {
-            let mut y = *x;
-            for a in 0..D {
-                y.0[a] += max_move * (2.0 * rng.uniform() - 1.0);
-            }
-            // Open axes: the candidates' bounding box may be left, which refine must not mind.
-            domain.wrap(y)
-        })
-        .collect();
+    // Open axes: the candidates' bounding box may be left, which refine must not mind.
+    let mut pos1 = pos0.clone();
+    perturb(domain, &mut pos1, || max_move * rng.symmetric());
     let mut nl = NeighborList::default();
     let refine = |nl: &mut NeighborList<D>| nl.refine(&candidates, domain, &pos1, radius);
     refine(&mut nl);
@@ -230,15 +202,15 @@ fn refined_verlet_list_matches_naive() {
 fn list_does_not_depend_on_thread_count() {
     let d2 = domain2([true, false]);
     let p2 = random_points(&d2, 3000, 7);
-    let a = with_threads(1, || build(&d2, &p2, 0.07));
-    let b = with_threads(2, || build(&d2, &p2, 0.07));
+    let a = with_threads(1, || neighbours(&d2, &p2, 0.07));
+    let b = with_threads(2, || neighbours(&d2, &p2, 0.07));
     assert!(a.pairs() > 10 * p2.len());
     assert_lists_identical(&a, &b);
 
     let d3 = domain3([true, false, true]);
     let p3 = random_points(&d3, 3000, 8);
-    let a = with_threads(1, || build(&d3, &p3, 0.2));
-    let b = with_threads(2, || build(&d3, &p3, 0.2));
+    let a = with_threads(1, || neighbours(&d3, &p3, 0.2));
+    let b = with_threads(2, || neighbours(&d3, &p3, 0.2));
     assert!(a.pairs() > 10 * p3.len());
     assert_lists_identical(&a, &b);
 }

@@ -5,6 +5,8 @@
 //! [`assert_restart_is_exact`] is the reusable part: give it a case file and overrides (the
 //! moving-square wall case joins with one call when walls land).
 
+mod support;
+
 use alesph::checkpoint::{Checkpoint, Problem};
 use alesph::config::Case;
 use alesph::run::{run, Error, RunOptions, Summary};
@@ -12,21 +14,7 @@ use alesph::solver::Simulation;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("alesph-restart-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn load(case_file: &str, sets: &[&str]) -> Case {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Case::load(&repo().join(case_file), &sets).unwrap()
-}
+use support::{load_case, repo, scratch};
 
 fn opts(out: &Path) -> RunOptions {
     RunOptions::new(out.to_path_buf())
@@ -93,7 +81,7 @@ fn assert_same_summary(a: &Summary, b: &Summary) {
 /// Every continuation must end in the straight run's state, bit for bit, with the same
 /// series.csv and frames.
 pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_at: usize) {
-    let case = load(case_file, sets);
+    let case = load_case(case_file, sets);
     // Runs name the case by its full path: files it refers to are relative to it.
     let full = repo().join(case_file).display().to_string();
     let case_file = full.as_str();
@@ -101,7 +89,7 @@ pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_
         case.checkpoint.enabled(),
         "give the case checkpoint.interval"
     );
-    let root = scratch(name);
+    let root = scratch(&format!("restart-{name}"));
     // Straight.
     let straight = root.join("straight");
     let s0 = run(&case, case_file, &opts(&straight), &mut |_| {}).unwrap();
@@ -198,7 +186,7 @@ fn shifted_taylor_green_restarts_bit_for_bit() {
 
 /// A checkpoint of the shifted TGV run, written by an interruption after 5 steps.
 fn small_checkpoint(root: &Path) -> (Case, PathBuf) {
-    let case = load("cases/tgv2d.toml", &SHIFTED_TGV);
+    let case = load_case("cases/tgv2d.toml", &SHIFTED_TGV);
     let flag = Arc::new(AtomicBool::new(false));
     let mut o = opts(root);
     o.stop = Some(flag.clone());
@@ -227,7 +215,7 @@ fn restart_error(case: &Case, out: &Path, ck: &Path) -> String {
 
 #[test]
 fn corrupt_or_mismatched_checkpoints_are_refused() {
-    let root = scratch("corrupt");
+    let root = scratch("restart-corrupt");
     let (case, ck) = small_checkpoint(&root);
     let good = std::fs::read(&ck).unwrap();
     let bad = root.join("bad");
@@ -260,7 +248,7 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
     let e = restart_error(&case, &root, &bad);
     assert!(e.contains(&name) && e.contains("format version 7"), "{e}");
     // Another case (a physics key changed); t_end and the schedule may change.
-    let other = load(
+    let other = load_case(
         "cases/tgv2d.toml",
         &[&SHIFTED_TGV[..], &["cfl=0.1"]].concat(),
     );
@@ -269,7 +257,7 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
         e.contains(&ck.display().to_string()) && e.contains("another case"),
         "{e}"
     );
-    let longer = load(
+    let longer = load_case(
         "cases/tgv2d.toml",
         &[
             &SHIFTED_TGV[..],
@@ -279,7 +267,7 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
     );
     assert_eq!(longer.fingerprint(), case.fingerprint());
     // Another dimension.
-    let abc = load(
+    let abc = load_case(
         "cases/beltrami3d.toml",
         &["dx=0.25", "t_end=0.01", "checkpoint.interval=0.01"],
     );
@@ -300,7 +288,7 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
 /// still errors (no panic, no huge allocation), naming the section.
 #[test]
 fn inconsistent_sections_are_refused() {
-    let root = scratch("sections");
+    let root = scratch("restart-sections");
     let (case, _) = small_checkpoint(&root);
     let mut w = alesph::checkpoint::Writer::new(2, case.fingerprint());
     w.section(*b"SIM ", |s| {
@@ -327,8 +315,8 @@ fn inconsistent_sections_are_refused() {
 /// the newest `checkpoint.keep` stay on disk.
 #[test]
 fn wall_clock_schedule_and_keep() {
-    let root = scratch("wall");
-    let case = load(
+    let root = scratch("restart-wall");
+    let case = load_case(
         "cases/tgv2d.toml",
         &[
             "dx=0.05",

@@ -2,10 +2,12 @@
 //! Newton–Raphson recovery of perturbed periodic lattices (METHOD.md §3 calibration), and the
 //! ACS consistency tests 1, 2 and 4 of METHOD.md §4 that decide its signs.
 
+mod support;
+
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{CellGrid, NeighborList, WallList};
+use alesph::neighbors::{NeighborList, WallList};
 use alesph::parallel::{with_threads, SerialComm};
 use alesph::particles::Particles;
 use alesph::shifting::{
@@ -13,17 +15,7 @@ use alesph::shifting::{
     Params,
 };
 use alesph::walls::Walls;
-
-/// Deterministic uniform numbers in [0, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use support::{neighbours, perturb, XorShift64};
 
 /// A periodic lattice of `n^D` particles of spacing `dx`, perturbed uniformly by ±amp·dx per
 /// component.
@@ -38,29 +30,11 @@ fn perturbed<const D: usize>(
         hi: Vector::splat(n as f64 * dx),
         periodic: [true; D],
     };
-    let (pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
-    let mut rng = Rng(seed);
-    let pos = pos
-        .into_iter()
-        .map(|x| {
-            let mut y = x;
-            for a in 0..D {
-                y.0[a] += (2.0 * rng.next() - 1.0) * amp * dx;
-            }
-            domain.wrap(y)
-        })
-        .collect::<Vec<_>>();
+    let (mut pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
+    let mut rng = XorShift64(seed);
+    perturb(&domain, &mut pos, || (2.0 * rng.uniform() - 1.0) * amp * dx);
     let n = pos.len();
     (domain, pos, vec![vol; n])
-}
-
-fn neighbours<const D: usize>(
-    domain: &Domain<D>,
-    pos: &[Vector<D>],
-    radius: f64,
-) -> NeighborList<D> {
-    let grid = CellGrid::build(domain, pos, radius).unwrap();
-    NeighborList::build(&grid, domain, pos, radius)
 }
 
 /// ∇C_i by direct summation over all particles (the finite-difference oracle).
@@ -344,13 +318,13 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
         let (domain, pos, vol) = perturbed::<D>(n, dx, 0.1, 3);
         let k = WendlandC6::<D>::new(2.0 * dx);
         let nl = neighbours(&domain, &pos, k.support());
-        let mut rng = Rng(11);
-        let rho: Vec<f64> = (0..pos.len()).map(|_| 1.0 + 0.01 * rng.next()).collect();
+        let mut rng = XorShift64(11);
+        let rho: Vec<f64> = (0..pos.len()).map(|_| 1.0 + 0.01 * rng.uniform()).collect();
         let vel: Vec<Vector<D>> = (0..pos.len())
-            .map(|_| Vector::splat(rng.next() - 0.5))
+            .map(|_| Vector::splat(rng.uniform() - 0.5))
             .collect();
         let shift: Vec<Vector<D>> = (0..pos.len())
-            .map(|_| Vector::splat(0.02 * dx * (rng.next() - 0.5)))
+            .map(|_| Vector::splat(0.02 * dx * (rng.uniform() - 0.5)))
             .collect();
         let w = vol.clone();
         let m: Vec<f64> = (0..pos.len()).map(|i| vol[i] * rho[i]).collect();

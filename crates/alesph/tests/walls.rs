@@ -5,16 +5,19 @@
 //! moving square, the walled cube).
 #![allow(clippy::needless_range_loop)]
 
+mod support;
+
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{CellGrid, NeighborList, WallList};
+use alesph::neighbors::{NeighborList, WallList};
 use alesph::particles::Particles;
 use alesph::reconstruct::renormalised_gradients;
 use alesph::shifting::{
     advection_correction, assemble, concentration_gradient, AcsVolume, MatrixChoice,
 };
 use alesph::walls::{self, Law, Motion, Slip, WallGroup, Walls};
+use support::{load_case, neighbours, repo, XorShift64};
 
 /// The unit box filled with a cell-centred lattice of `n^D` particles and closed by walls.
 fn unit_tank<const D: usize>(n: usize) -> (Domain<D>, Vec<Vector<D>>, f64, Walls<D>) {
@@ -65,8 +68,7 @@ fn lists<const D: usize>(
     w: &Walls<D>,
     support: f64,
 ) -> (NeighborList<D>, WallList<D>) {
-    let grid = CellGrid::build(domain, pos, support).unwrap();
-    let nl = NeighborList::build(&grid, domain, pos, support);
+    let nl = neighbours(domain, pos, support);
     let wl = WallList::build(domain, pos, &w.pos, support).unwrap();
     (nl, wl)
 }
@@ -266,13 +268,10 @@ fn grad_c_direct<const D: usize>(
 fn check_jacobian_with_walls<const D: usize>(n: usize, seed: u64) {
     let (domain, mut pos, vol, w) = unit_tank::<D>(n);
     let dx = 1.0 / n as f64;
-    let mut state = seed;
+    let mut rng = XorShift64(seed);
     for x in pos.iter_mut() {
         for a in 0..D {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            x.0[a] += ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx;
+            x.0[a] += (rng.uniform() - 0.5) * 0.2 * dx;
         }
     }
     let k = WendlandC6::<D>::new(2.0 * dx);
@@ -531,10 +530,8 @@ fn wall_forces_balance_the_fluid_momentum() {
 }
 
 fn run_case(file: &str, sets: &[&str], out: &str) -> alesph::run::Summary {
-    let path = format!("{}/../../cases/{file}", env!("CARGO_MANIFEST_DIR"));
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let case = alesph::config::Case::parse(&std::fs::read_to_string(&path).unwrap(), &path, &sets)
-        .unwrap();
+    let case = load_case(&format!("cases/{file}"), sets);
+    let path = repo().join("cases").join(file).display().to_string();
     let mut opts = alesph::run::RunOptions::new(std::env::temp_dir().join(out));
     opts.frames = false;
     alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()

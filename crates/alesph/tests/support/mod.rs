@@ -1,0 +1,183 @@
+//! Set-up shared by the integration tests of `alesph`: boxes and lattices, the flow
+//! parameters the tests run with, the inviscid Taylor–Green vortex, neighbour lists, two small
+//! deterministic random-number generators, case files and scratch folders.
+//!
+//! Each test file includes it with `mod support;` and uses part of it (hence the
+//! `dead_code` allowance: every test binary compiles the whole module).
+#![allow(dead_code)]
+
+use alesph::cases::{lattice, TaylorGreen};
+use alesph::config::Case;
+use alesph::domain::Domain;
+use alesph::eos::Tait;
+use alesph::math::Vector;
+use alesph::neighbors::{CellGrid, NeighborList};
+use alesph::particles::Particles;
+use alesph::solver::{FlowParams, Scheme, Simulation};
+use std::path::{Path, PathBuf};
+
+/// Verlet skin (fraction of the support), as the CLI uses: candidate lists are then reused
+/// over several stages, and reordered at rebuilds, which the checks must survive.
+pub const SKIN: f64 = 0.1;
+
+/// The equation of state of the test flows: ρ0 = 1, c0 = 10 (Ma = 0.1 at U = 1), γ = 7.
+pub fn tait() -> Tait {
+    Tait::new(1.0, 10.0, 7.0)
+}
+
+/// The unit square (cube), periodic on every axis or on none.
+pub fn unit_box<const D: usize>(periodic: bool) -> Domain<D> {
+    Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(1.0),
+        periodic: [periodic; D],
+    }
+}
+
+/// Inviscid flow parameters without shifting: `h = 2dx`, CFL 0.2, density band [0.5, 2],
+/// Verlet skin [`SKIN`].
+pub fn flow_params<const D: usize>(eos: Tait, dx: f64, scheme: Scheme) -> FlowParams<D> {
+    FlowParams {
+        eos,
+        nu: 0.0,
+        gravity: Vector::ZERO,
+        h: 2.0 * dx,
+        h_over_dx: 2.0,
+        shifting: None,
+        cfl: 0.2,
+        scheme,
+        density_band: (0.5, 2.0),
+        skin: SKIN,
+        acs_wall_terms: true,
+    }
+}
+
+/// An inviscid flow on the lattice of spacing `dx` filling the periodic unit square (cube),
+/// with [`tait`] and [`flow_params`]; `solution` gives the velocity and pressure at `x`.
+pub fn periodic_flow<const D: usize>(
+    dx: f64,
+    scheme: Scheme,
+    solution: impl Fn(Vector<D>) -> (Vector<D>, f64),
+) -> Simulation<D> {
+    let domain = unit_box::<D>(true);
+    let (pos, vol) = lattice(&domain, dx).expect("lattice");
+    let eos = tait();
+    let (vel, rho): (Vec<_>, Vec<_>) = pos
+        .iter()
+        .map(|x| {
+            let (v, p) = solution(*x);
+            (v, eos.density(p))
+        })
+        .unzip();
+    let particles = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+    Simulation::new(domain, particles, flow_params(eos, dx, scheme))
+}
+
+/// Inviscid Taylor–Green vortex on the periodic unit square (U = ρ0 = 1, c0 = 10, Ma = 0.1).
+pub fn taylor_green(dx: f64, scheme: Scheme) -> Simulation<2> {
+    let tg = TaylorGreen {
+        l: 1.0,
+        u: 1.0,
+        rho0: 1.0,
+        c0: 10.0,
+        nu: 0.0,
+    };
+    periodic_flow(dx, scheme, |x| tg.solution(x, 0.0))
+}
+
+/// Advances `steps` steps of the CFL time step.
+pub fn advance<const D: usize>(sim: &mut Simulation<D>, steps: usize) {
+    for _ in 0..steps {
+        let dt = sim.time_step();
+        sim.advance(dt).expect("stable step");
+    }
+}
+
+/// The pairs within `radius`, through a cell grid of that size.
+pub fn neighbours<const D: usize>(
+    domain: &Domain<D>,
+    pos: &[Vector<D>],
+    radius: f64,
+) -> NeighborList<D> {
+    let grid = CellGrid::build(domain, pos, radius).expect("cell grid");
+    NeighborList::build(&grid, domain, pos, radius)
+}
+
+/// Moves every component of every position by `offset()` (called in position, then axis
+/// order) and wraps the result back into `domain`.
+pub fn perturb<const D: usize>(
+    domain: &Domain<D>,
+    pos: &mut [Vector<D>],
+    mut offset: impl FnMut() -> f64,
+) {
+    for x in pos.iter_mut() {
+        for a in 0..D {
+            x.0[a] += offset();
+        }
+        *x = domain.wrap(*x);
+    }
+}
+
+/// Marsaglia's xorshift64* with a mixed seed: deterministic, good enough for test points and
+/// perturbations.
+pub struct XorShift64Star(u64);
+
+impl XorShift64Star {
+    pub fn new(seed: u64) -> Self {
+        XorShift64Star(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let x = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        (x >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in `[-1, 1)`.
+    pub fn symmetric(&mut self) -> f64 {
+        2.0 * self.uniform() - 1.0
+    }
+}
+
+/// xorshift64 (Marsaglia 2003), seeded with the raw state (which must not be zero).
+pub struct XorShift64(pub u64);
+
+impl XorShift64 {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in `0..n`.
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// The repository root (case files are named relative to it).
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Loads `case_file` (relative to the repository root) with `--set` overrides.
+pub fn load_case(case_file: &str, sets: &[&str]) -> Case {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Case::load(&repo().join(case_file), &sets).unwrap()
+}
+
+/// An empty scratch folder (not created) `alesph-NAME-PID` in the temporary directory.
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("alesph-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
