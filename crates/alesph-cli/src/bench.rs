@@ -1,7 +1,7 @@
 //! `alesph bench`: times full SSP-RK3 steps of a case (after two warm-up steps) and prints
 //! one JSON object: particle-steps and pair interactions per second, and the time per phase.
 
-use crate::cli::{load, Args, CliError};
+use crate::args::{load, Args, CliError};
 use alesph::run::{build_2d, build_3d};
 use alesph::solver::Simulation;
 use std::time::Instant;

@@ -1,155 +1,14 @@
-//! Argument parsing and the `run` command.
+//! Command dispatch and the `run` command (progress display, signal handler).
 
-use alesph::config::Case;
+use crate::args::{
+    load, parse, Args, CliError, BENCH_FLAGS, INFO_FLAGS, RUN_FLAGS, USAGE, VALIDATE_FLAGS,
+};
 use alesph::run::{run, Progress, RunOptions};
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
-
-pub const USAGE: &str = "\
-usage:
-  alesph run CASE.toml [--out DIR] [--set KEY=VALUE]... [--threads N] [--no-frames]
-                       [--restart DIR/checkpoints/checkpoint-N]
-  alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
-  alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
-  alesph validate core|tgv|tgv-convergence|tgv-volume|moving-square|cube|--all [--quick] [--reuse]
-                  [--set KEY=VALUE]... [--threads N] [--out DIR]
-  alesph help
-
-run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK frames
-       (DIR/particles.pvd opens in ParaView). DIR defaults to runs/<case name>.
-       Checkpoints (case keys checkpoint.interval, checkpoint.wall_interval,
-       checkpoint.keep) go to DIR/checkpoints/; SIGINT/SIGTERM finish the step and
-       write one. --restart continues from one, in the run's folder (the default).
-info   particle count, neighbours, time step, steps, memory and an estimated run
-       time from a few timed steps (--steps, default 5), without running the case.
-bench  times full RK3 steps of a case and prints one JSON object
-       (particle_steps_per_second, pair_interactions_per_second, phase times).
-validate  reruns a validation study (--all: every one) and writes its section of
-       docs/validation.md and its tables under docs/results/ (run from the
-       repository root). --quick runs reduced versions into --out
-       (default runs/validate-quick), leaving docs/ alone; --reuse reads runs
-       already under runs/ whose resolved case is the same.
---set  overrides any case key, e.g. --set dx=0.02 --set scheme.limiter=van_albada";
-
-/// A command-line failure.
-#[derive(Debug)]
-pub enum CliError {
-    /// Wrong arguments (exit code 2).
-    Usage(String),
-    /// The run failed (exit code 1).
-    Run(String),
-    /// The run was interrupted by a signal and checkpointed (exit code 130, as a shell
-    /// reports a process ended by SIGINT).
-    Interrupted(String),
-}
-
-impl std::fmt::Display for CliError {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        match self {
-            CliError::Usage(m) => write!(f, "{m}\n{USAGE}"),
-            CliError::Run(m) | CliError::Interrupted(m) => write!(f, "{m}"),
-        }
-    }
-}
-
-impl CliError {
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            CliError::Usage(_) => 2,
-            CliError::Run(_) => 1,
-            CliError::Interrupted(_) => 130,
-        }
-    }
-}
-
-/// Options shared by the subcommands.
-pub struct Args {
-    pub case: PathBuf,
-    pub out: Option<PathBuf>,
-    pub sets: Vec<String>,
-    pub threads: Option<usize>,
-    pub steps: usize,
-    pub frames: bool,
-    pub quick: bool,
-    pub restart: Option<PathBuf>,
-    pub json: bool,
-    /// `validate`: read runs already in `runs/` whose resolved case is the same.
-    pub reuse: bool,
-}
-
-/// Flags each command takes; any other is refused rather than ignored.
-const RUN_FLAGS: &[&str] = &["--out", "--set", "--threads", "--no-frames", "--restart"];
-const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps"];
-const INFO_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
-const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out", "--set", "--reuse"];
-
-fn parse(cmd: &str, args: &[String], allowed: &[&str]) -> Result<Args, CliError> {
-    for x in args {
-        let flag = x.split('=').next().unwrap_or(x);
-        if flag.starts_with("--") && !allowed.contains(&flag) {
-            return Err(CliError::Usage(format!(
-                "{cmd} does not take {flag} (it takes {})",
-                allowed.join(", ")
-            )));
-        }
-    }
-    let mut it = args.iter();
-    let mut a = Args {
-        case: PathBuf::new(),
-        out: None,
-        sets: Vec::new(),
-        threads: None,
-        steps: 20,
-        frames: true,
-        quick: false,
-        restart: None,
-        json: false,
-        reuse: false,
-    };
-    let mut case = None;
-    let value = |it: &mut std::slice::Iter<String>, flag: &str| {
-        it.next()
-            .cloned()
-            .ok_or_else(|| CliError::Usage(format!("{flag} needs a value")))
-    };
-    while let Some(x) = it.next() {
-        match x.as_str() {
-            "--out" => a.out = Some(PathBuf::from(value(&mut it, "--out")?)),
-            "--set" => a.sets.push(value(&mut it, "--set")?),
-            "--threads" => {
-                let v = value(&mut it, "--threads")?;
-                a.threads = Some(v.parse().ok().filter(|&n| n >= 1).ok_or_else(|| {
-                    CliError::Usage(format!("--threads {v}: expected a whole number ≥ 1"))
-                })?)
-            }
-            "--steps" => {
-                let v = value(&mut it, "--steps")?;
-                a.steps = v.parse().ok().filter(|&n| n >= 1).ok_or_else(|| {
-                    CliError::Usage(format!("--steps {v}: expected a whole number ≥ 1"))
-                })?
-            }
-            "--restart" => a.restart = Some(PathBuf::from(value(&mut it, "--restart")?)),
-            "--json" => a.json = true,
-            "--no-frames" => a.frames = false,
-            "--quick" => a.quick = true,
-            "--reuse" => a.reuse = true,
-            s if s.starts_with("--set=") => a.sets.push(s["--set=".len()..].to_string()),
-            s if s.starts_with('-') => return Err(CliError::Usage(format!("unknown option {s}"))),
-            s => {
-                if case.replace(PathBuf::from(s)).is_some() {
-                    return Err(CliError::Usage(format!(
-                        "unexpected argument {s}: give one case file"
-                    )));
-                }
-            }
-        }
-    }
-    a.case = case.ok_or_else(|| CliError::Usage("missing the case file".into()))?;
-    Ok(a)
-}
 
 pub fn main(args: Vec<String>) -> Result<(), CliError> {
     let Some(cmd) = args.first() else {
@@ -180,10 +39,8 @@ pub fn main(args: Vec<String>) -> Result<(), CliError> {
             rest.extend(args.iter().skip(2).cloned());
             let a = parse("validate", &rest, VALIDATE_FLAGS)?;
             match a.threads {
-                Some(n) => alesph::parallel::with_threads(n, move || {
-                    crate::validate::validate_cmd(&what, a)
-                }),
-                None => crate::validate::validate_cmd(&what, a),
+                Some(n) => alesph::parallel::with_threads(n, move || validate_cmd(&what, a)),
+                None => validate_cmd(&what, a),
             }
         }
         "help" | "--help" | "-h" => {
@@ -194,15 +51,25 @@ pub fn main(args: Vec<String>) -> Result<(), CliError> {
     }
 }
 
+/// `alesph validate NAME|--all`: the studies of `alesph-validate`, with the command's options.
+fn validate_cmd(what: &str, a: Args) -> Result<(), CliError> {
+    let opts = alesph_validate::Options {
+        out: a.out,
+        sets: a.sets,
+        quick: a.quick,
+        reuse: a.reuse,
+    };
+    alesph_validate::validate(what, &opts).map_err(|e| match e {
+        alesph_validate::Error::Usage(_) => CliError::Usage(e.to_string()),
+        alesph_validate::Error::Failed(m) => CliError::Run(m),
+    })
+}
+
 fn with_pool(a: Args, f: fn(Args) -> Result<(), CliError>) -> Result<(), CliError> {
     match a.threads {
         Some(n) => alesph::parallel::with_threads(n, move || f(a)),
         None => f(a),
     }
-}
-
-pub fn load(a: &Args) -> Result<Case, CliError> {
-    Case::load(&a.case, &a.sets).map_err(|e| CliError::Run(e.to_string()))
 }
 
 fn run_cmd(a: Args) -> Result<(), CliError> {

@@ -2,7 +2,7 @@
 //! running it: particles, neighbours, time step, steps to the end, memory, checkpoint size
 //! and an estimated run time.
 
-use crate::cli::{load, Args, CliError};
+use crate::args::{load, Args, CliError};
 use alesph::checkpoint::Writer;
 use alesph::config::{Case, CaseKind};
 use alesph::run::{build_2d, build_3d};

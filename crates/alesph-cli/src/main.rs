@@ -1,12 +1,13 @@
-//! The `alesph` command. A thin shell over the library: parse arguments, call
-//! [`cli::main`], print errors and set the exit code.
+//! The `alesph` command. A thin shell over the libraries (`alesph`, and `alesph-validate` for
+//! the studies): parse arguments, call [`cli::main`], print errors and set the exit code.
+//!
+//! Modules: `args` (a leaf: options, parser, error type) ← `cli` (dispatch, `run`), `info`,
+//! `bench`.
 
+mod args;
 mod bench;
 mod cli;
 mod info;
-mod validate;
-mod validate_tgv_study;
-mod validate_walls;
 
 fn main() {
     if let Err(e) = cli::main(std::env::args().skip(1).collect()) {

@@ -1,12 +1,8 @@
-//! Outputs: VTK frames and their ParaView collection, CSV time series, PNG line plots and
-//! particle maps.
+//! Outputs: VTK frames and their ParaView collection, CSV time series. (The PNG plots and
+//! particle maps of the validation studies are in `alesph-validate`.)
 
-mod map;
-mod plot;
 mod series;
 mod vtk;
 
-pub use map::{write_map, Map};
-pub use plot::{write_png, Curve, Plot};
 pub use series::SeriesWriter;
 pub use vtk::{write_vtu, PvdWriter};

@@ -2,16 +2,18 @@
 //! the wall-bounded studies. Both take `--set` overrides of their case (e.g. a coarser `dx` on a
 //! small machine); the section written says which were used.
 
-use crate::cli::{Args, CliError};
-use crate::validate::{cpu_name, read_columns, threads_label, Dest};
+use crate::map::{write_map, Map};
+use crate::paper;
+use crate::plot::{Curve, Plot};
+use crate::study::{cpu_name, m as metric, read_columns, set_flags as sets_text, threads_label};
+use crate::study::{Dest, Error, Options};
 use alesph::config::Case;
-use alesph::io::{write_map, Curve, Map, Plot};
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn load(case_file: &str, sets: &[String]) -> Result<Case, CliError> {
-    Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))
+fn load(case_file: &str, sets: &[String]) -> Result<Case, Error> {
+    Case::load(Path::new(case_file), sets).map_err(|e| Error::Failed(e.to_string()))
 }
 
 fn go(
@@ -21,7 +23,7 @@ fn go(
     case_file: &str,
     sets: &[String],
     final_state: bool,
-) -> Result<(Summary, PathBuf), CliError> {
+) -> Result<(Summary, PathBuf), Error> {
     let case = load(case_file, sets)?;
     let out = dest.runs.join(format!("validate-{study}")).join(label);
     eprintln!("validate {study}: {label} [{}]", sets.join(" "));
@@ -29,35 +31,24 @@ fn go(
     opts.frames = false;
     opts.final_state = final_state;
     let s = run(&case, case_file, &opts, &mut |_| {})
-        .map_err(|e| CliError::Run(format!("{case_file}: {e}")))?;
+        .map_err(|e| Error::Failed(format!("{case_file}: {e}")))?;
     Ok((s, out))
-}
-
-fn metric(s: &Summary, k: &str) -> f64 {
-    s.metrics.get(k).copied().unwrap_or(f64::NAN)
-}
-
-fn sets_text(sets: &[String]) -> String {
-    sets.iter()
-        .map(|s| format!("--set {s}"))
-        .collect::<Vec<_>>()
-        .join(" ")
 }
 
 /// Particle positions `(x, y)` and one field.
 type Field = (Vec<(f64, f64)>, Vec<f64>);
 
 /// `x, y` columns and one value column of a `final_particles.csv`.
-fn final_field(dir: &Path, name: &str) -> Result<Field, CliError> {
+fn final_field(dir: &Path, name: &str) -> Result<Field, Error> {
     let path = dir.join("final_particles.csv");
     let text = std::fs::read_to_string(&path)
-        .map_err(|e| CliError::Run(format!("{}: {e}", path.display())))?;
+        .map_err(|e| Error::Failed(format!("{}: {e}", path.display())))?;
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let c = head
         .iter()
         .position(|h| *h == name)
-        .ok_or_else(|| CliError::Run(format!("{}: no column {name}", path.display())))?;
+        .ok_or_else(|| Error::Failed(format!("{}: no column {name}", path.display())))?;
     let (mut pos, mut v) = (Vec::new(), Vec::new());
     for l in lines {
         let f: Vec<f64> = l
@@ -70,15 +61,10 @@ fn final_field(dir: &Path, name: &str) -> Result<Field, CliError> {
     Ok((pos, v))
 }
 
-/// Paper §7.2 values: mass error %, volume error % (upper bound), CPU ratio.
-const PAPER_MASS: f64 = 0.0062;
-const PAPER_VOLUME: f64 = 0.0022;
-const PAPER_RATIO: f64 = 1.29;
-
 /// Moving square, Re = 100: the drag against the SPHERIC reference (RMS over tU/L ≥ 1), the
 /// velocity and pressure maps at the end with and without the ACS wall terms (Fig. 12), mass
 /// and volume errors over time (Fig. 13), and the CPU time relative to no shifting (Fig. 14).
-pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
+pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     let case_file = "cases/moving_square.toml";
     let mut base: Vec<String> = if a.quick {
         vec!["dx=0.1".into(), "t_end=1.5".into()]
@@ -145,7 +131,12 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
             alesph::config::Limit::Word(ref w) => w.clone(),
         }
     );
-    let _ = writeln!(o, "| run | C_D RMS error (goal ≤ 0.1) | mass error % (paper {PAPER_MASS}) | volume error % (paper ≤ {PAPER_VOLUME}) | L∞(∇C) end | particles | wall s | CPU ratio (paper {PAPER_RATIO}, goal ≤ 1.15) |");
+    let paper = paper::moving_square();
+    let _ = writeln!(
+        o,
+        "| run | C_D RMS error (goal ≤ 0.1) | mass error % (paper {}) | volume error % (paper ≤ {}) | L∞(∇C) end | particles | wall s | CPU ratio (paper {}, goal ≤ 1.15) |",
+        paper.mass_error_pct, paper.volume_error_pct, paper.cpu_ratio
+    );
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
     let mut csv = String::from("run,cd_rms_error,mass_error_pct,volume_error_pct,linf_gradc,particles,steps,wall_seconds,cpu_ratio\n");
     for (label, s, _) in &runs {
@@ -186,7 +177,7 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
         curves: Vec::new(),
     };
     let reference = alesph::cases::read_table(Path::new("data/spheric_test06/Force_Re100.dat"), 3)
-        .map_err(|e| CliError::Run(e.to_string()))?;
+        .map_err(|e| Error::Failed(e.to_string()))?;
     let (rt, rc): (Vec<f64>, Vec<f64>) = reference
         .iter()
         .filter(|r| r[0] <= case.t_end)
@@ -271,7 +262,7 @@ pub fn validate_moving_square(a: &Args, dest: &Dest) -> Result<(), CliError> {
                     width: 1000,
                 },
             )
-            .map_err(|e| CliError::Run(format!("{}: {e}", png.display())))?;
+            .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))?;
             let _ = writeln!(
                 o,
                 "{name}, {label} ([{}, {}] ρU^k): ![{name} {label}](results/moving_square_{field}_{tag}.png)\n",
@@ -292,7 +283,7 @@ fn peak_rss() -> Option<f64> {
 
 /// The walled cube of paper §5: L∞(∇C) over 250 Newton–Raphson iterations, the time per
 /// iteration split into ∇C, assembly and BiCGSTAB, and the peak memory.
-pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
+pub fn validate_cube(a: &Options, dest: &Dest) -> Result<(), Error> {
     let case_file = "cases/cube3d.toml";
     let mut sets: Vec<String> = if a.quick {
         vec!["dx=0.0625".into()]
@@ -307,12 +298,13 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
     let per = metric(&s, "seconds_per_iteration_gradc")
         + metric(&s, "seconds_per_iteration_assembly")
         + metric(&s, "seconds_per_iteration_bicgstab");
+    let paper = paper::cube();
     let mut o = String::new();
     let _ = writeln!(o, "## Walled cube, L-NIIPS alone (paper §5)\n");
     let _ = writeln!(
         o,
         "Written by `alesph validate cube{}{}` on {} ({}): unit cube with walls, Δ/L = {}, {} particles, ±{}Δ per component (seed {}), no limit, {} iterations. \
-         Paper: 10⁶ particles (Δ/L = 0.01), 0.186 → 0.00406 after 250 iterations.\n",
+         Paper: 10⁶ particles (Δ/L = {}), {} → {} after {} iterations.\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
         cpu_name(),
@@ -321,7 +313,11 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
         s.particles,
         case.lattice.perturbation,
         case.lattice.seed,
-        its
+        its,
+        paper.dx,
+        paper.linf_start,
+        paper.linf_end,
+        paper.iterations
     );
     let _ = writeln!(o, "| L∞(∇C) start | end | factor | first below 0.004 (iteration) | worst particle from a wall | s per iteration (∇C / assembly / BiCGSTAB) | BiCGSTAB its/solve | matrix | peak memory |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
@@ -343,14 +339,15 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
         metric(&s, "matrix_bytes") / 1e9,
         rss.map(|b| format!("{:.2} GB", b / 1e9)).unwrap_or_else(|| "—".into())
     );
-    let scale = 1e6 / s.particles as f64;
+    let scale = paper.particles / s.particles as f64;
     let _ = writeln!(
         o,
         "\nCommand: `alesph run {case_file} {}`. Extrapolated to the paper's 10⁶ particles (cost and matrix linear in the particle count): \
-         about {:.0} s per iteration, {:.0} min for 250, matrix {:.1} GB.\n",
+         about {:.0} s per iteration, {:.0} min for {}, matrix {:.1} GB.\n",
         sets_text(&sets),
         per * scale,
-        per * scale * 250.0 / 60.0,
+        per * scale * f64::from(paper.iterations) / 60.0,
+        paper.iterations,
         metric(&s, "matrix_bytes") / 1e9 * scale
     );
     let (k, l) = read_columns(&dir.join("series.csv"), "iteration", "linf_gradc")?;
@@ -369,6 +366,6 @@ pub fn validate_cube(a: &Args, dest: &Dest) -> Result<(), CliError> {
     dest.plot("cube_linf.png", &plot)?;
     let _ = writeln!(o, "![L∞(∇C) over iterations](results/cube_linf.png)\n");
     let hist = std::fs::read_to_string(dir.join("series.csv"))
-        .map_err(|e| CliError::Run(format!("{}: {e}", dir.display())))?;
+        .map_err(|e| Error::Failed(format!("{}: {e}", dir.display())))?;
     dest.publish("cube", &o, &[("cube_linf.csv", &hist)])
 }

@@ -2,10 +2,10 @@
 //! (`alesph validate tgv-convergence`, `alesph validate tgv-volume`), with the most accurate
 //! TGV scheme measured in docs/validation.md.
 
-use crate::cli::{Args, CliError};
-use crate::validate::{cpu_name, m, read_columns, Dest};
+use crate::paper;
+use crate::plot::{Curve, Plot};
+use crate::study::{cpu_name, m, read_columns, set_flags, Dest, Error, Options, QUICK};
 use alesph::config::Case;
-use alesph::io::{Curve, Plot};
 use alesph::run::{run, Error as RunError, RunOptions, Summary};
 use alesph::solver::Error as SolverError;
 use std::fmt::Write as _;
@@ -31,9 +31,9 @@ pub fn tgv_run(
     label: &str,
     sets: &[String],
     reuse: bool,
-) -> Result<Summary, CliError> {
+) -> Result<Summary, Error> {
     let case_file = "cases/tgv2d.toml";
-    let case = Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))?;
+    let case = Case::load(Path::new(case_file), sets).map_err(|e| Error::Failed(e.to_string()))?;
     let out = dest.runs.join(group).join(label);
     if reuse {
         if let Some(s) = reused(&out, &case) {
@@ -44,7 +44,7 @@ pub fn tgv_run(
     eprintln!("{group}: {label} [{}]", sets.join(" "));
     let mut opts = RunOptions::new(out.clone());
     opts.frames = false;
-    run(&case, case_file, &opts, &mut |_| {}).map_err(|e| CliError::Run(format!("{label}: {e}")))
+    run(&case, case_file, &opts, &mut |_| {}).map_err(|e| Error::Failed(format!("{label}: {e}")))
 }
 
 /// A run that the blow-up guard may stop before its end: how far it got and at what cost.
@@ -78,9 +78,9 @@ pub fn tgv_baseline(
     group: &str,
     label: &str,
     sets: &[String],
-) -> Result<Baseline, CliError> {
+) -> Result<Baseline, Error> {
     let case_file = "cases/tgv2d.toml";
-    let case = Case::load(Path::new(case_file), sets).map_err(|e| CliError::Run(e.to_string()))?;
+    let case = Case::load(Path::new(case_file), sets).map_err(|e| Error::Failed(e.to_string()))?;
     let out = dest.runs.join(group).join(label);
     eprintln!("{group}: {label} [{}]", sets.join(" "));
     let mut opts = RunOptions::new(out);
@@ -109,7 +109,7 @@ pub fn tgv_baseline(
                 e => e.to_string(),
             }),
         }),
-        Err(e) => Err(CliError::Run(format!("{label}: {e}"))),
+        Err(e) => Err(Error::Failed(format!("{label}: {e}"))),
     }
 }
 
@@ -131,18 +131,11 @@ fn last_value<'a>(sets: &'a [String], key: &str) -> Option<&'a str> {
         .find_map(|s| s.strip_prefix(key)?.strip_prefix('='))
 }
 
-pub fn set_flags(sets: &[String]) -> String {
-    sets.iter()
-        .map(|s| format!("--set {s}"))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
 /// `alesph validate tgv-convergence`: paper Fig. 7, the mid-point pressure error Eq. (24) at
 /// tU/L = 1 of the inviscid TGV against Δ/L for Cases 1 and 4 with the accurate scheme,
 /// with the observed order between successive resolutions. `quick`: Δ/L = 0.04 and 0.02 to
 /// tU/L = 0.2 (a smoke check).
-pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
+pub fn validate_tgv_convergence(a: &Options, dest: &Dest) -> Result<(), Error> {
     let (quick, reuse) = (a.quick, a.reuse);
     // Paper Fig. 7 runs Δ/L = 0.02 … 0.0025. Here the finest is 0.005: each halving of Δ
     // costs about 8× (4× the particles, 2× the steps), and on the 2-core development machine
@@ -273,14 +266,14 @@ pub fn validate_tgv_convergence(a: &Args, dest: &Dest) -> Result<(), CliError> {
 /// construction). Δ/L = 0.01 unless `--set dx=…` (`quick`: 0.04 to tU/L = 0.2); the paper's 0.0025
 /// would take about 10 h a run
 /// on the 2-core development machine (see `validate_tgv_convergence`).
-pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
+pub fn validate_tgv_volume(a: &Options, dest: &Dest) -> Result<(), Error> {
     let (quick, reuse) = (a.quick, a.reuse);
     // `--set dx=…` (the finest resolution that fits the time at hand) overrides the default.
     let dx_set = last_value(&a.sets, "dx");
     let dx = match dx_set {
         Some(v) => v
             .parse::<f64>()
-            .map_err(|_| CliError::Usage(format!("--set dx={v}: not a number")))?,
+            .map_err(|_| Error::Usage(format!("--set dx={v}: not a number")))?,
         None if quick => 0.04,
         None => 0.01,
     };
@@ -377,4 +370,170 @@ pub fn validate_tgv_volume(a: &Args, dest: &Dest) -> Result<(), CliError> {
     dest.plot("tgv_volume.png", &plot)?;
     let _ = writeln!(o, "![Volume error over time](results/tgv_volume.png)\n");
     dest.publish("tgv-volume", &o, &[("tgv_volume.csv", &csv)])
+}
+
+/// `alesph validate tgv`: paper Table 1 (six shifting set-ups, inviscid, tU/L = 1) with the
+/// accurate TGV scheme ([`ACCURATE_TGV`]; `--set` overrides go on top), the CPU cost per step
+/// relative to the run without shifting made in the same invocation (Fig. 5), and the L∞(∇C)
+/// histories of Cases 1–4 (Fig. 6) as CSV and PNG. With `--reuse`, case runs already under
+/// `runs/validate-tgv/` whose resolved case is the same are read back.
+pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
+    let case_file = "cases/tgv2d.toml";
+    let mut base: Vec<String> = if a.quick {
+        vec![QUICK[0].into(), QUICK[1].into(), "re=0".into()]
+    } else {
+        vec!["dx=0.01".into(), "t_end=1.0".into(), "re=0".into()]
+    };
+    base.extend(ACCURATE_TGV.iter().map(|s| s.to_string()));
+    base.extend(a.sets.iter().cloned());
+    let dx = base[0]["dx=".len()..].to_string();
+    let t_end = base[1]["t_end=".len()..].to_string();
+    let none = tgv_baseline(dest, "validate-tgv", "no-shifting", &base)?;
+    let paper = paper::tgv();
+    let mut rows = Vec::new();
+    for (k, row) in paper.table1.iter().enumerate() {
+        let (thr, lim) = (row.threshold, row.max_shift);
+        let mut sets = base.clone();
+        sets.extend([
+            "shifting.method=lniips".to_string(),
+            format!("shifting.threshold={thr}"),
+            format!("shifting.max_shift={lim}"),
+        ]);
+        let label = format!("case{}", k + 1);
+        let s = tgv_run(dest, "validate-tgv", &label, &sets, a.reuse)?;
+        rows.push((sets, s, dest.runs.join("validate-tgv").join(label)));
+    }
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "## Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6\n"
+    );
+    let _ = writeln!(
+        o,
+        "Written by `alesph validate tgv{}{}{}` on {}. Inviscid, Δ/L = {dx}, tU/L = {t_end}, \
+         accurate TGV scheme `{}` (\"Table 1 Case 1 toward the paper\" below){}. \
+         Paper values in parentheses (paper: Δ/L = 0.01). CPU ratio (Fig. 5): wall seconds per \
+         time step over those of the run without shifting made in the same invocation{}; the last \
+         column is the overhead from each run alone, its wall time over its wall time less the \
+         shifting phase (∇C check, L-NIIPS, ACS).\n",
+        if a.quick { " --quick" } else { "" },
+        if a.reuse { " --reuse" } else { "" },
+        if a.sets.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", set_flags(&a.sets))
+        },
+        cpu_name(),
+        ACCURATE_TGV.join(" "),
+        if a.sets.is_empty() {
+            String::new()
+        } else {
+            format!(", with `{}` on top", a.sets.join(" "))
+        },
+        if a.reuse {
+            " (`--reuse`: a case read back from `runs/validate-tgv/` keeps the wall time of its own run)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | s per step (threads) | CPU ratio | wall / (wall − shifting) |");
+    let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let metric = |k: &str, digits: usize| match &none.summary {
+        Some(s) => format!("{:.*}", digits, m(s, k)),
+        None => "—".into(),
+    };
+    let _ = writeln!(
+        o,
+        "| no shifting | — | — | {} | {} | {} | {} | — | {:.4} ({}) | 1 | 1 |",
+        metric("p_mid_error_pct", 2),
+        metric("l2_p", 4),
+        metric("l2_u", 4),
+        metric("linf_gradc", 4),
+        none.seconds_per_step(),
+        none.threads
+    );
+    let mut csv = String::from("case,threshold,max_shift,p_mid_error_pct,l2_p,l2_u,linf_gradc,newton_iterations,steps,wall_seconds,cpu_ratio,own_ratio,paper_p_error_pct,paper_l2_p,paper_l2_u\n");
+    for (k, ((_, s, _), p)) in rows.iter().zip(&paper.table1).enumerate() {
+        let (thr, lim, pe, lp, lu) = (p.threshold, p.max_shift, p.p_error_pct, p.l2_p, p.l2_u);
+        let per_step = s.wall_seconds / s.steps.max(1) as f64;
+        let ratio = per_step / none.seconds_per_step();
+        // The same overhead from the run alone (its time in the shifting phase), which other
+        // load on the machine does not bias the way it can bias a ratio of two runs.
+        let own = s.wall_seconds / (s.wall_seconds - m(s, "shifting_seconds"));
+        let paper_ratio = paper
+            .cpu_ratio(k + 1)
+            .map(|r| format!(" ({r})"))
+            .unwrap_or_default();
+        let _ = writeln!(
+            o,
+            "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {per_step:.4} ({}) | {:.2}{} | {own:.2} |",
+            k + 1,
+            lim * 100.0,
+            m(s, "p_mid_error_pct"),
+            m(s, "l2_p"),
+            m(s, "l2_u"),
+            m(s, "linf_gradc"),
+            m(s, "newton_iterations") / s.steps as f64,
+            s.threads,
+            ratio,
+            paper_ratio
+        );
+        let _ = writeln!(
+            csv,
+            "{},{thr},{lim},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.3},{:.4},{own:.4},{pe},{lp},{lu}",
+            k + 1,
+            m(s, "p_mid_error_pct"),
+            m(s, "l2_p"),
+            m(s, "l2_u"),
+            m(s, "linf_gradc"),
+            m(s, "newton_iterations"),
+            s.steps,
+            s.wall_seconds,
+            ratio
+        );
+    }
+    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", set_flags(&base));
+    if let Some(stop) = &none.stop {
+        let _ = writeln!(
+            o,
+            "\nThe run without shifting does not reach tU/L = {t_end}: without shifting the Lagrangian \
+             lattice breaks up and the guard stopped it after {} steps, at tU/L = {:.3} ({stop}). \
+             Its errors are therefore not given; its cost per step is still the baseline of the \
+             CPU ratio.",
+            none.steps, none.t
+        );
+    }
+    let _ = writeln!(
+        o,
+        "\nL∞(∇C) after shifting over time, Cases 1–4 (Fig. 6): `docs/results/tgv_linf.csv`.\n"
+    );
+    // Fig. 6: L∞ after shifting per series row of Cases 1–4.
+    let mut fig6 = String::from("case,t,linf_gradc_after\n");
+    let mut plot = Plot {
+        title: "Inviscid TGV: Linf(grad C) after shifting (paper Fig. 6)".into(),
+        xlabel: "t U/L".into(),
+        ylabel: "max h|grad C|".into(),
+        log_y: true,
+        curves: Vec::new(),
+    };
+    for (k, (_, _, out)) in rows.iter().enumerate().take(4) {
+        let (t, l) = read_columns(&out.join("series.csv"), "t", "linf_gradc_after")?;
+        for (a, b) in t.iter().zip(&l) {
+            let _ = writeln!(fig6, "{},{a},{b}", k + 1);
+        }
+        let (thr, lim) = (paper.table1[k].threshold, paper.table1[k].max_shift);
+        plot.curves.push(Curve {
+            label: format!("Case {}: {thr}, {}%", k + 1, lim * 100.0),
+            x: t,
+            y: l,
+            markers: false,
+        });
+    }
+    dest.plot("tgv_linf.png", &plot)?;
+    let _ = writeln!(o, "![L∞(∇C) over time, Cases 1–4](results/tgv_linf.png)\n");
+    dest.publish(
+        "tgv",
+        &o,
+        &[("tgv_table1.csv", &csv), ("tgv_linf.csv", &fig6)],
+    )
 }

@@ -1,0 +1,152 @@
+//! The validation studies of alesph (`alesph validate`): each reruns the runs behind one part
+//! of the paper, rewrites its section of `validation.md` between markers and writes its tables
+//! and figures under `results/`. With the PNG line plots and particle maps they draw, and the
+//! paper's numbers they compare with (`data/`, one file a study).
+//!
+//! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
+//! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
+//! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
+//! cube), each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
+#![warn(missing_docs)]
+
+pub mod core_tgv;
+pub mod map;
+pub mod paper;
+pub mod plot;
+pub mod study;
+pub mod tgv;
+pub mod walls;
+
+use std::fmt::Write as _;
+use study::{cpu_name, threads_label, write_section};
+pub use study::{Dest, Error, Options};
+
+/// A validation study: its command name, what it measures, and the function that reruns it.
+pub struct Study {
+    /// The name `alesph validate` takes.
+    pub name: &'static str,
+    /// One line: what it measures, and where in the paper.
+    pub about: &'static str,
+    /// Reruns it and writes its outputs.
+    pub run: fn(&Options, &Dest) -> Result<(), Error>,
+}
+
+/// Every validation `alesph validate --all` runs, in order. A new study (moving square, cube,
+/// TGV convergence) joins with one entry here.
+pub const STUDIES: &[Study] = &[
+    Study {
+        name: "core",
+        about:
+            "ALE-SPH core on the Taylor–Green vortex, no shifting (METHOD §2b, inviscid, Re = 100)",
+        run: core_tgv::validate_core,
+    },
+    Study {
+        name: "tgv",
+        about: "Taylor–Green vortex with L-NIIPS + ACS: paper Table 1, Fig. 5, Fig. 6",
+        run: tgv::validate_tgv,
+    },
+    Study {
+        name: "tgv-convergence",
+        about: "Taylor–Green mid-point pressure error against Δ/L, Cases 1 and 4 (paper Fig. 7)",
+        run: tgv::validate_tgv_convergence,
+    },
+    Study {
+        name: "tgv-volume",
+        about: "Taylor–Green volume error over time, Re = 100, with shifting (paper Fig. 9)",
+        run: tgv::validate_tgv_volume,
+    },
+    Study {
+        name: "moving-square",
+        about: "Moving square (SPHERIC Test 06), Re = 100: drag, maps, mass and volume errors, CPU ratio (paper §7.2)",
+        run: walls::validate_moving_square,
+    },
+    Study {
+        name: "cube",
+        about: "Walled cube, L-NIIPS alone: L∞(∇C) over 250 iterations, cost, memory (paper §5)",
+        run: walls::validate_cube,
+    },
+];
+
+/// `alesph validate NAME|--all`: full runs write into `docs/` (or `--out`); `--quick` runs
+/// write into `--out` (default `runs/validate-quick`), never over the committed results.
+pub fn validate(what: &str, a: &Options) -> Result<(), Error> {
+    let dest = Dest::new(a.out.as_deref(), a.quick);
+    std::fs::create_dir_all(&dest.docs)
+        .map_err(|e| Error::Failed(format!("{}: {e}", dest.docs.display())))?;
+    let names = || {
+        STUDIES
+            .iter()
+            .map(|s| s.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if what != "--all" {
+        let study = STUDIES.iter().find(|s| s.name == what).ok_or_else(|| {
+            Error::Usage(format!(
+                "unknown validation `{what}`: available: {}, or --all",
+                names()
+            ))
+        })?;
+        return (study.run)(a, &dest);
+    }
+    let mut done = Vec::new();
+    let mut failed = Vec::new();
+    for study in STUDIES {
+        eprintln!("validate --all: {} ({})", study.name, study.about);
+        let t0 = std::time::Instant::now();
+        let r = (study.run)(a, &dest);
+        let secs = t0.elapsed().as_secs_f64();
+        if let Err(e) = &r {
+            eprintln!("validate {}: {e}", study.name);
+            failed.push(study.name);
+        }
+        done.push((study, secs, r.err().map(|e| e.to_string())));
+    }
+    let mut md = String::from("## Validation run overview\n\n");
+    let _ = writeln!(
+        md,
+        "Written by `alesph validate --all{}` on {} ({}).\n\n| study | what | result | wall s |\n|---|---|---|---|",
+        if a.quick { " --quick" } else { "" },
+        cpu_name(),
+        threads_label(rayon::current_num_threads())
+    );
+    for (study, secs, err) in &done {
+        let result = match err {
+            None => format!("section `{}` below", study.name),
+            Some(e) => format!("failed: {}", e.replace('|', "/").replace('\n', " ")),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {result} | {secs:.0} |",
+            study.name, study.about
+        );
+    }
+    md.push('\n');
+    let path = dest.md();
+    write_section(&path, "all", &md)
+        .map_err(|e| Error::Failed(format!("{}: {e}", path.display())))?;
+    println!("wrote {}", path.display());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Failed(format!(
+            "validations failed: {}",
+            failed.join(", ")
+        )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn study_names_are_unique() {
+        let mut names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
+        let n = names.len();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), n);
+        assert!(names.contains(&"core") && names.contains(&"tgv"));
+    }
+}
