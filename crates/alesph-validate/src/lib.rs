@@ -6,13 +6,14 @@
 //! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
 //! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
 //! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
-//! cube), each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
+//! cube) and [`still_water`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]
 
 pub mod core_tgv;
 pub mod map;
 pub mod paper;
 pub mod plot;
+pub mod still_water;
 pub mod study;
 pub mod tgv;
 pub mod walls;
@@ -59,6 +60,11 @@ pub const STUDIES: &[Study] = &[
         name: "moving-square",
         about: "Moving square (SPHERIC Test 06), Re = 100: drag, maps, mass and volume errors, CPU ratio (paper §7.2)",
         run: walls::validate_moving_square,
+    },
+    Study {
+        name: "still-water",
+        about: "Closed tank at rest under gravity: hydrostatic start and from p = 0, with and without shifting, two resolutions",
+        run: still_water::validate_still_water,
     },
     Study {
         name: "cube",

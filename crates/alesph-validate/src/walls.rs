@@ -62,7 +62,7 @@ fn final_field(dir: &Path, name: &str) -> Result<Field, Error> {
 }
 
 /// Moving square, Re = 100: the drag against the SPHERIC reference (RMS over tU/L ≥ 1), the
-/// velocity and pressure maps at the end with and without the ACS wall terms (Fig. 12), mass
+/// velocity and pressure maps at the end for each ACS wall treatment (Fig. 12), mass
 /// and volume errors over time (Fig. 13), and the CPU time relative to no shifting (Fig. 14).
 pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     let case_file = "cases/moving_square.toml";
@@ -86,12 +86,20 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
         &with(&[]),
         true,
     )?;
+    let (eq20, eq20_dir) = go(
+        dest,
+        "moving-square",
+        "lniips-acs-eq20",
+        case_file,
+        &with(&["acs.walls=paper"]),
+        true,
+    )?;
     let (nowall, nowall_dir) = go(
         dest,
         "moving-square",
         "lniips-acs-no-wall-terms",
         case_file,
-        &with(&["acs.wall_terms=false"]),
+        &with(&["acs.walls=none"]),
         true,
     )?;
     let (none, none_dir) = go(
@@ -104,7 +112,8 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     )?;
     let case = load(case_file, &base)?;
     let runs = [
-        ("L-NIIPS + ACS (Eq. 20, wall terms)", &full, &full_dir),
+        ("L-NIIPS + ACS, impermeable walls", &full, &full_dir),
+        ("L-NIIPS + ACS, Eq. 20 wall terms", &eq20, &eq20_dir),
         ("L-NIIPS + ACS without wall terms", &nowall, &nowall_dir),
         ("no shifting", &none, &none_dir),
     ];
@@ -165,7 +174,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     }
     let _ = writeln!(
         o,
-        "\nCommands: `alesph run {case_file} {}` and the same with `--set acs.wall_terms=false` or `--set shifting.method=none`.\n",
+        "\nCommands: `alesph run {case_file} {}` and the same with `--set acs.walls=paper`, `--set acs.walls=none` or `--set shifting.method=none`.\n",
         sets_text(&base)
     );
     // Drag over time (Fig. 11 reference, our three runs).
@@ -192,7 +201,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     });
     // The unshifted run's drag (spikes when disordered particles hit the square) is in the
     // table only: on the plot it would hide the comparison.
-    for (label, _, dir) in &runs[..2] {
+    for (label, _, dir) in &runs[..3] {
         let (t, cd) = read_columns(&dir.join("series.csv"), "t", "cd")?;
         plot.curves.push(Curve {
             label: label.chars().take(30).collect(),
@@ -230,7 +239,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
             "![{what} error over time](results/moving_square_{what}.png)\n"
         );
     }
-    // Fig. 12: maps at the end, with and without the ACS wall terms, on common colour limits.
+    // Fig. 12: maps at the end, for each ACS wall treatment, on common colour limits.
     let (lo, hi) = (
         (case.domain.lo[0], case.domain.lo[1]),
         (case.domain.hi[0], case.domain.hi[1]),
@@ -245,7 +254,8 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
         ("pressure", "pressure", (-1.0, 1.0)),
     ] {
         for (tag, label, dir) in [
-            ("acs", "with wall terms", &full_dir),
+            ("acs", "impermeable walls", &full_dir),
+            ("eq20", "Eq. 20 wall terms", &eq20_dir),
             ("no_wall_terms", "without wall terms", &nowall_dir),
         ] {
             let (pos, v) = final_field(dir, field)?;

@@ -8,7 +8,7 @@ use crate::fluxes::WallPressure;
 use crate::kernel::KernelChoice;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
-use crate::shifting::{self, AcsVolume, MatrixChoice};
+use crate::shifting::{self, AcsVolume, AcsWalls, MatrixChoice};
 use crate::solver::{GradientCorrection, Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -149,17 +149,23 @@ fn default_slip() -> crate::walls::Slip {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AcsSpec {
-    /// Include the wall terms of Eq. (20) (`false` by default): they carry mass through the
-    /// walls, so a closed tank's mass drifts with the shifting (`shifting/acs.rs`). With the
-    /// consistent volume flux (`shifting.acs_volume`, the default) the ACS keeps a uniform
-    /// density uniform next to walls without them, and conserves mass exactly.
-    #[serde(default)]
-    pub wall_terms: bool,
+    /// Wall terms: `"impermeable"` (default: no mass or momentum through walls, total mass
+    /// exact), `"paper"` (Eq. 20: they carry mass through the walls, so a closed tank's mass
+    /// drifts with the shifting) or `"none"` (the paper's "without wall contribution"); see
+    /// `shifting/acs.rs`.
+    #[serde(default = "default_acs_walls")]
+    pub walls: AcsWalls,
+}
+
+fn default_acs_walls() -> AcsWalls {
+    AcsWalls::Impermeable
 }
 
 impl Default for AcsSpec {
     fn default() -> Self {
-        Self { wall_terms: false }
+        Self {
+            walls: default_acs_walls(),
+        }
     }
 }
 

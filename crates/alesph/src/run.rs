@@ -283,7 +283,7 @@ fn params_of<const D: usize>(case: &Case) -> FlowParams<D> {
         scheme: case.scheme(),
         density_band: (case.guard.density_band[0], case.guard.density_band[1]),
         skin: 0.1,
-        acs_wall_terms: case.acs.wall_terms,
+        acs_walls: case.acs.walls,
     }
 }
 

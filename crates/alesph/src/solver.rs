@@ -128,9 +128,8 @@ pub struct FlowParams<const D: usize> {
     /// Verlet skin as a fraction of the support radius: candidate pairs are binned within
     /// `(1 + skin)·support` and rebinned once a particle has moved by half the skin.
     pub skin: f64,
-    /// Include the wall terms of the ACS (Eq. 20); `false` is the paper's "without wall
-    /// contribution" comparison.
-    pub acs_wall_terms: bool,
+    /// The wall terms of the ACS (`shifting::AcsWalls`).
+    pub acs_walls: shifting::AcsWalls,
 }
 
 /// Why a step failed.
@@ -677,8 +676,8 @@ impl<const D: usize> Simulation<D> {
             shift_scratch,
         )?;
         if acs {
-            let wall_terms = (self.params.acs_wall_terms && !walls.is_empty())
-                .then_some((&before_shift.wall, walls));
+            let wall_terms =
+                (!walls.is_empty()).then_some((&before_shift.wall, walls, self.params.acs_walls));
             shifting::advection_correction(
                 &before_shift.fluid,
                 wall_terms,

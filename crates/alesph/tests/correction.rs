@@ -79,6 +79,7 @@ fn volume_rates(corrected: bool) -> (Vec<f64>, f64) {
         grad_rho: &grad_rho,
         grad_vel: &grad_vel,
         l_inv: corrected.then_some(&l_inv[..]),
+        hydrostatic: None,
     };
     let params = FluxParams {
         eos: support::tait(),

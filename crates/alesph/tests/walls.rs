@@ -14,7 +14,7 @@ use alesph::neighbors::{NeighborList, WallList};
 use alesph::particles::Particles;
 use alesph::reconstruct::renormalised_gradients;
 use alesph::shifting::{
-    advection_correction, assemble, concentration_gradient, AcsVolume, MatrixChoice,
+    advection_correction, assemble, concentration_gradient, AcsVolume, AcsWalls, MatrixChoice,
 };
 use alesph::walls::{self, Law, Motion, Slip, WallGroup, Walls};
 use support::{load_case, neighbours, repo, XorShift64};
@@ -354,14 +354,17 @@ fn acs_translation_towards_a_wall_keeps_uniform_density() {
     let vel = vec![Vector::ZERO; m];
     let mut g = vec![Vector::ZERO; m];
     concentration_gradient(&nl, Some((&wl, &w)), &k, &vec![vol; m], &mut g);
-    let mut worst_ratio: f64 = 0.0;
-    let mut worst: f64 = 0.0;
-    for (terms, name) in [(true, "with wall terms"), (false, "without")] {
+    let mut worst = [0.0f64; 3];
+    let variants = [
+        (AcsWalls::Paper, "Eq. 20 wall terms"),
+        (AcsWalls::Impermeable, "impermeable"),
+        (AcsWalls::None, "without"),
+    ];
+    for (v, (walls, name)) in variants.into_iter().enumerate() {
         let mut parts = Particles::new(pos.clone(), vec![vol; m], &rho, &vel);
-        let wt = terms.then_some((&wl, &w));
         advection_correction(
             &nl,
-            wt,
+            Some((&wl, &w, walls)),
             &k,
             &shift,
             &rho,
@@ -369,7 +372,7 @@ fn acs_translation_towards_a_wall_keeps_uniform_density() {
             AcsVolume::Paper,
             &mut parts,
         );
-        let mut d_max: f64 = 0.0;
+        let mut worst_ratio: f64 = 0.0;
         for i in 0..m {
             // Particles near the left wall and away from the corners.
             let x = pos[i];
@@ -377,25 +380,24 @@ fn acs_translation_towards_a_wall_keeps_uniform_density() {
                 continue;
             }
             let d = (parts.rho(i) - 1.0).abs();
-            d_max = d_max.max(d);
-            if terms {
-                let bound = 2.0 * 0.01 * dx * g[i].norm();
-                worst_ratio = worst_ratio.max(d / bound.max(1e-300));
-            }
+            worst[v] = worst[v].max(d);
+            let bound = 2.0 * 0.01 * dx * g[i].norm();
+            worst_ratio = worst_ratio.max(d / bound.max(1e-300));
         }
-        eprintln!("ACS test 3, {name}: largest density change {d_max:.3e}");
-        if terms {
-            worst = d_max;
-        } else {
+        eprintln!(
+            "ACS test 3, {name}: largest density change {:.3e}, {worst_ratio:.3} of 2ρ|δr||∇C|",
+            worst[v]
+        );
+        if walls != AcsWalls::None {
             assert!(
-                d_max > 10.0 * worst,
-                "wall terms do not matter: {d_max} vs {worst}"
+                worst_ratio < 1.05,
+                "{name}: density change above 2ρ|δr||∇C|: ratio {worst_ratio}"
             );
         }
     }
     assert!(
-        worst_ratio < 1.05,
-        "density change above 2ρ|δr||∇C|: ratio {worst_ratio}"
+        worst[2] > 10.0 * worst[0].max(worst[1]),
+        "wall terms do not matter: {worst:?}"
     );
 }
 

@@ -16,11 +16,24 @@
 //! arrangement, and conserves the total volume (it is antisymmetric). The mass and momentum terms are
 //! antisymmetric in `(i, j)`, so a periodic box keeps its totals.
 //!
-//! Wall terms (Eq. 20 with METHOD.md §4's signs; walls never move, `δr_k = 0`):
+//! Wall terms ([`AcsWalls`]; walls never move, `δr_k = 0`). Eq. 20 with METHOD.md §4's signs:
 //! volume `−ω_i Σ_k (δr_i·n_k) W_ik s_k` (`+` with the consistent volume), mass
 //! `+ω_i Σ_k ρ_i (δr_i·n_k) W_ik s_k`, momentum `+ω_i Σ_k ρ_i v_i (δr_i·n_k) W_ik s_k`. They are
-//! not conservative (the paper's mass error in the moving square comes from them); `walls =
-//! None` drops them, the paper's "without wall contribution" variant.
+//! the symmetric form's closure of the kernel sum, `(F_i + F_k)·n_k` with the wall's flux
+//! `F_k = 0`, not the flux through the wall: a wall is impermeable and does not move, so no
+//! mass crosses it, and summed over a closed domain these terms leave
+//! `Σ_i m_i δr_i·Σ_k s_k W_ik n_k ≠ 0` each step. Shifting next to a wall under a pressure
+//! gradient or along a curved wall is steady, so the mass drifts steadily (a closed tank
+//! gained 0.18 % over ten √(H/g), a Couette flow 0.54 %; issue "still water").
+//!
+//! The default, [`AcsWalls::Impermeable`], carries no mass or momentum through walls (the fluid
+//! fluxes are antisymmetric, so the total mass is exact to rounding) and gives the volume the
+//! wall term that keeps a uniform density uniform with that mass flux: with the consistent
+//! volume flux none, with the paper's `−2 ω_i Σ_k (δr_i·n_k) W_ik s_k` (the mass flux without
+//! wall term exceeds the paper's volume flux by `2 ρ_i δr_i·(∇C_i − Σ_k s_k W_ik n_k)`; this
+//! removes the wall part, leaving the bulk's `2ρ_i δr_i·∇C_i` of METHOD.md §4). Without any
+//! wall term (`AcsWalls::None`, the paper's "without wall contribution") the density changes by
+//! `2ρ δr·Σ_k s_k W_ik n_k` next to walls: the noise of the paper's Fig. 12.
 
 use crate::kernel::Kernel;
 use crate::math::Vector;
@@ -28,6 +41,19 @@ use crate::neighbors::{NeighborList, WallList};
 use crate::particles::Particles;
 use crate::walls::Walls;
 use rayon::prelude::*;
+
+/// The wall terms of the ACS (case key `acs.walls`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AcsWalls {
+    /// No mass or momentum through walls; the volume term that keeps a uniform density uniform
+    /// (default).
+    Impermeable,
+    /// Eq. (20) (METHOD.md §4 signs): mass, momentum and volume terms.
+    Paper,
+    /// None (the paper's "without wall contribution").
+    None,
+}
 
 /// Which volume flux the ACS uses (case key `shifting.acs_volume`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -45,7 +71,7 @@ pub enum AcsVolume {
 #[allow(clippy::too_many_arguments)]
 pub fn advection_correction<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
-    walls: Option<(&WallList<D>, &Walls<D>)>,
+    walls: Option<(&WallList<D>, &Walls<D>, AcsWalls)>,
     kernel: &K,
     shift: &[Vector<D>],
     rho: &[f64],
@@ -77,14 +103,24 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
                 dm += ri * si + rho[j] * sj;
                 dq += vi * (ri * si) + vel[j] * (rho[j] * sj);
             }
-            if let Some((wl, wall)) = walls {
-                for p in wl.range(i) {
-                    let k = wl.k[p] as usize;
-                    let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
-                    dw += sign * si;
-                    dm += ri * si;
-                    dq += vi * (ri * si);
+            match walls {
+                Some((wl, wall, AcsWalls::Paper)) => {
+                    for p in wl.range(i) {
+                        let k = wl.k[p] as usize;
+                        let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
+                        dw += sign * si;
+                        dm += ri * si;
+                        dq += vi * (ri * si);
+                    }
                 }
+                Some((wl, wall, AcsWalls::Impermeable)) if sign != 1.0 => {
+                    for p in wl.range(i) {
+                        let k = wl.k[p] as usize;
+                        let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
+                        dw += (sign - 1.0) * si;
+                    }
+                }
+                _ => {}
             }
             let wi = vol0[i];
             *w += wi * dw;

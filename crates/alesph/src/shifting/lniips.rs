@@ -68,7 +68,7 @@ impl Default for Params {
             min_decrease: 0.01,
             stop_at_limit: false,
             matrix: MatrixChoice::Paper,
-            acs_volume: super::AcsVolume::Consistent,
+            acs_volume: super::AcsVolume::Paper,
             solver: linalg::Params::default(),
         }
     }

@@ -11,7 +11,7 @@ mod jacobian;
 mod lniips;
 mod localisation;
 
-pub use acs::{advection_correction, AcsVolume};
+pub use acs::{advection_correction, AcsVolume, AcsWalls};
 pub use concentration::{concentration_gradient, linf};
 pub use jacobian::{assemble, right_hand_side, MatrixChoice};
 pub use lniips::{lniips, Error, Info, NeighborFn, Pairs, Params};

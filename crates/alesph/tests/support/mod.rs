@@ -48,7 +48,7 @@ pub fn flow_params<const D: usize>(eos: Tait, dx: f64, scheme: Scheme) -> FlowPa
         scheme,
         density_band: (0.5, 2.0),
         skin: SKIN,
-        acs_wall_terms: true,
+        acs_walls: alesph::shifting::AcsWalls::Paper,
     }
 }
 
