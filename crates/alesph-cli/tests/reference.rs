@@ -9,9 +9,16 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Studies rerun by default, the cheapest (about 40 s together on 2 cores). `moving-square`
+/// Studies rerun by default, the cheapest (about 70 s together on 2 cores). `moving-square`
 /// (about 50 s) is stored too and checked with `ALESPH_REFERENCE_ALL=1`.
-const STUDIES: [&str; 5] = ["core", "tgv", "tgv-convergence", "tgv-volume", "cube"];
+const STUDIES: [&str; 6] = [
+    "core",
+    "tgv",
+    "tgv-convergence",
+    "tgv-volume",
+    "cube",
+    "still-water",
+];
 const SLOW: [&str; 1] = ["moving-square"];
 
 /// Relative tolerance written into new files (each file's `rel_tol` is what is checked): runs are bit-identical on any thread count and machine with the same

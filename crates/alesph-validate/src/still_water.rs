@@ -43,14 +43,13 @@ const VARIANTS: [(&str, &[&str]); 6] = [
 ];
 
 fn go(dest: &Dest, label: &str, sets: &[String]) -> Result<(Summary, PathBuf, Case), Error> {
-    let case =
-        Case::load(Path::new(CASE), sets).map_err(|e| Error::Failed(e.to_string()))?;
+    let case = Case::load(Path::new(CASE), sets).map_err(|e| Error::Failed(e.to_string()))?;
     let out = dest.runs.join("validate-still-water").join(label);
     eprintln!("validate still-water: {label} [{}]", sets.join(" "));
     let mut opts = RunOptions::new(out.clone());
     opts.frames = false;
-    let s = run(&case, CASE, &opts, &mut |_| {})
-        .map_err(|e| Error::Failed(format!("{CASE}: {e}")))?;
+    let s =
+        run(&case, CASE, &opts, &mut |_| {}).map_err(|e| Error::Failed(format!("{CASE}: {e}")))?;
     Ok((s, out, case))
 }
 
@@ -159,7 +158,7 @@ pub fn validate_still_water(a: &Options, dest: &Dest) -> Result<(), Error> {
             );
             if r + 1 == resolutions.len() {
                 curves.push(Curve {
-                    label: format!("{label}"),
+                    label: label.to_string(),
                     x: t.iter().map(|t| t * (g / h).sqrt()).collect(),
                     y: ke.iter().map(|k| (k / e_ac).max(1e-16)).collect(),
                     markers: false,

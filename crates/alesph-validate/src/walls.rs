@@ -8,7 +8,7 @@ use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m as metric, read_columns, set_flags as sets_text, threads_label};
 use crate::study::{Dest, Error, Options};
 use alesph::config::Case;
-use alesph::run::{run, RunOptions, Summary};
+use alesph::run::{run, Error as RunError, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -33,6 +33,76 @@ fn go(
     let s = run(&case, case_file, &opts, &mut |_| {})
         .map_err(|e| Error::Failed(format!("{case_file}: {e}")))?;
     Ok((s, out))
+}
+
+/// The figures of one moving-square run in the table.
+struct Row {
+    cd_rms: f64,
+    mass: f64,
+    volume: f64,
+    linf: f64,
+    particles: usize,
+    steps: usize,
+    wall: f64,
+}
+
+impl Row {
+    fn of(s: &Summary) -> Self {
+        Self {
+            cd_rms: metric(s, "cd_rms_error"),
+            mass: metric(s, "mass_error_pct"),
+            volume: metric(s, "volume_error_pct"),
+            linf: metric(s, "linf_gradc"),
+            particles: s.particles,
+            steps: s.steps,
+            wall: s.wall_seconds,
+        }
+    }
+}
+
+/// A run that the guard may stop (the moving square without shifting, whose lattice
+/// disorders): its row, and when stopped the time and the reason, with the mass and volume
+/// errors of the last `series.csv` row and the wall time to the stop.
+fn go_guarded(
+    dest: &Dest,
+    label: &str,
+    case_file: &str,
+    sets: &[String],
+    particles: usize,
+) -> Result<(Row, PathBuf, Option<(f64, String)>), Error> {
+    let case = load(case_file, sets)?;
+    let out = dest.runs.join("validate-moving-square").join(label);
+    eprintln!("validate moving-square: {label} [{}]", sets.join(" "));
+    let mut opts = RunOptions::new(out.clone());
+    opts.frames = false;
+    opts.final_state = true;
+    let start = std::time::Instant::now();
+    match run(&case, case_file, &opts, &mut |_| {}) {
+        Ok(s) => Ok((Row::of(&s), out, None)),
+        Err(RunError::Guard {
+            source, t, step, ..
+        }) => {
+            let last = |c: &str| -> Result<f64, Error> {
+                let (_, v) = read_columns(&out.join("series.csv"), "t", c)?;
+                Ok(v.last().copied().unwrap_or(f64::NAN))
+            };
+            let what = match *source {
+                alesph::solver::Error::Unstable { what, .. } => what,
+                e => e.to_string(),
+            };
+            let row = Row {
+                cd_rms: f64::NAN,
+                mass: last("mass_error_pct")?,
+                volume: last("volume_error_pct")?,
+                linf: f64::NAN,
+                particles,
+                steps: step,
+                wall: start.elapsed().as_secs_f64(),
+            };
+            Ok((row, out, Some((t, what))))
+        }
+        Err(e) => Err(Error::Failed(format!("{case_file}: {e}"))),
+    }
 }
 
 /// Particle positions `(x, y)` and one field.
@@ -102,21 +172,21 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
         &with(&["acs.walls=none"]),
         true,
     )?;
-    let (none, none_dir) = go(
+    let (none, none_dir, none_stop) = go_guarded(
         dest,
-        "moving-square",
         "no-shifting",
         case_file,
         &with(&["shifting.method=none"]),
-        true,
+        full.particles,
     )?;
     let case = load(case_file, &base)?;
     let runs = [
-        ("L-NIIPS + ACS, impermeable walls", &full, &full_dir),
-        ("L-NIIPS + ACS, Eq. 20 wall terms", &eq20, &eq20_dir),
-        ("L-NIIPS + ACS without wall terms", &nowall, &nowall_dir),
-        ("no shifting", &none, &none_dir),
+        ("L-NIIPS + ACS, impermeable walls", Row::of(&full), &full_dir),
+        ("L-NIIPS + ACS, Eq. 20 wall terms", Row::of(&eq20), &eq20_dir),
+        ("L-NIIPS + ACS without wall terms", Row::of(&nowall), &nowall_dir),
+        ("no shifting", none, &none_dir),
     ];
+    let none = &runs[3].1;
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -127,7 +197,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
         "Written by `alesph validate moving-square{}{}` on {} ({}). Re = 100, Δ/L = {}, to tU/L = {}, \
          threshold {} and limit {} Δ. Drag `C_D = −F_x/(½ρU²L)` of the square against `data/spheric_test06/Force_Re100.dat` \
          (finite differences, incompressible); RMS over tU/L ∈ [1, t_end]. Mass error Eq. (26) and volume error Eq. (25) at the end, signed. \
-         CPU ratio: wall time over the run without shifting of the same invocation.\n",
+         CPU ratio: wall time per step over the run without shifting of the same invocation.\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() { String::new() } else { format!(" {}", sets_text(&a.sets)) },
         cpu_name(),
@@ -148,28 +218,25 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     );
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|");
     let mut csv = String::from("run,cd_rms_error,mass_error_pct,volume_error_pct,linf_gradc,particles,steps,wall_seconds,cpu_ratio\n");
-    for (label, s, _) in &runs {
-        let ratio = s.wall_seconds / none.wall_seconds;
+    // Per step: the run without shifting may have been stopped early.
+    let per_step = |r: &Row| r.wall / r.steps.max(1) as f64;
+    for (label, r, _) in &runs {
+        let ratio = per_step(r) / per_step(none);
         let _ = writeln!(
             o,
             "| {label} | {:.3} | {:.2e} | {:.2e} | {:.4} | {} | {:.0} | {ratio:.2} |",
-            metric(s, "cd_rms_error"),
-            metric(s, "mass_error_pct"),
-            metric(s, "volume_error_pct"),
-            metric(s, "linf_gradc"),
-            s.particles,
-            s.wall_seconds
+            r.cd_rms, r.mass, r.volume, r.linf, r.particles, r.wall
         );
         let _ = writeln!(
             csv,
             "{label},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.2},{ratio:.4}",
-            metric(s, "cd_rms_error"),
-            metric(s, "mass_error_pct"),
-            metric(s, "volume_error_pct"),
-            metric(s, "linf_gradc"),
-            s.particles,
-            s.steps,
-            s.wall_seconds
+            r.cd_rms, r.mass, r.volume, r.linf, r.particles, r.steps, r.wall
+        );
+    }
+    if let Some((t, what)) = &none_stop {
+        let _ = writeln!(
+            o,
+            "\nThe run without shifting was stopped by the guard at tU/L = {t:.3} ({what}): its row holds the mass and volume errors there; its C_D RMS error is not defined and its drag is left out of the plot.",
         );
     }
     let _ = writeln!(

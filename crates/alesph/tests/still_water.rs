@@ -60,7 +60,10 @@ fn max(x: &[f64]) -> f64 {
 
 fn mass_drift(h: &History) -> f64 {
     let m0 = h.mass[0];
-    h.mass.iter().map(|m| (m / m0 - 1.0).abs()).fold(0.0, f64::max)
+    h.mass
+        .iter()
+        .map(|m| (m / m0 - 1.0).abs())
+        .fold(0.0, f64::max)
 }
 
 /// A closed box at rest, no gravity, uniform pressure `p0 = ½ρ0U²`, L-NIIPS + ACS. In the
@@ -91,8 +94,15 @@ fn box_at_rest<const D: usize>(
         max(&h.speed),
         mass_drift(&h)
     );
-    assert!(max(&h.speed) < bound, "speed {:.3e} ≥ {bound:.3e}", max(&h.speed));
-    assert!(ke4 <= 2.0 * ke2, "kinetic energy grows: {ke2:.3e} → {ke4:.3e}");
+    assert!(
+        max(&h.speed) < bound,
+        "speed {:.3e} ≥ {bound:.3e}",
+        max(&h.speed)
+    );
+    assert!(
+        ke4 <= 2.0 * ke2,
+        "kinetic energy grows: {ke2:.3e} → {ke4:.3e}"
+    );
     assert!(mass_drift(&h) < 1e-10, "mass {:.3e}", mass_drift(&h));
 }
 
@@ -145,10 +155,18 @@ fn hydrostatic_tank<const D: usize>(
             mass_drift(&h),
             sim.newton_iterations
         );
-        assert!(max(&h.speed) < 1e-3 * u, "{relax}: speed {:.3e}", max(&h.speed));
+        assert!(
+            max(&h.speed) < 1e-3 * u,
+            "{relax}: speed {:.3e}",
+            max(&h.speed)
+        );
         assert!(w.interior_dpdy_error_pct.abs() < 0.5, "{relax}: {w:?}");
         assert!(w.bottom_pressure_error_pct.abs() < 0.5, "{relax}: {w:?}");
-        assert!(mass_drift(&h) < 1e-10, "{relax}: mass {:.3e}", mass_drift(&h));
+        assert!(
+            mass_drift(&h) < 1e-10,
+            "{relax}: mass {:.3e}",
+            mass_drift(&h)
+        );
     }
 }
 
@@ -199,10 +217,20 @@ fn tank_from_rest_never_exceeds_the_start_energy_and_settles_with_pvrs() {
             "{solver}: KE {:.3e} ≥ 1.25 E_ac",
             max(&h.ke) / e_ac
         );
-        assert!(second < first, "{solver}: growth {first:.3e} → {second:.3e}");
-        assert!(mass_drift(&h) < 1e-10, "{solver}: mass {:.3e}", mass_drift(&h));
+        assert!(
+            second < first,
+            "{solver}: growth {first:.3e} → {second:.3e}"
+        );
+        assert!(
+            mass_drift(&h) < 1e-10,
+            "{solver}: mass {:.3e}",
+            mass_drift(&h)
+        );
         if settles {
-            assert!(ke4 < 0.1 * ke2, "{solver}: not settling: {ke2:.3e} → {ke4:.3e}");
+            assert!(
+                ke4 < 0.1 * ke2,
+                "{solver}: not settling: {ke2:.3e} → {ke4:.3e}"
+            );
         }
     }
 }
@@ -269,7 +297,14 @@ fn mass_is_exact_with_shifting_at_moving_and_curved_walls() {
         mass_drift(&h)
     );
     assert!(sim.newton_iterations > 0, "the shifting never ran");
-    assert!(max(&h.speed) > 0.5, "the inner wall does not drive the flow");
-    assert!(mass_drift(&h) < 1e-10, "Couette: mass {:.3e}", mass_drift(&h));
+    assert!(
+        max(&h.speed) > 0.5,
+        "the inner wall does not drive the flow"
+    );
+    assert!(
+        mass_drift(&h) < 1e-10,
+        "Couette: mass {:.3e}",
+        mass_drift(&h)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

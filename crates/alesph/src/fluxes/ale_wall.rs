@@ -26,10 +26,14 @@
 //!
 //! With the well-balanced gravity form ([`crate::hydrostatic`]) the fluid's pressure term
 //! carries `p* − p_h` at the foot of the normal on the wall plane, and the reference's own
-//! resultant reaches the fluid as the body force `−ω_i ρ_h,i g` instead; the wall still feels
-//! the whole `p*`. The two agree to the boundary quadrature: the fluid's momentum balance
-//! against the reported wall forces then closes to `Σ_i ω_i ρ_h,i g − Σ 2 ω_i p_h W_ik s_k n_k`,
-//! the discrete error of `∮ p_h n = ∫ ρ_h g`.
+//! resultant reaches the fluid as the body force `−ω_i ρ_h,i g` instead. A wall group then
+//! feels that departure through the kernel sums plus the reference pressure on its wetted
+//! elements, `Σ_k s_k p_h(r_k) n_k` (each element's midpoint value: exact for the linear part
+//! on flat elements). The kernel sum of the whole `p*` would put the boundary quadrature error
+//! on the hydrostatic load (2.2 % of a still tank's weight at H/Δ = 25); this way the fluid's
+//! momentum balance against the wall forces closes to `Σ_i ω_i ρ_h,i g − ∮ p_h n`, the
+//! particle-volume quadrature of `∫ ρ_h g`. Wetted: the element has a fluid particle within
+//! the kernel support (dry walls above a free surface carry no reference load).
 
 use super::FluxParams;
 use crate::fluxes::FluxFields;
@@ -134,14 +138,12 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                 };
                 // Well-balanced gravity: the fluid feels p* less the hydrostatic pressure at
                 // the foot; the wall feels the whole p*.
-                let p_fluid = p_star - p_ref;
-                let fp = n * (2.0 * p_star * a);
-                let fp_fluid = n * (2.0 * p_fluid * a);
+                let fp = n * (2.0 * (p_star - p_ref) * a);
                 let mut fv = Vector::<D>::ZERO;
                 if two_mu != 0.0 && no_slip[g as usize] {
                     fv = (vk - v_i) * (two_mu * a * d / (d * d + eta2));
                 }
-                *dq += fv - fp_fluid;
+                *dq += fv - fp;
                 *dw += a * (vk - v_i).dot(&n);
                 match row.iter_mut().find(|(h, _)| *h == g) {
                     Some((_, wf)) => {
@@ -165,6 +167,16 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
         for (g, wf) in row {
             forces[g as usize].pressure += wf.pressure;
             forces[g as usize].viscous += wf.viscous;
+        }
+    }
+    if let Some(hs) = &f.hydrostatic {
+        let mut wetted = vec![false; walls.len()];
+        for &k in &wl.k {
+            wetted[k as usize] = true;
+        }
+        for k in (0..walls.len()).filter(|&k| wetted[k]) {
+            let p = hs.state.pressure(walls.pos[k]);
+            forces[walls.group[k] as usize].pressure += walls.normal[k] * (walls.area[k] * p);
         }
     }
     forces
