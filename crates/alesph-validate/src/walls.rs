@@ -60,6 +60,9 @@ impl Row {
     }
 }
 
+/// When and why the guard stopped a run.
+type GuardStop = (f64, String);
+
 /// A run that the guard may stop (the moving square without shifting, whose lattice
 /// disorders): its row, and when stopped the time and the reason, with the mass and volume
 /// errors of the last `series.csv` row and the wall time to the stop.
@@ -69,7 +72,7 @@ fn go_guarded(
     case_file: &str,
     sets: &[String],
     particles: usize,
-) -> Result<(Row, PathBuf, Option<(f64, String)>), Error> {
+) -> Result<(Row, PathBuf, Option<GuardStop>), Error> {
     let case = load(case_file, sets)?;
     let out = dest.runs.join("validate-moving-square").join(label);
     eprintln!("validate moving-square: {label} [{}]", sets.join(" "));
@@ -181,9 +184,21 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     )?;
     let case = load(case_file, &base)?;
     let runs = [
-        ("L-NIIPS + ACS, impermeable walls", Row::of(&full), &full_dir),
-        ("L-NIIPS + ACS, Eq. 20 wall terms", Row::of(&eq20), &eq20_dir),
-        ("L-NIIPS + ACS without wall terms", Row::of(&nowall), &nowall_dir),
+        (
+            "L-NIIPS + ACS, impermeable walls",
+            Row::of(&full),
+            &full_dir,
+        ),
+        (
+            "L-NIIPS + ACS, Eq. 20 wall terms",
+            Row::of(&eq20),
+            &eq20_dir,
+        ),
+        (
+            "L-NIIPS + ACS without wall terms",
+            Row::of(&nowall),
+            &nowall_dir,
+        ),
         ("no shifting", none, &none_dir),
     ];
     let none = &runs[3].1;
@@ -229,7 +244,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
         );
         let _ = writeln!(
             csv,
-            "{label},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.2},{ratio:.4}",
+            "\"{label}\",{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.2},{ratio:.4}",
             r.cd_rms, r.mass, r.volume, r.linf, r.particles, r.steps, r.wall
         );
     }

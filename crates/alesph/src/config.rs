@@ -855,6 +855,14 @@ impl Case {
         if !self.initial.pressure.is_finite() {
             return Err("key `initial.pressure` must be finite".into());
         }
+        if self.initial.hydrostatic == Some(true) {
+            let g = self.gravity.as_deref().unwrap_or(&[]);
+            let along_walls =
+                (0..d).any(|a| g.get(a).is_some_and(|x| *x != 0.0) && !self.domain.periodic[a]);
+            if self.case != CaseKind::Tank || !along_walls {
+                return Err("key `initial.hydrostatic` = true: allowed only in a `tank` case whose `gravity` has a component along a non-periodic axis".into());
+            }
+        }
         if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami)
             || (self.case == CaseKind::PerturbedLattice && self.walls.is_empty())
         {
@@ -1192,5 +1200,18 @@ periodic = [true, true]
         assert!(e.to_string().starts_with("bad.toml"), "{e}");
         let e = Case::parse(TGV, "tgv.toml", &["nokey".into()]).unwrap_err();
         assert!(e.to_string().contains("KEY=VALUE"), "{e}");
+        // A hydrostatic start needs a tank and gravity along a wall-bounded axis.
+        let e = Case::parse(TGV, "tgv.toml", &["initial.hydrostatic=true".into()]).unwrap_err();
+        assert!(
+            e.to_string().contains("initial.hydrostatic") && e.to_string().contains("gravity"),
+            "{e}"
+        );
+        let e = Case::parse(TGV, "tgv.toml", &["acs.wall_terms=true".into()]).unwrap_err();
+        assert!(e.to_string().contains("wall_terms"), "{e}");
+        let e = Case::parse(TGV, "tgv.toml", &["acs.walls=leaky".into()]).unwrap_err();
+        assert!(
+            e.to_string().contains("leaky") && e.to_string().contains("impermeable"),
+            "{e}"
+        );
     }
 }
