@@ -449,11 +449,14 @@ fn particles_never_cross_the_walls_in_a_violent_impact() {
     // default wall pressure every particle must stay inside the box, at least a tenth of Δ from
     // each wall, over the impact and the rebound. The other `scheme.wall_pressure` choices are
     // run and printed for docs/validation.md, not asserted: they have no impermeability for slow
-    // approaches, which is why they are not the default.
+    // approaches, which is why they are not the default. The ACS is that of the walled cases
+    // (impermeable walls, the consistent volume flux, as in cases/tank_hydrostatic.toml): the
+    // closest approach over every step is then 0.134Δ (0.14Δ with Eq. 20's wall terms); with
+    // impermeable walls and the paper's volume flux it is about 0.09Δ (docs/validation.md).
     let dx = 0.05;
     for wp in ["pvrs", "scheme", "extrapolated"] {
         let case = tank_case(&format!(
-            "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[scheme]\nwall_pressure = \"{wp}\"\n[shifting]\nmethod = \"lniips\""
+            "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[scheme]\nwall_pressure = \"{wp}\"\n[shifting]\nmethod = \"lniips\"\nacs_volume = \"consistent\""
         ));
         let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
         let mut closest = f64::INFINITY;
