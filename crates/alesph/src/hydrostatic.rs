@@ -13,13 +13,15 @@
 //! Why a reference (well-balanced schemes, e.g. Botta, Klein, Langenberg & Lützenkirchen,
 //! J. Comput. Phys. 196 (2004) 539): next to a boundary-integral wall the SPH pressure gradient
 //! is the kernel-weighted one, `Σ_j ω_j (p_j − p_i)∇W_ij + Σ_k s_k (p_k − p_i) W_ik n_k ≈ Γ_i ∇p`
-//! with `Γ_i = Σ_j ω_j W_ij < 1` (about 0.65 on the first layer, Marongiu et al. 2007 ref. [54];
-//! Ferrand et al. 2013 divide by it), while gravity acts in full. Along a vertical wall the first
-//! layers are then pushed down by `(1 − Γ_i) m_i g`, which no pressure field can balance without
-//! a horizontal gradient: the still tank never settles. Writing `−∇p + ρg = −∇(p − p_h) +
-//! (ρ − ρ_h) g` with the exact hydrostatic `p_h`, the discrete gradient acts only on the
-//! deviation from equilibrium, and a tank at rest stays at rest to the truncation error of the
-//! MUSCL states.
+//! with `Γ_i = Σ_j ω_j W_ij < 1` (0.74 on the first layer of a lattice at h = 2Δ, 0.97 on the
+//! second; the wall treatment is Marongiu et al. 2007, ref. [54]; Ferrand et al. 2013 divide by
+//! `Γ_i`), while gravity acts in full. Along a vertical wall the first layers are then pushed
+//! down by `(1 − Γ_i) m_i g`, which no pressure field can balance without a horizontal
+//! gradient: the still tank never settles. Writing `−∇p + ρg = −∇(p − p_h) + (ρ − ρ_h) g` with
+//! the exact hydrostatic `p_h`, the discrete gradient acts only on the departure from
+//! equilibrium; with the MUSCL states built on the exact reference at each interface
+//! (`fluxes::ale_fluid`, `fluxes::ale_wall`) a tank at rest is a discrete equilibrium, to
+//! round-off.
 
 use crate::eos::Tait;
 use crate::math::Vector;
