@@ -448,8 +448,8 @@ fn tank<const D: usize>(
         ];
     }
     if let Some(h) = reference {
-        let gravity = case.gravity.is_some();
-        if case.initial.hydrostatic.unwrap_or(gravity) {
+        // A reference exists only with gravity, where the hydrostatic start is the default.
+        if case.initial.hydrostatic.unwrap_or(true) {
             // At the relaxed positions: the state the first step starts from is in balance.
             let p = &mut sim.particles;
             for i in 0..p.len() {

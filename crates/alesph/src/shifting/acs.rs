@@ -83,6 +83,16 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
         AcsVolume::Paper => -1.0,
         AcsVolume::Consistent => 1.0,
     };
+    // Each wall element's term `δr_i·n_k W_ik s_k` enters the volume with `cv` and the mass and
+    // momentum (times ρ_i, ρ_i v_i) with `cm`; a treatment with both zero skips the loop.
+    let wall_terms = walls.and_then(|(wl, wall, kind)| {
+        let (cv, cm) = match kind {
+            AcsWalls::Paper => (sign, 1.0),
+            AcsWalls::Impermeable => (sign - 1.0, 0.0),
+            AcsWalls::None => (0.0, 0.0),
+        };
+        (cv != 0.0 || cm != 0.0).then_some((wl, wall, cv, cm))
+    });
     let vol0 = particles.vol.clone();
     let p = particles;
     p.vol
@@ -103,24 +113,14 @@ pub fn advection_correction<const D: usize, K: Kernel<D>>(
                 dm += ri * si + rho[j] * sj;
                 dq += vi * (ri * si) + vel[j] * (rho[j] * sj);
             }
-            match walls {
-                Some((wl, wall, AcsWalls::Paper)) => {
-                    for p in wl.range(i) {
-                        let k = wl.k[p] as usize;
-                        let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
-                        dw += sign * si;
-                        dm += ri * si;
-                        dq += vi * (ri * si);
-                    }
+            if let Some((wl, wall, cv, cm)) = wall_terms {
+                for p in wl.range(i) {
+                    let k = wl.k[p] as usize;
+                    let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
+                    dw += cv * si;
+                    dm += cm * ri * si;
+                    dq += vi * (cm * ri * si);
                 }
-                Some((wl, wall, AcsWalls::Impermeable)) if sign != 1.0 => {
-                    for p in wl.range(i) {
-                        let k = wl.k[p] as usize;
-                        let si = di.dot(&wall.normal[k]) * (wall.area[k] * kernel.w(wl.r[p]));
-                        dw += (sign - 1.0) * si;
-                    }
-                }
-                _ => {}
             }
             let wi = vol0[i];
             *w += wi * dw;
