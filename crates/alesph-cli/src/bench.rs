@@ -2,18 +2,37 @@
 //! one JSON object: particle-steps and pair interactions per second, and the time per phase.
 
 use crate::args::{load, Args, CliError};
-use alesph::run::{build_2d, build_3d};
+use alesph::config::Case;
+use alesph::dim::{dispatch, Dim, Dimension, ForDimension};
+use alesph::run::build;
 use alesph::solver::Simulation;
 use std::time::Instant;
 
 pub fn bench_cmd(a: Args) -> Result<(), CliError> {
     let case = load(&a)?;
     let file = a.case.display().to_string();
-    let err = |e: alesph::run::Error| CliError::Run(format!("{file}: {e}"));
-    let report = match case.dimension {
-        2 => time(build_2d(&case, &file).map_err(err)?, a.steps, &file)?,
-        _ => time(build_3d(&case, &file).map_err(err)?, a.steps, &file)?,
+    struct Bench<'a> {
+        case: &'a Case,
+        file: &'a str,
+        steps: usize,
+    }
+    impl ForDimension for Bench<'_> {
+        type Output = Result<serde_json::Value, CliError>;
+        fn run<const D: usize>(self) -> Self::Output
+        where
+            Dim<D>: Dimension<D>,
+        {
+            let sim = build::<D>(self.case, self.file)
+                .map_err(|e| CliError::Run(format!("{}: {e}", self.file)))?;
+            time(sim, self.steps, self.file)
+        }
+    }
+    let bench = Bench {
+        case: &case,
+        file: &file,
+        steps: a.steps,
     };
+    let report = dispatch(case.dimension, bench).expect("validated: dimension 2 or 3")?;
     println!(
         "{}",
         serde_json::to_string_pretty(&report).expect("report serialises")

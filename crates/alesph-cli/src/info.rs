@@ -5,7 +5,8 @@
 use crate::args::{load, Args, CliError};
 use alesph::checkpoint::Writer;
 use alesph::config::{Case, CaseKind};
-use alesph::run::{build_2d, build_3d};
+use alesph::dim::{dispatch, Dim, Dimension, ForDimension};
+use alesph::run::build;
 use alesph::solver::Simulation;
 use std::time::Instant;
 
@@ -21,11 +22,28 @@ pub fn info_cmd(a: Args) -> Result<(), CliError> {
             "{file}: case `perturbed_lattice` has no time loop (one L-NIIPS solve): `alesph run` it"
         )));
     }
-    let err = |e: alesph::run::Error| CliError::Run(format!("{file}: {e}"));
-    let mut v = match case.dimension {
-        2 => sample(build_2d(&case, &file).map_err(err)?, &case, a.steps, &file)?,
-        _ => sample(build_3d(&case, &file).map_err(err)?, &case, a.steps, &file)?,
+    struct Info<'a> {
+        case: &'a Case,
+        file: &'a str,
+        steps: usize,
+    }
+    impl ForDimension for Info<'_> {
+        type Output = Result<serde_json::Value, CliError>;
+        fn run<const D: usize>(self) -> Self::Output
+        where
+            Dim<D>: Dimension<D>,
+        {
+            let sim = build::<D>(self.case, self.file)
+                .map_err(|e| CliError::Run(format!("{}: {e}", self.file)))?;
+            sample(sim, self.case, self.steps, self.file)
+        }
+    }
+    let info = Info {
+        case: &case,
+        file: &file,
+        steps: a.steps,
     };
+    let mut v = dispatch(case.dimension, info).expect("validated: dimension 2 or 3")?;
     v["info_seconds"] = start.elapsed().as_secs_f64().into();
     if a.json {
         println!(

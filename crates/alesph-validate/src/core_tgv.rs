@@ -5,6 +5,7 @@
 use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m, read_columns, threads_label, Dest, Error, Options, QUICK};
 use alesph::config::Case;
+use alesph::metrics::Metric;
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -143,7 +144,7 @@ pub fn validate_core(a: &Options, dest: &Dest) -> Result<(), Error> {
         }
         results.push((row, s));
     }
-    let mut md = render(&results, quick);
+    let mut md = render(&results, quick)?;
     let mut plot = Plot {
         title: "TGV kinetic energy, no shifting unless said".into(),
         xlabel: "t U/L".into(),
@@ -187,7 +188,7 @@ pub fn validate_core(a: &Options, dest: &Dest) -> Result<(), Error> {
     }
     dest.plot("core_energy.png", &plot)?;
     md.push_str("![Kinetic energy over time](results/core_energy.png)\n\n");
-    dest.publish("core", &md, &[("core.csv", &render_csv(&results))])
+    dest.publish("core", &md, &[("core.csv", &render_csv(&results)?)])
 }
 
 fn core_run_dir(dest: &Dest, row: &Row) -> PathBuf {
@@ -201,7 +202,7 @@ fn command(row: &Row) -> String {
     format!("alesph run cases/tgv2d.toml {}", sets.join(" "))
 }
 
-fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
+fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> Result<String, Error> {
     let mut o = String::new();
     let host = cpu_name();
     let _ = writeln!(
@@ -252,21 +253,21 @@ fn render(results: &[(Row, Result<Summary, String>)], quick: bool) -> String {
                 row.label,
                 dx,
                 s.particles,
-                (1.0 - m(s, "kinetic_energy_ratio")) * 100.0,
-                (1.0 - m(s, "kinetic_energy_ratio_exact")) * 100.0,
-                m(s, "l2_u"),
-                m(s, "l2_p"),
-                m(s, "p_mid_error_pct"),
-                m(s, "volume_error_pct"),
+                (1.0 - m(s, Metric::KineticEnergyRatio)?) * 100.0,
+                (1.0 - m(s, Metric::KineticEnergyRatioExact)?) * 100.0,
+                m(s, Metric::L2U)?,
+                m(s, Metric::L2P)?,
+                m(s, Metric::PMidErrorPct)?,
+                m(s, Metric::VolumeErrorPct)?,
                 s.wall_seconds
             );
         }
         let _ = writeln!(o, "\n{cmds}");
     }
-    o
+    Ok(o)
 }
 
-fn render_csv(results: &[(Row, Result<Summary, String>)]) -> String {
+fn render_csv(results: &[(Row, Result<Summary, String>)]) -> Result<String, Error> {
     let mut o = String::from("group,label,dx,t_end,re,particles,steps,wall_seconds,ke_ratio,ke_ratio_exact,l2_u,l2_p,p_mid_error_pct,volume_error_pct,overrides\n");
     for (row, s) in results {
         let Ok(s) = s else {
@@ -291,16 +292,16 @@ fn render_csv(results: &[(Row, Result<Summary, String>)]) -> String {
             s.particles,
             s.steps,
             s.wall_seconds,
-            m(s, "kinetic_energy_ratio"),
-            m(s, "kinetic_energy_ratio_exact"),
-            m(s, "l2_u"),
-            m(s, "l2_p"),
-            m(s, "p_mid_error_pct"),
-            m(s, "volume_error_pct"),
+            m(s, Metric::KineticEnergyRatio)?,
+            m(s, Metric::KineticEnergyRatioExact)?,
+            m(s, Metric::L2U)?,
+            m(s, Metric::L2P)?,
+            m(s, Metric::PMidErrorPct)?,
+            m(s, Metric::VolumeErrorPct)?,
             row.sets.join(" ")
         );
     }
-    o
+    Ok(o)
 }
 
 /// The first words of a row label, for legends.

@@ -12,6 +12,7 @@ use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m, read_columns, set_flags, threads_label};
 use crate::study::{Dest, Error, Options};
 use alesph::config::Case;
+use alesph::metrics::Metric;
 use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -120,11 +121,11 @@ pub fn validate_still_water(a: &Options, dest: &Dest) -> Result<(), Error> {
             let cells = [
                 ke_end / e_ac,
                 ke_late / e_ac,
-                m(&s, "max_speed") / u,
-                m(&s, "bottom_pressure_error_pct"),
-                m(&s, "interior_dpdy_error_pct"),
-                m(&s, "mass_error_pct"),
-                m(&s, "volume_error_pct"),
+                m(&s, Metric::MaxSpeed)? / u,
+                m(&s, Metric::BottomPressureErrorPct)?,
+                m(&s, Metric::InteriorDpdyErrorPct)?,
+                m(&s, Metric::MassErrorPct)?,
+                m(&s, Metric::VolumeErrorPct)?,
             ];
             let _ = writeln!(
                 o,

@@ -3,6 +3,7 @@
 //! `series.csv` columns, and the labels of generated headers (CPU, threads).
 
 use crate::plot::{write_png, Plot};
+use alesph::metrics::Metric;
 use alesph::run::Summary;
 use std::path::{Path, PathBuf};
 
@@ -147,9 +148,10 @@ pub fn read_columns(path: &Path, a: &str, b: &str) -> Result<(Vec<f64>, Vec<f64>
     Ok((x, y))
 }
 
-/// A metric of the summary (NaN when absent).
-pub fn m(s: &Summary, k: &str) -> f64 {
-    s.metrics.get(k).copied().unwrap_or(f64::NAN)
+/// A metric of the summary (NaN when the run computed a non-finite value; an error when the
+/// summary lacks it, e.g. a `--reuse`d run of an older build).
+pub fn m(s: &Summary, k: Metric) -> Result<f64, Error> {
+    s.metric(&k).map_err(|e| Error::Failed(e.to_string()))
 }
 
 /// `--set K=V` flags for a command line.

@@ -6,6 +6,7 @@ use crate::paper;
 use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m, read_columns, set_flags, Dest, Error, Options, QUICK};
 use alesph::config::Case;
+use alesph::metrics::Metric;
 use alesph::run::{run, Error as RunError, RunOptions, Summary};
 use alesph::solver::Error as SolverError;
 use std::fmt::Write as _;
@@ -196,7 +197,7 @@ pub fn validate_tgv_convergence(a: &Options, dest: &Dest) -> Result<(), Error> {
             sets.extend(sets_of(&ACCURATE_TGV));
             let label = format!("case{k}-dx{dx}").replace('.', "_");
             let s = tgv_run(dest, "validate-tgv-convergence", &label, &sets, reuse)?;
-            let e = m(&s, "p_mid_error_pct");
+            let e = m(&s, Metric::PMidErrorPct)?;
             first_err.get_or_insert((dx, e));
             let order = prev.map(|p| (p / e).ln() / 2f64.ln());
             prev = Some(e);
@@ -207,8 +208,8 @@ pub fn validate_tgv_convergence(a: &Options, dest: &Dest) -> Result<(), Error> {
                 o,
                 "| {k} | {dx} | {} | {e:.3} | {ord} | {:.4} | {:.4} | {:.0} ({} thr) |",
                 s.particles,
-                m(&s, "l2_p"),
-                m(&s, "l2_u"),
+                m(&s, Metric::L2P)?,
+                m(&s, Metric::L2U)?,
                 s.wall_seconds,
                 s.threads
             );
@@ -219,9 +220,9 @@ pub fn validate_tgv_convergence(a: &Options, dest: &Dest) -> Result<(), Error> {
                 s.steps,
                 s.wall_seconds,
                 s.threads,
-                m(&s, "l2_p"),
-                m(&s, "l2_u"),
-                m(&s, "volume_error_pct"),
+                m(&s, Metric::L2P)?,
+                m(&s, Metric::L2U)?,
+                m(&s, Metric::VolumeErrorPct)?,
                 order.map(|x| format!("{x:.4}")).unwrap_or_default()
             );
             let _ = writeln!(
@@ -344,10 +345,10 @@ pub fn validate_tgv_volume(a: &Options, dest: &Dest) -> Result<(), Error> {
             o,
             "| {label} | {emax:.2e} | {:.3} | {:.2e} | {:.4} | {:.4} | {:.2} | {:.0} ({} thr) |",
             t.get(imax).copied().unwrap_or(f64::NAN),
-            m(&s, "volume_error_pct"),
-            m(&s, "l2_u"),
-            m(&s, "l2_p"),
-            m(&s, "p_mid_error_pct"),
+            m(&s, Metric::VolumeErrorPct)?,
+            m(&s, Metric::L2U)?,
+            m(&s, Metric::L2P)?,
+            m(&s, Metric::PMidErrorPct)?,
             s.wall_seconds,
             s.threads
         );
@@ -438,17 +439,19 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
     );
     let _ = writeln!(o, "| case | threshold | limit % Δ | p(½,½) error % | L2(p) | L2(u) | L∞(∇C) end | Newton its/step | s per step (threads) | CPU ratio | wall / (wall − shifting) |");
     let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|---|---|");
-    let metric = |k: &str, digits: usize| match &none.summary {
-        Some(s) => format!("{:.*}", digits, m(s, k)),
-        None => "—".into(),
+    let metric = |k: Metric, digits: usize| -> Result<String, Error> {
+        Ok(match &none.summary {
+            Some(s) => format!("{:.*}", digits, m(s, k)?),
+            None => "—".into(),
+        })
     };
     let _ = writeln!(
         o,
         "| no shifting | — | — | {} | {} | {} | {} | — | {:.4} ({}) | 1 | 1 |",
-        metric("p_mid_error_pct", 2),
-        metric("l2_p", 4),
-        metric("l2_u", 4),
-        metric("linf_gradc", 4),
+        metric(Metric::PMidErrorPct, 2)?,
+        metric(Metric::L2P, 4)?,
+        metric(Metric::L2U, 4)?,
+        metric(Metric::LinfGradc, 4)?,
         none.seconds_per_step(),
         none.threads
     );
@@ -459,7 +462,7 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
         let ratio = per_step / none.seconds_per_step();
         // The same overhead from the run alone (its time in the shifting phase), which other
         // load on the machine does not bias the way it can bias a ratio of two runs.
-        let own = s.wall_seconds / (s.wall_seconds - m(s, "shifting_seconds"));
+        let own = s.wall_seconds / (s.wall_seconds - m(s, Metric::ShiftingSeconds)?);
         let paper_ratio = paper
             .cpu_ratio(k + 1)
             .map(|r| format!(" ({r})"))
@@ -469,11 +472,11 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
             "| {} | {thr} | {} | {:.2} ({pe}) | {:.4} ({lp}) | {:.4} ({lu}) | {:.4} | {:.2} | {per_step:.4} ({}) | {:.2}{} | {own:.2} |",
             k + 1,
             lim * 100.0,
-            m(s, "p_mid_error_pct"),
-            m(s, "l2_p"),
-            m(s, "l2_u"),
-            m(s, "linf_gradc"),
-            m(s, "newton_iterations") / s.steps as f64,
+            m(s, Metric::PMidErrorPct)?,
+            m(s, Metric::L2P)?,
+            m(s, Metric::L2U)?,
+            m(s, Metric::LinfGradc)?,
+            m(s, Metric::NewtonIterations)? / s.steps as f64,
             s.threads,
             ratio,
             paper_ratio
@@ -482,11 +485,11 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
             csv,
             "{},{thr},{lim},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{:.3},{:.4},{own:.4},{pe},{lp},{lu}",
             k + 1,
-            m(s, "p_mid_error_pct"),
-            m(s, "l2_p"),
-            m(s, "l2_u"),
-            m(s, "linf_gradc"),
-            m(s, "newton_iterations"),
+            m(s, Metric::PMidErrorPct)?,
+            m(s, Metric::L2P)?,
+            m(s, Metric::L2U)?,
+            m(s, Metric::LinfGradc)?,
+            m(s, Metric::NewtonIterations)?,
             s.steps,
             s.wall_seconds,
             ratio

@@ -8,6 +8,7 @@ use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m as metric, read_columns, set_flags as sets_text, threads_label};
 use crate::study::{Dest, Error, Options};
 use alesph::config::Case;
+use alesph::metrics::Metric;
 use alesph::run::{run, Error as RunError, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -47,16 +48,16 @@ struct Row {
 }
 
 impl Row {
-    fn of(s: &Summary) -> Self {
-        Self {
-            cd_rms: metric(s, "cd_rms_error"),
-            mass: metric(s, "mass_error_pct"),
-            volume: metric(s, "volume_error_pct"),
-            linf: metric(s, "linf_gradc"),
+    fn of(s: &Summary) -> Result<Self, Error> {
+        Ok(Self {
+            cd_rms: metric(s, Metric::CdRmsError)?,
+            mass: metric(s, Metric::MassErrorPct)?,
+            volume: metric(s, Metric::VolumeErrorPct)?,
+            linf: metric(s, Metric::LinfGradc)?,
             particles: s.particles,
             steps: s.steps,
             wall: s.wall_seconds,
-        }
+        })
     }
 }
 
@@ -81,7 +82,7 @@ fn go_guarded(
     opts.final_state = true;
     let start = std::time::Instant::now();
     match run(&case, case_file, &opts, &mut |_| {}) {
-        Ok(s) => Ok((Row::of(&s), out, None)),
+        Ok(s) => Ok((Row::of(&s)?, out, None)),
         Err(RunError::Guard {
             source, t, step, ..
         }) => {
@@ -186,17 +187,17 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
     let runs = [
         (
             "L-NIIPS + ACS, impermeable walls",
-            Row::of(&full),
+            Row::of(&full)?,
             &full_dir,
         ),
         (
             "L-NIIPS + ACS, Eq. 20 wall terms",
-            Row::of(&eq20),
+            Row::of(&eq20)?,
             &eq20_dir,
         ),
         (
             "L-NIIPS + ACS without wall terms",
-            Row::of(&nowall),
+            Row::of(&nowall)?,
             &nowall_dir,
         ),
         ("no shifting", none, &none_dir),
@@ -386,10 +387,10 @@ pub fn validate_cube(a: &Options, dest: &Dest) -> Result<(), Error> {
     let (s, dir) = go(dest, "cube", "cube", case_file, &sets, false)?;
     let case = load(case_file, &sets)?;
     let rss = peak_rss();
-    let its = metric(&s, "newton_iterations").max(1.0);
-    let per = metric(&s, "seconds_per_iteration_gradc")
-        + metric(&s, "seconds_per_iteration_assembly")
-        + metric(&s, "seconds_per_iteration_bicgstab");
+    let its = metric(&s, Metric::NewtonIterations)?.max(1.0);
+    let per = metric(&s, Metric::SecondsPerIterationGradc)?
+        + metric(&s, Metric::SecondsPerIterationAssembly)?
+        + metric(&s, Metric::SecondsPerIterationBicgstab)?;
     let paper = paper::cube();
     let mut o = String::new();
     let _ = writeln!(o, "## Walled cube, L-NIIPS alone (paper §5)\n");
@@ -416,19 +417,19 @@ pub fn validate_cube(a: &Options, dest: &Dest) -> Result<(), Error> {
     let _ = writeln!(
         o,
         "| {:.4} | {:.5} | {:.1} | {} | {:.2}Δ | {per:.3} ({:.3} / {:.3} / {:.3}) | {:.1} | {:.2} GB | {} |",
-        metric(&s, "linf_gradc_initial"),
-        metric(&s, "linf_gradc"),
-        metric(&s, "linf_gradc_initial") / metric(&s, "linf_gradc"),
-        match metric(&s, "iterations_to_0.004") {
+        metric(&s, Metric::LinfGradcInitial)?,
+        metric(&s, Metric::LinfGradc)?,
+        metric(&s, Metric::LinfGradcInitial)? / metric(&s, Metric::LinfGradc)?,
+        match metric(&s, Metric::IterationsTo0004)? {
             k if k >= 0.0 => format!("{k}"),
             _ => "not reached".into(),
         },
-        metric(&s, "worst_distance_to_box_face_dx"),
-        metric(&s, "seconds_per_iteration_gradc"),
-        metric(&s, "seconds_per_iteration_assembly"),
-        metric(&s, "seconds_per_iteration_bicgstab"),
-        metric(&s, "bicgstab_iterations_per_solve"),
-        metric(&s, "matrix_bytes") / 1e9,
+        metric(&s, Metric::WorstDistanceToBoxFaceDx)?,
+        metric(&s, Metric::SecondsPerIterationGradc)?,
+        metric(&s, Metric::SecondsPerIterationAssembly)?,
+        metric(&s, Metric::SecondsPerIterationBicgstab)?,
+        metric(&s, Metric::BicgstabIterationsPerSolve)?,
+        metric(&s, Metric::MatrixBytes)? / 1e9,
         rss.map(|b| format!("{:.2} GB", b / 1e9)).unwrap_or_else(|| "—".into())
     );
     let scale = paper.particles / s.particles as f64;
@@ -440,7 +441,7 @@ pub fn validate_cube(a: &Options, dest: &Dest) -> Result<(), Error> {
         per * scale,
         per * scale * f64::from(paper.iterations) / 60.0,
         paper.iterations,
-        metric(&s, "matrix_bytes") / 1e9 * scale
+        metric(&s, Metric::MatrixBytes)? / 1e9 * scale
     );
     let (k, l) = read_columns(&dir.join("series.csv"), "iteration", "linf_gradc")?;
     let plot = Plot {

@@ -974,6 +974,13 @@ impl Case {
                         {
                             return Err(format!("{key}: a 3D rotation needs `motion.axis`, 3 finite numbers not all zero"));
                         }
+                        if d == 2
+                            && m.axis.as_ref().is_some_and(|a| {
+                                a.len() != 3 || a[0] != 0.0 || a[1] != 0.0 || a[2] == 0.0
+                            })
+                        {
+                            return Err(format!("{key}: key `motion.axis` in 2D: allowed is [0, 0, 1] (counter-clockwise, the default) or [0, 0, -1]"));
+                        }
                     }
                 }
             }

@@ -16,6 +16,7 @@
 pub mod cases;
 pub mod checkpoint;
 pub mod config;
+pub mod dim;
 pub mod domain;
 pub mod eos;
 pub mod fluxes;
@@ -25,6 +26,7 @@ pub mod io;
 pub mod kernel;
 pub mod linalg;
 pub mod math;
+pub mod metrics;
 pub mod neighbors;
 pub mod parallel;
 pub mod particles;

@@ -11,9 +11,9 @@
 mod support;
 
 use alesph::config::{Case, CaseKind};
+use alesph::dim::{dispatch, Dim, Dimension, ForDimension};
 use alesph::particles::Particles;
-use alesph::run::{build_2d, build_3d, run, RunOptions};
-use alesph::solver::Simulation;
+use alesph::run::{build, run, RunOptions};
 use support::{load_case, repo, scratch};
 
 /// Largest lattice run at the case's own spacing.
@@ -61,12 +61,27 @@ fn assert_finite<const D: usize>(p: &Particles<D>, file: &str) {
     }
 }
 
-fn one_step<const D: usize>(mut sim: Simulation<D>, file: &str) {
-    let dt = sim.time_step();
-    assert!(dt.is_finite() && dt > 0.0, "{file}: time step {dt}");
-    sim.advance(dt)
-        .unwrap_or_else(|e| panic!("{file}: first step: {e}"));
-    assert_finite(&sim.particles, file);
+/// Builds a case in its dimension and takes one step.
+struct OneStep<'a> {
+    case: &'a Case,
+    full: &'a str,
+    file: &'a str,
+}
+
+impl ForDimension for OneStep<'_> {
+    type Output = ();
+    fn run<const D: usize>(self)
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let file = self.file;
+        let mut sim = build::<D>(self.case, self.full).unwrap();
+        let dt = sim.time_step();
+        assert!(dt.is_finite() && dt > 0.0, "{file}: time step {dt}");
+        sim.advance(dt)
+            .unwrap_or_else(|e| panic!("{file}: first step: {e}"));
+        assert_finite(&sim.particles, file);
+    }
 }
 
 #[test]
@@ -102,10 +117,12 @@ fn every_case_file_runs_one_step() {
             assert!(s.metrics["linf_gradc"].is_finite(), "{file}: L∞(∇C)");
             let _ = std::fs::remove_dir_all(&opts.out);
         } else {
-            match case.dimension {
-                2 => one_step(build_2d(&case, &full).unwrap(), &file),
-                _ => one_step(build_3d(&case, &full).unwrap(), &file),
-            }
+            let step = OneStep {
+                case: &case,
+                full: &full,
+                file: &file,
+            };
+            dispatch(case.dimension, step).expect("dimension 2 or 3");
         }
         eprintln!(
             "{file}: one step at dx = {} [{}] in {:.2} s",

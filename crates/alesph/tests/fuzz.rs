@@ -180,7 +180,7 @@ fn checkpoint_reader_survives_corruption() {
         };
         assert!(e.contains(name) && e.len() > name.len() + 20, "{it}: {e}");
     }
-    let mut sim = alesph::run::build_2d(&case, "cases/tgv2d.toml").unwrap();
+    let mut sim = alesph::run::build::<2>(&case, "cases/tgv2d.toml").unwrap();
     let mut known = alesph::solver::Simulation::<2>::CHECKPOINT_SECTIONS.to_vec();
     known.push(*b"RUN ");
     let mut refused = 0;

@@ -301,7 +301,7 @@ fn inconsistent_sections_are_refused() {
     w.section(*b"VRLT", |s| s.f64(0.1));
     w.section(*b"RUN ", |_| {});
     let c = Checkpoint::parse(&w.bytes(), "crafted").unwrap();
-    let mut sim: Simulation<2> = alesph::run::build_2d(&case, "cases/tgv2d.toml").unwrap();
+    let mut sim: Simulation<2> = alesph::run::build::<2>(&case, "cases/tgv2d.toml").unwrap();
     let e = sim.load_checkpoint(&c).unwrap_err();
     assert!(matches!(e.problem, Problem::Malformed { .. }), "{e}");
     assert!(

@@ -6,7 +6,7 @@ mod support;
 
 use alesph::cases::still_water;
 use alesph::config::Case;
-use alesph::run::{build_2d, build_3d};
+use alesph::run::build;
 use alesph::solver::Simulation;
 use support::{load_case, repo, scratch};
 
@@ -23,12 +23,12 @@ struct History {
 /// The simulation of `file` with `--set` overrides, in 2D or 3D.
 fn sim2(file: &str, sets: &[&str]) -> Simulation<2> {
     let case = load_case(file, sets);
-    build_2d(&case, repo().join(file).to_str().unwrap()).unwrap()
+    build::<2>(&case, repo().join(file).to_str().unwrap()).unwrap()
 }
 
 fn sim3(file: &str, sets: &[&str]) -> Simulation<3> {
     let case = load_case(file, sets);
-    build_3d(&case, repo().join(file).to_str().unwrap()).unwrap()
+    build::<3>(&case, repo().join(file).to_str().unwrap()).unwrap()
 }
 
 fn run<const D: usize>(sim: &mut Simulation<D>, steps: usize) -> History {
@@ -287,7 +287,7 @@ fn mass_is_exact_with_shifting_at_moving_and_curved_walls() {
     let file = dir.join("couette.toml");
     std::fs::write(&file, toml).unwrap();
     let case = Case::load(&file, &[]).unwrap();
-    let mut sim = build_2d(&case, file.to_str().unwrap()).unwrap();
+    let mut sim = build::<2>(&case, file.to_str().unwrap()).unwrap();
     let h = run(&mut sim, 2000);
     eprintln!(
         "Couette: {} particles, {} Newton iterations, max speed {:.3}, mass {:.2e}",

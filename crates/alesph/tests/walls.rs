@@ -428,7 +428,7 @@ fluid = "inside"
 fn fluid_at_rest_in_a_closed_box_stays_at_rest() {
     for shifting in ["none", "lniips"] {
         let case = tank_case(&format!("re = 100.0\n[shifting]\nmethod = \"{shifting}\""));
-        let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+        let mut sim = alesph::run::build::<2>(&case, "tank.toml").unwrap();
         let mut vmax: f64 = 0.0;
         for _ in 0..1000 {
             let dt = sim.time_step();
@@ -458,7 +458,7 @@ fn particles_never_cross_the_walls_in_a_violent_impact() {
         let case = tank_case(&format!(
             "cfl = 0.2\n[initial]\nvelocity = [3.0, 0.0]\npressure = 40.0\n[scheme]\nwall_pressure = \"{wp}\"\n[shifting]\nmethod = \"lniips\"\nacs_volume = \"consistent\""
         ));
-        let mut sim = alesph::run::build_2d(&case, "tank.toml").unwrap();
+        let mut sim = alesph::run::build::<2>(&case, "tank.toml").unwrap();
         let mut closest = f64::INFINITY;
         let mut rho_max: f64 = 0.0;
         let mut stopped = None;
@@ -512,7 +512,7 @@ fn wall_forces_balance_the_fluid_momentum() {
         &["dx=0.1".into(), "shifting.method=none".into()],
     )
     .unwrap();
-    let mut sim = alesph::run::build_2d(&case, file).unwrap();
+    let mut sim = alesph::run::build::<2>(&case, file).unwrap();
     let mut worst: f64 = 0.0;
     let mut scale: f64 = 0.0;
     for _ in 0..60 {

@@ -3,7 +3,13 @@
 //! Navier–Stokes equations decaying as `exp(−ν k² t)` (Dombre et al., J. Fluid Mech. 167, 1986).
 //! A smooth, fully three-dimensional periodic check of the 3D solver.
 
+use super::setup::{base, initial_fields, Base};
+use super::{Built, Case, SetupError};
+use crate::config;
 use crate::math::Vector;
+use crate::metrics::{Metric, Metrics};
+use crate::particles::Particles;
+use crate::solver::Simulation;
 use std::f64::consts::PI;
 
 /// The ABC flow on a periodic cube of side `l`, each velocity component in `[−U, U]`.
@@ -49,6 +55,64 @@ impl Beltrami {
     /// Kinetic energy ratio `E(t)/E(0)`.
     pub fn energy_ratio(&self, t: f64) -> f64 {
         self.decay(t).powi(2)
+    }
+}
+
+/// The ABC-flow case: the solution at `t = 0` on the periodic lattice. Metrics: L2 of the
+/// x-velocity and of the pressure (normalised by `U F` and the largest analytic |p|,
+/// `1.5 ρ0 A² F²`), volume error, kinetic energy against its decay.
+pub struct BeltramiCase {
+    b: Beltrami,
+    ke0: f64,
+}
+
+impl BeltramiCase {
+    /// The case of a case file.
+    pub fn build(spec: &config::Case, file: &str) -> Result<Built<3>, SetupError> {
+        let Base {
+            domain,
+            pos,
+            vol,
+            params,
+        } = base::<3>(spec, file)?;
+        let b = Beltrami {
+            l: spec.l_ref(),
+            u: spec.fluid.u_ref,
+            rho0: spec.fluid.rho0,
+            nu: spec.nu(),
+        };
+        let (rho, vel) = initial_fields(&pos, &params.eos, |x| b.solution(x - domain.lo, 0.0));
+        let parts = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+        let sim = Simulation::new(domain, parts, params);
+        let ke0 = sim.diagnostics().kinetic_energy;
+        Ok((sim, Box::new(BeltramiCase { b, ke0 })))
+    }
+}
+
+impl Case<3> for BeltramiCase {
+    fn metrics(&self, sim: &Simulation<3>) -> Metrics {
+        let (_, vel, p) = sim.primitives();
+        let lo = sim.domain.lo;
+        let (mut eu, mut ep) = (0.0, 0.0);
+        for (i, x) in sim.particles.pos.iter().enumerate() {
+            let (va, pa) = self.b.solution(*x - lo, sim.t);
+            eu += (vel[i].0[0] - va.0[0]).powi(2);
+            ep += (p[i] - pa).powi(2);
+        }
+        let n = vel.len() as f64;
+        let f = self.b.decay(sim.t);
+        let p_max = 1.5 * self.b.rho0 * 0.5 * self.b.u * self.b.u * f * f;
+        let d = sim.diagnostics();
+        vec![
+            (Metric::L2U, (eu / n).sqrt() / self.b.u_max(sim.t)),
+            (Metric::L2P, (ep / n).sqrt() / p_max),
+            (
+                Metric::VolumeErrorPct,
+                (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
+            ),
+            (Metric::KineticEnergyRatio, d.kinetic_energy / self.ke0),
+            (Metric::KineticEnergyRatioExact, self.b.energy_ratio(sim.t)),
+        ]
     }
 }
 

@@ -1,17 +1,124 @@
-//! Case builders: initial particle states, analytic solutions and the case's metrics.
+//! Cases: each builds its initial state (particles, walls, references) and observes its run.
+//!
+//! A case is one type implementing [`Case`], in one file named after the flow. [`build`] is
+//! the one place that picks the case of a case file; the driver (`run.rs`) only marches it.
 
 mod beltrami;
+mod drag;
 mod lattice;
 mod mls;
+mod perturbed_lattice;
+mod setup;
 mod still_water;
 mod tank;
 mod taylor_green;
 mod uniform;
 
-pub use beltrami::Beltrami;
+pub use beltrami::{Beltrami, BeltramiCase};
 pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
+pub use perturbed_lattice::PerturbedLatticeCase;
 pub use still_water::{still_water, StillWater};
-pub use tank::{build_walls, read_table, TankError};
-pub use taylor_green::TaylorGreen;
-pub use uniform::Uniform;
+pub use tank::{build_walls, read_table, TankCase, TankError};
+pub use taylor_green::{TaylorGreen, TaylorGreenCase};
+pub use uniform::{Uniform, UniformCase};
+
+use crate::checkpoint::{SectionReader, SectionWriter};
+use crate::config::{self, CaseKind};
+use crate::dim::{Dim, Dimension};
+use crate::metrics::Metrics;
+use crate::solver::{self, Simulation};
+
+/// Why a case cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The fluid lattice cannot be laid out.
+    #[error("{file}: {source}")]
+    Lattice {
+        /// Case file.
+        file: String,
+        /// Cause.
+        source: LatticeError,
+    },
+    /// The walls of the case cannot be built.
+    #[error(transparent)]
+    Walls(#[from] TankError),
+    /// The solver failed while the case was being prepared (relaxation, shifting study).
+    #[error(transparent)]
+    Solver(#[from] solver::Error),
+}
+
+/// A series of rows with named columns (the `series.csv` of a case that does not march).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct History {
+    /// Column names.
+    pub columns: Vec<String>,
+    /// Rows, one number per column.
+    pub rows: Vec<Vec<f64>>,
+}
+
+/// A flow the driver runs: its metrics, what it keeps between steps, and whether it marches.
+pub trait Case<const D: usize> {
+    /// Metrics of the current state: `series.csv` columns after the common ones, and the
+    /// summary's at the end. The same metrics, in the same order, at every call.
+    fn metrics(&self, sim: &Simulation<D>) -> Metrics;
+
+    /// Called after every step (histories that the series rows would miss).
+    fn after_step(&mut self, _sim: &Simulation<D>) {}
+
+    /// Metrics over the whole run, added to the summary.
+    fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
+        Vec::new()
+    }
+
+    /// Writes what [`Case::after_step`] kept (checkpoint section `OBS `).
+    fn save(&self, _w: &mut SectionWriter) {}
+
+    /// Restores what [`Case::save`] wrote.
+    fn load(&mut self, _r: &mut SectionReader) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// A case that does not march in time (a relaxation study) does its work in
+    /// [`Case::solve`], called once instead of the time loop; the driver then writes its
+    /// [`Case::history`] as `series.csv`, one frame and the summary.
+    fn marches(&self) -> bool {
+        true
+    }
+
+    /// The work of a case that does not march.
+    fn solve(&mut self, _sim: &mut Simulation<D>) -> Result<Work, solver::Error> {
+        Ok(Work::default())
+    }
+
+    /// The series of a case that does not march.
+    fn history(&self) -> History {
+        History::default()
+    }
+}
+
+/// What [`Case::solve`] did, for the summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Work {
+    /// Iterations, reported as the run's steps.
+    pub steps: usize,
+    /// Wall seconds of the work alone.
+    pub wall_seconds: f64,
+}
+
+/// A case ready to run: its simulation at `t = 0` and its observer.
+pub type Built<const D: usize> = (Simulation<D>, Box<dyn Case<D>>);
+
+/// Builds the case a case file describes, in dimension `D` (= `spec.dimension`).
+pub fn build<const D: usize>(spec: &config::Case, file: &str) -> Result<Built<D>, SetupError>
+where
+    Dim<D>: Dimension<D>,
+{
+    debug_assert_eq!(spec.dimension, D, "dispatched on the case's dimension");
+    match spec.case {
+        CaseKind::TaylorGreen | CaseKind::Beltrami => <Dim<D> as Dimension<D>>::vortex(spec, file),
+        CaseKind::Uniform => UniformCase::build(spec, file),
+        CaseKind::Tank => TankCase::build(spec, file),
+        CaseKind::PerturbedLattice => PerturbedLatticeCase::build(spec, file),
+    }
+}

@@ -1,9 +1,20 @@
 //! Wall-bounded cases: the wall groups of a case file as boundary elements, the fluid lattice
-//! that fills the domain box minus the solids, and reference tables (SPHERIC Test 06 drag).
+//! that fills the domain box minus the solids, reference tables (SPHERIC Test 06 drag), and the
+//! tank case run on them.
 
-use crate::config::{Case, FluidSide, MotionKind, WallShape};
+use super::drag::{load_history, save_history, Drag};
+use super::setup::{fluid_in_walls, Base};
+use super::{still_water, Built, Case as CaseTrait, SetupError};
+use crate::checkpoint::{SectionReader, SectionWriter};
+use crate::config::{Case, FluidSide, GravityForm, MotionKind, WallShape};
+use crate::dim::{Dim, Dimension};
+use crate::domain::Domain;
+use crate::hydrostatic::Hydrostatic;
 use crate::math::Vector;
-use crate::walls::{self, Element, Law, Motion, WallGroup, Walls};
+use crate::metrics::{Metric, Metrics};
+use crate::particles::Particles;
+use crate::solver::{FlowParams, Simulation};
+use crate::walls::{Element, Law, Motion, WallGroup, Walls};
 use std::path::Path;
 
 /// A wall group of a case file could not be built.
@@ -71,7 +82,10 @@ impl<const D: usize> Solid<D> {
 pub fn build_walls<const D: usize>(
     case: &Case,
     case_file: &str,
-) -> Result<(Walls<D>, impl Fn(&Vector<D>) -> bool), TankError> {
+) -> Result<(Walls<D>, impl Fn(&Vector<D>) -> bool), TankError>
+where
+    Dim<D>: Dimension<D>,
+{
     let err = |message: String| TankError {
         file: case_file.to_string(),
         message,
@@ -89,11 +103,7 @@ pub fn build_walls<const D: usize>(
                     vector::<D>(spec.hi.as_deref().unwrap_or_default()),
                 );
                 let inside = spec.fluid == Some(FluidSide::Inside);
-                let el = if D == 2 {
-                    cast(walls::box_2d(drop2(lo), drop2(hi), inside, dx))
-                } else {
-                    cast(walls::box_3d(drop3(lo), drop3(hi), inside, dx))
-                };
+                let el = Dim::<D>::box_walls(lo, hi, inside, dx);
                 let solid = if inside {
                     Solid::OutsideBox(lo, hi)
                 } else {
@@ -102,37 +112,39 @@ pub fn build_walls<const D: usize>(
                 (el, solid)
             }
             WallShape::Polyline => {
-                let v: Vec<Vector<2>> = spec
+                let v: Vec<Vector<D>> = spec
                     .vertices
                     .iter()
                     .flatten()
-                    .map(|p| vector::<2>(p))
+                    .map(|p| vector::<D>(p))
                     .collect();
-                let el = cast(walls::polyline_2d(&v, spec.closed, dx));
+                let el = Dim::<D>::polyline_walls(&v, spec.closed, dx)
+                    .map_err(|e| err(format!("{key}: {e}")))?;
                 let solid = if spec.closed {
+                    // Signed area in the plane of the first two axes (a polyline is 2D).
                     let area: f64 = (0..v.len())
                         .map(|k| {
                             let (a, b) = (v[k], v[(k + 1) % v.len()]);
                             a.0[0] * b.0[1] - b.0[0] * a.0[1]
                         })
                         .sum();
-                    let vd = v.iter().map(|p| vector::<D>(&p.0)).collect();
-                    Solid::Polygon(vd, area > 0.0)
+                    Solid::Polygon(v, area > 0.0)
                 } else {
                     Solid::None
                 };
                 (el, solid)
             }
             WallShape::Polygon => {
-                let v: Vec<Vector<3>> = spec
+                let v: Vec<Vector<D>> = spec
                     .vertices
                     .iter()
                     .flatten()
-                    .map(|p| vector::<3>(p))
+                    .map(|p| vector::<D>(p))
                     .collect();
-                let el = walls::planar_polygon(&v, dx)
+                let el = Dim::<D>::polygon_walls(&v, dx)
+                    .map_err(|e| err(format!("{key}: {e}")))?
                     .ok_or_else(|| err(format!("{key}: the polygon's vertices span no area")))?;
-                (cast(el), Solid::None)
+                (el, Solid::None)
             }
         };
         let motion = match &spec.motion {
@@ -188,24 +200,6 @@ pub fn build_walls<const D: usize>(
     Ok((w, fluid))
 }
 
-// Dimension plumbing: the geometry builders are dimension-specific (2D polylines, 3D faces);
-// `cast` moves their elements into the generic `D` (only ever called with E = D).
-fn drop2<const D: usize>(v: Vector<D>) -> Vector<2> {
-    Vector([v.0[0], v.0[1.min(D - 1)]])
-}
-fn drop3<const D: usize>(v: Vector<D>) -> Vector<3> {
-    Vector([v.0[0], v.0[1.min(D - 1)], v.0[2.min(D - 1)]])
-}
-fn cast<const E: usize, const D: usize>(v: Vec<Element<E>>) -> Vec<Element<D>> {
-    v.into_iter()
-        .map(|e| Element {
-            pos: vector::<D>(&e.pos.0),
-            normal: vector::<D>(&e.normal.0),
-            area: e.area,
-        })
-        .collect()
-}
-
 /// Columns of numbers of a whitespace-separated table; lines that do not start with a number
 /// (headers) are skipped.
 pub fn read_table(path: &Path, columns: usize) -> Result<Vec<Vec<f64>>, TankError> {
@@ -239,4 +233,219 @@ pub fn read_table(path: &Path, columns: usize) -> Result<Vec<Vec<f64>>, TankErro
         return Err(err("fewer than two rows of numbers".into()));
     }
     Ok(rows)
+}
+
+/// The hydrostatic state of a case with gravity along some non-periodic axis: gravity without
+/// its periodic components, anchored at the top of the fluid `pos` (half a spacing above the
+/// highest particle against gravity) with the pressure `initial.pressure`. `None` without such
+/// gravity.
+fn hydrostatic_of<const D: usize>(
+    case: &Case,
+    domain: &Domain<D>,
+    params: &FlowParams<D>,
+    pos: &[Vector<D>],
+) -> Option<Hydrostatic<D>> {
+    let mut g = params.gravity;
+    for a in 0..D {
+        if domain.periodic[a] {
+            g.0[a] = 0.0;
+        }
+    }
+    if g.norm2() == 0.0 || pos.is_empty() {
+        return None;
+    }
+    let up = g * (-1.0 / g.norm());
+    let top = pos
+        .iter()
+        .map(|x| x.dot(&up))
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.5 * case.dx;
+    Some(Hydrostatic::new(
+        params.eos,
+        g,
+        up * top,
+        case.initial.pressure,
+    ))
+}
+
+/// A tank: fluid at `initial.velocity` (default rest) inside walls, at the uniform pressure
+/// `initial.pressure` or, with gravity (`initial.hydrostatic`), in hydrostatic balance with
+/// `initial.pressure` at the top of the fluid. Metrics: mass error (Eq. 26) and volume error
+/// (Eq. 25) in %, signed, the largest speed, the still-water figures with gravity, the force on
+/// every wall group, and the drag coefficient of `[drag]` with its RMS difference from the
+/// reference over `t ≥ drag.rms_from`.
+pub struct TankCase {
+    mass0: f64,
+    volume0: f64,
+    /// Gravity along the non-periodic axes (still-water metrics), if any.
+    gravity: Option<Vec<f64>>,
+    drag: Option<Drag>,
+    /// What the relaxation before t = 0 did.
+    relax: Metrics,
+}
+
+impl TankCase {
+    /// The case of a case file.
+    pub fn build<const D: usize>(case: &Case, file: &str) -> Result<Built<D>, SetupError>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let (
+            Base {
+                domain,
+                pos,
+                vol,
+                params,
+            },
+            walls,
+        ) = fluid_in_walls::<D>(case, file)?;
+        let mut v = Vector::ZERO;
+        if let Some(iv) = &case.initial.velocity {
+            v.0.copy_from_slice(iv);
+        }
+        let rho0 = params.eos.density(case.initial.pressure);
+        let n = pos.len();
+        let reference = hydrostatic_of(case, &domain, &params, &pos);
+        let parts = Particles::new(pos, vec![vol; n], &vec![rho0; n], &vec![v; n]);
+        let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
+        let mut relax = Vec::new();
+        if case.initial.relax {
+            let sp = crate::shifting::Params {
+                threshold: case.initial.relax_to,
+                max_shift: None,
+                max_newton: case.initial.relax_iterations,
+                min_decrease: 0.0,
+                ..Default::default()
+            };
+            let info = sim.shift(&sp, false)?;
+            relax = vec![
+                (Metric::RelaxLinfGradcBefore, info.linf_before),
+                (Metric::RelaxLinfGradcAfter, info.linf_after),
+                (Metric::RelaxIterations, info.newton_iterations as f64),
+            ];
+        }
+        if let Some(h) = reference {
+            // A reference exists only with gravity, where the hydrostatic start is the default.
+            if case.initial.hydrostatic.unwrap_or(true) {
+                // At the relaxed positions: the state the first step starts from is in balance.
+                let p = &mut sim.particles;
+                for i in 0..p.len() {
+                    let rho = h.density(p.pos[i]);
+                    p.mass[i] = p.vol[i] * rho;
+                    p.mom[i] = v * p.mass[i];
+                }
+            }
+            if case.scheme.gravity == GravityForm::WellBalanced {
+                sim = sim.with_hydrostatic(h);
+            }
+        }
+        let d = sim.diagnostics();
+        let drag = match &case.drag {
+            None => None,
+            Some(spec) => {
+                let group = sim
+                    .walls
+                    .groups
+                    .iter()
+                    .position(|g| g.name == spec.group)
+                    .expect("validated: the drag group exists");
+                let reference = match &spec.reference {
+                    None => None,
+                    Some(r) => {
+                        let base = Path::new(file).parent().unwrap_or(Path::new("."));
+                        Some(read_table(&base.join(r), 3)?)
+                    }
+                };
+                let u = case.fluid.u_ref;
+                Some(Drag {
+                    group,
+                    axis: spec.axis,
+                    scale: 1.0 / (0.5 * case.fluid.rho0 * u * u * case.l_ref().powi(D as i32 - 1)),
+                    reference,
+                    rms_from: spec.rms_from * case.l_ref() / u,
+                    history: Vec::new(),
+                })
+            }
+        };
+        Ok((
+            sim,
+            Box::new(TankCase {
+                mass0: d.mass,
+                volume0: d.volume,
+                gravity: reference.map(|h| h.g.0.to_vec()),
+                drag,
+                relax,
+            }),
+        ))
+    }
+}
+
+impl<const D: usize> CaseTrait<D> for TankCase {
+    fn metrics(&self, sim: &Simulation<D>) -> Metrics {
+        let d = sim.diagnostics();
+        let mut m = vec![
+            (Metric::MassErrorPct, (d.mass / self.mass0 - 1.0) * 100.0),
+            (
+                Metric::VolumeErrorPct,
+                (d.volume / self.volume0 - 1.0) * 100.0,
+            ),
+            (Metric::MaxSpeed, d.max_speed),
+        ];
+        if let Some(g) = &self.gravity {
+            let gv = vector::<D>(g);
+            let (_, _, p) = sim.primitives();
+            let w = still_water(
+                &sim.domain,
+                &sim.particles.pos,
+                &p,
+                d.mass,
+                d.volume,
+                gv,
+                2.0 * sim.params.h,
+            );
+            m.push((Metric::BottomPressure, w.bottom_pressure));
+            m.push((Metric::BottomPressureErrorPct, w.bottom_pressure_error_pct));
+            m.push((Metric::InteriorDpdyErrorPct, w.interior_dpdy_error_pct));
+        }
+        for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
+            let total = f.pressure + f.viscous;
+            for a in 0..D {
+                m.push((
+                    Metric::Force {
+                        axis: a,
+                        group: g.name.clone(),
+                    },
+                    total.0[a],
+                ));
+            }
+        }
+        if let Some(dr) = &self.drag {
+            let f = sim.wall_forces.get(dr.group).copied().unwrap_or_default();
+            m.extend(dr.metrics(&f, sim.t));
+        }
+        m
+    }
+
+    fn after_step(&mut self, sim: &Simulation<D>) {
+        if let Some(dr) = &mut self.drag {
+            let f = sim.wall_forces.get(dr.group).copied().unwrap_or_default();
+            dr.record(&f, sim.t);
+        }
+    }
+
+    fn save(&self, w: &mut SectionWriter) {
+        save_history(self.drag.as_ref(), w);
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        load_history(self.drag.as_mut(), r)
+    }
+
+    fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
+        let mut out = self.relax.clone();
+        if let Some(e) = self.drag.as_ref().and_then(Drag::rms_error) {
+            out.push((Metric::CdRmsError, e));
+        }
+        out
+    }
 }

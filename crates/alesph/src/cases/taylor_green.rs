@@ -2,7 +2,14 @@
 //! Antuono et al., paper Eq. (21)–(23), `ε = Ma² = (U/c0)²`, on a periodic square of side L.
 //! Lengths, velocities and pressures are scaled by `L`, `U` and `ρ0 U²`; `ν̂ = 1/Re`.
 
+use super::setup::{base, initial_fields, Base};
+use super::{mls_quadratic, Built, Case, SetupError};
+use crate::config;
+use crate::kernel::WendlandC6;
 use crate::math::Vector;
+use crate::metrics::{Metric, Metrics};
+use crate::particles::Particles;
+use crate::solver::Simulation;
 use std::f64::consts::PI;
 
 /// The Taylor–Green vortex and its analytic solution.
@@ -69,6 +76,77 @@ impl TaylorGreen {
     /// Kinetic energy ratio `E(t)/E(0) = F²` of the incompressible solution.
     pub fn energy_ratio(&self, t: f64) -> f64 {
         self.decay(t).powi(2)
+    }
+}
+
+/// The Taylor–Green case (paper §7.1): the O(ε) solution at `t = 0` on the periodic
+/// lattice. Metrics: L2 norms of u and p normalised by the analytic maxima, the mid-point
+/// pressure error Eq. (24) with p(L/2, L/2) from a quadratic MLS fit of the particle
+/// pressures, the volume error Eq. (25), and the kinetic energy against its decay.
+pub struct TaylorGreenCase {
+    tg: TaylorGreen,
+    ke0: f64,
+}
+
+impl TaylorGreenCase {
+    /// The case of a case file.
+    pub fn build(spec: &config::Case, file: &str) -> Result<Built<2>, SetupError> {
+        let Base {
+            domain,
+            pos,
+            vol,
+            params,
+        } = base::<2>(spec, file)?;
+        let tg = TaylorGreen {
+            l: spec.l_ref(),
+            u: spec.fluid.u_ref,
+            rho0: spec.fluid.rho0,
+            c0: spec.c0(),
+            nu: spec.nu(),
+        };
+        let (rho, vel) = initial_fields(&pos, &params.eos, |x| tg.solution(x - domain.lo, 0.0));
+        let parts = Particles::new(pos, vec![vol; rho.len()], &rho, &vel);
+        let sim = Simulation::new(domain, parts, params);
+        let ke0 = sim.diagnostics().kinetic_energy;
+        Ok((sim, Box::new(TaylorGreenCase { tg, ke0 })))
+    }
+}
+
+impl Case<2> for TaylorGreenCase {
+    fn metrics(&self, sim: &Simulation<2>) -> Metrics {
+        let (_, vel, p) = sim.primitives();
+        let lo = sim.domain.lo;
+        let (mut eu, mut ep, mut em) = (0.0, 0.0, 0.0);
+        for (i, x) in sim.particles.pos.iter().enumerate() {
+            let (va, pa) = self.tg.solution(*x - lo, sim.t);
+            eu += (vel[i].0[0] - va.0[0]).powi(2);
+            ep += (p[i] - pa).powi(2);
+            em += p[i] - pa;
+        }
+        let n = vel.len() as f64;
+        let l2_u = (eu / n).sqrt() / self.tg.u_max(sim.t);
+        let l2_p = (ep / n).sqrt() / self.tg.p_max(sim.t);
+        // The mean pressure error, mostly the volume drift seen through the stiff EOS.
+        let p_mean_error = em / n / self.tg.p_max(sim.t);
+        let mid = Vector([0.5 * self.tg.l, 0.5 * self.tg.l]);
+        let k = WendlandC6::<2>::new(sim.params.h);
+        let p_mid =
+            mls_quadratic(&sim.domain, &k, &sim.particles.pos, &p, lo + mid).unwrap_or(f64::NAN);
+        let p_an = self.tg.solution(mid, sim.t).1;
+        let d = sim.diagnostics();
+        vec![
+            (Metric::L2U, l2_u),
+            (Metric::L2P, l2_p),
+            (Metric::PMeanError, p_mean_error),
+            (Metric::PMid, p_mid),
+            (Metric::PMidErrorPct, ((p_mid - p_an) / p_an).abs() * 100.0),
+            (
+                Metric::VolumeErrorPct,
+                (d.volume / sim.domain.measure() - 1.0).abs() * 100.0,
+            ),
+            (Metric::KineticEnergyRatio, d.kinetic_energy / self.ke0),
+            (Metric::KineticEnergyRatioExact, self.tg.energy_ratio(sim.t)),
+        ]
     }
 }
 

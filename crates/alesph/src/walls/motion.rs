@@ -48,11 +48,11 @@ pub enum Motion<const D: usize> {
         law: Law,
     },
     /// Rotation at the constant rate `omega` (rad/s, right-handed about `axis`) about the line
-    /// through `centre`. In 2D the axis is `z` and `axis` is ignored.
+    /// through `centre`. In 2D the axis is `±z`: `[0, 0, 1]` turns counter-clockwise.
     Rotation {
         /// A point on the axis.
         centre: Vector<D>,
-        /// Unit axis (3D).
+        /// Unit axis (`[0, 0, ±1]` in 2D).
         axis: [f64; 3],
         /// Angular velocity.
         omega: f64,
@@ -162,30 +162,29 @@ impl Law {
     }
 }
 
-/// Rotates `v` by the angle `a` about the unit axis `k` (Rodrigues); in 2D about `z`.
-fn rotate<const D: usize>(v: Vector<D>, axis: [f64; 3], a: f64) -> Vector<D> {
-    let (s, c) = a.sin_cos();
-    let mut out = v;
-    if D == 2 {
-        out.0[0] = c * v.0[0] - s * v.0[1];
-        out.0[1] = s * v.0[0] + c * v.0[1];
-    } else {
-        let k = Vector::<3>(axis);
-        let mut w = Vector::<3>::ZERO;
-        for a in 0..D.min(3) {
-            w.0[a] = v.0[a];
-        }
-        let kxw = Vector([
-            k.0[1] * w.0[2] - k.0[2] * w.0[1],
-            k.0[2] * w.0[0] - k.0[0] * w.0[2],
-            k.0[0] * w.0[1] - k.0[1] * w.0[0],
-        ]);
-        let r = w * c + kxw * s + k * (k.dot(&w) * (1.0 - c));
-        for a in 0..D.min(3) {
-            out.0[a] = r.0[a];
-        }
-    }
+/// `k × v` for a vector `v` of the first `D` axes embedded in 3D, cut back to them. In 2D
+/// (`v` in the x–y plane, `k = ±e_z`) this is the quarter turn `(∓v_y, ±v_x)`, so one formula
+/// serves both dimensions.
+fn cross_axis<const D: usize>(k: [f64; 3], v: Vector<D>) -> Vector<D> {
+    let mut w = [0.0; 3];
+    w[..D].copy_from_slice(&v.0);
+    let c = [
+        k[1] * w[2] - k[2] * w[1],
+        k[2] * w[0] - k[0] * w[2],
+        k[0] * w[1] - k[1] * w[0],
+    ];
+    let mut out = Vector::ZERO;
+    out.0.copy_from_slice(&c[..D]);
     out
+}
+
+/// Rotates `v` by the angle `a` about the unit axis `k` (Rodrigues:
+/// `R v = v + sin a (k × v) + (1 − cos a) k × (k × v)`, exact in 2D too, where
+/// `k × (k × v) = −v`).
+fn rotate<const D: usize>(v: Vector<D>, k: [f64; 3], a: f64) -> Vector<D> {
+    let (s, c) = a.sin_cos();
+    let kv = cross_axis(k, v);
+    v + kv * s + cross_axis(k, kv) * (1.0 - c)
 }
 
 impl<const D: usize> Motion<D> {
@@ -205,17 +204,40 @@ impl<const D: usize> Motion<D> {
             } => {
                 let r = rotate(x0 - *centre, *axis, omega * t);
                 let n = rotate(n0, *axis, omega * t);
-                // v = ω × r: the rotation of r by a quarter turn, scaled by ω, minus its
-                // component along the axis.
-                let mut v = rotate(r, *axis, std::f64::consts::FRAC_PI_2);
-                if D == 3 {
-                    let mut k = Vector::<D>::ZERO;
-                    let m = D.min(3);
-                    k.0[..m].copy_from_slice(&axis[..m]);
-                    v -= k * k.dot(&r);
-                }
+                // v = ω k × r, perpendicular to the axis in 3D as well.
+                let v = cross_axis(*axis, r);
                 (*centre + r, n, v * *omega)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One Rodrigues formula for both dimensions: a 2D rotation is the 3D rotation about `z`
+    /// of the vector embedded in the plane, and a quarter turn takes `e_x` to `e_y`.
+    #[test]
+    fn rotation_in_2d_is_the_3d_rotation_about_z() {
+        let z = [0.0, 0.0, 1.0];
+        let q = rotate(Vector([1.0, 0.0]), z, std::f64::consts::FRAC_PI_2);
+        assert!((q - Vector([0.0, 1.0])).norm() < 1e-15, "{q:?}");
+        for a in [0.3, -1.7, 4.0] {
+            let v2 = rotate(Vector([0.4, -1.3]), z, a);
+            let v3 = rotate(Vector([0.4, -1.3, 0.0]), z, a);
+            assert!((v2.0[0] - v3.0[0]).abs() < 1e-15 && (v2.0[1] - v3.0[1]).abs() < 1e-15);
+            assert_eq!(v3.0[2], 0.0);
+            // The same angle about −z is the inverse.
+            let back = rotate(v2, [0.0, 0.0, -1.0], a);
+            assert!((back - Vector([0.4, -1.3])).norm() < 1e-14);
+        }
+        // 3D: the component along the axis is kept, the length too.
+        let k = [0.0, 0.6, 0.8];
+        let v = Vector([0.3, -0.2, 1.1]);
+        let r = rotate(v, k, 1.1);
+        let along = |x: Vector<3>| x.0[1] * 0.6 + x.0[2] * 0.8;
+        assert!((along(r) - along(v)).abs() < 1e-14);
+        assert!((r.norm() - v.norm()).abs() < 1e-14);
     }
 }
