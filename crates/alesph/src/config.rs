@@ -15,12 +15,110 @@ use std::path::Path;
 
 /// A case file could not be used.
 #[derive(Debug, thiserror::Error, PartialEq)]
-#[error("{file}: {message}")]
+#[error("{file}: {problem}")]
 pub struct Error {
-    /// The case file (or `--set`).
+    /// The case file.
     pub file: String,
-    /// What is wrong, naming the key and what is allowed.
-    pub message: String,
+    /// What is wrong with it.
+    pub problem: Problem,
+}
+
+/// What is wrong with a case file: the key, the value and what is allowed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Problem {
+    /// The file cannot be read.
+    Read(String),
+    /// TOML syntax, an unknown key or a value of the wrong type (the TOML reader's message,
+    /// which quotes the line and names the key and the allowed values).
+    Toml(String),
+    /// A `--set KEY=VALUE` that is malformed or sets a value the case cannot take.
+    Override {
+        /// The override as given.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A key's value (or its absence: `value` is `None`) is not allowed.
+    Value {
+        /// Dotted key path (`walls[0].lo` for an entry of an array of tables).
+        key: String,
+        /// The value as written, if the key is set.
+        value: Option<String>,
+        /// What is allowed, as a phrase.
+        allowed: String,
+    },
+    /// Keys whose values contradict each other.
+    Keys {
+        /// The keys involved.
+        keys: Vec<String>,
+        /// What is allowed, as a phrase.
+        allowed: String,
+    },
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Problem::Read(e) => write!(f, "cannot read the case file: {e}"),
+            Problem::Toml(e) => f.write_str(e),
+            Problem::Override { spec, message } => write!(f, "--set {spec}: {message}"),
+            Problem::Value {
+                key,
+                value: Some(v),
+                allowed,
+            } => write!(f, "key `{key}` = {v}: {allowed}"),
+            Problem::Value {
+                key,
+                value: None,
+                allowed,
+            } => write!(f, "key `{key}`: {allowed}"),
+            Problem::Keys { keys, allowed } => {
+                let k: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
+                write!(f, "keys {}: {allowed}", k.join(", "))
+            }
+        }
+    }
+}
+
+impl Problem {
+    /// The key named, if one is.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            Problem::Value { key, .. } => Some(key),
+            Problem::Keys { keys, .. } => keys.first().map(String::as_str),
+            _ => None,
+        }
+    }
+}
+
+/// `key = value` is not allowed.
+fn bad(
+    key: impl Into<String>,
+    value: impl std::fmt::Display,
+    allowed: impl Into<String>,
+) -> Problem {
+    Problem::Value {
+        key: key.into(),
+        value: Some(value.to_string()),
+        allowed: allowed.into(),
+    }
+}
+
+/// `key` is missing or has the wrong shape.
+fn needs(key: impl Into<String>, allowed: impl Into<String>) -> Problem {
+    Problem::Value {
+        key: key.into(),
+        value: None,
+        allowed: allowed.into(),
+    }
+}
+
+/// `keys` contradict each other.
+fn clash(keys: &[&str], allowed: impl Into<String>) -> Problem {
+    Problem::Keys {
+        keys: keys.iter().map(|k| k.to_string()).collect(),
+        allowed: allowed.into(),
+    }
 }
 
 /// Which flow a case sets up (key `case`).
@@ -668,35 +766,42 @@ impl Case {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| Error {
             file: file.clone(),
-            message: format!("cannot read the case file: {e}"),
+            problem: Problem::Read(e.to_string()),
         })?;
         Self::parse(&text, &file, overrides)
     }
 
     /// Parses case text (`file` names it in errors) and applies overrides.
     pub fn parse(text: &str, file: &str, overrides: &[String]) -> Result<Self, Error> {
-        let err = |message: String| Error {
+        let err = |problem: Problem| Error {
             file: file.to_string(),
-            message,
+            problem,
         };
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| err(format!("{e}")))?;
+        let toml_err = |e: &dyn std::fmt::Display| err(Problem::Toml(e.to_string()));
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_err(&e))?;
         for o in overrides {
-            apply_override(&mut table, o).map_err(|m| err(format!("--set {o}: {m}")))?;
+            apply_override(&mut table, o).map_err(|message| {
+                err(Problem::Override {
+                    spec: o.clone(),
+                    message,
+                })
+            })?;
         }
         // Deserialise from text so that errors quote the offending line and key; with
         // overrides, the text is the case re-written with them applied.
         let case: Case = if overrides.is_empty() {
-            toml::from_str(text).map_err(|e: toml::de::Error| err(format!("{e}")))?
+            toml::from_str(text).map_err(|e: toml::de::Error| toml_err(&e))?
         } else {
-            let merged = toml::to_string(&table).map_err(|e| err(format!("{e}")))?;
+            let merged = toml::to_string(&table).map_err(|e| toml_err(&e))?;
             toml::from_str(&merged).map_err(|e: toml::de::Error| {
                 // The merged text may place the bad value under a line that does not show
                 // its key (an inline table becomes a [section]): name the override.
                 match first_bad_override(text, overrides) {
-                    Some(o) => err(format!("--set {o}: {e}")),
-                    None => err(format!("(with the --set overrides applied) {e}")),
+                    Some(o) => err(Problem::Override {
+                        spec: o.to_string(),
+                        message: e.to_string(),
+                    }),
+                    None => toml_err(&format!("(with the --set overrides applied) {e}")),
                 }
             })?
         };
@@ -704,10 +809,10 @@ impl Case {
         Ok(case)
     }
 
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), Problem> {
         let d = self.dimension;
         if d != 2 && d != 3 {
-            return Err(format!("key `dimension` = {d}: allowed values are 2 and 3"));
+            return Err(bad("dimension", d, "allowed values are 2 and 3"));
         }
         let need = match self.case {
             CaseKind::TaylorGreen => Some(2),
@@ -716,9 +821,10 @@ impl Case {
         };
         if let Some(n) = need {
             if n != d {
-                return Err(format!(
-                    "key `dimension` = {d}: case `{:?}` needs dimension {n}",
-                    self.case
+                return Err(bad(
+                    "dimension",
+                    d,
+                    format!("case `{:?}` needs dimension {n}", self.case),
                 ));
             }
         }
@@ -728,16 +834,18 @@ impl Case {
             ("domain.periodic", self.domain.periodic.len()),
         ] {
             if v != d {
-                return Err(format!(
-                    "key `{k}` has {v} entries: it needs one per dimension ({d})"
+                return Err(needs(
+                    k,
+                    format!("has {v} entries: it needs one per dimension ({d})"),
                 ));
             }
         }
         for a in 0..d {
             let (lo, hi) = (self.domain.lo[a], self.domain.hi[a]);
             if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-                return Err(format!(
-                    "keys `domain.lo`/`domain.hi` axis {a}: need finite lo < hi, got {lo} and {hi}"
+                return Err(clash(
+                    &["domain.lo", "domain.hi"],
+                    format!("axis {a}: need finite lo < hi, got {lo} and {hi}"),
                 ));
             }
         }
@@ -746,43 +854,51 @@ impl Case {
         if self.case == CaseKind::PerturbedLattice {
             range("lattice.perturbation", self.lattice.perturbation, 0.0, 0.5)?;
             if self.shifting.method != ShiftingMethod::Lniips {
-                return Err(
-                    "key `shifting.method`: case `perturbed_lattice` needs \"lniips\"".into(),
-                );
+                return Err(bad(
+                    "shifting.method",
+                    format!("{:?}", self.shifting.method),
+                    "case `perturbed_lattice` needs \"lniips\"",
+                ));
             }
         } else {
             positive("t_end", self.t_end)?;
         }
         if !(self.cfl > 0.0 && self.cfl <= 1.0) {
-            return Err(format!("key `cfl` = {}: allowed is 0 < cfl ≤ 1", self.cfl));
+            return Err(bad("cfl", self.cfl, "allowed is 0 < cfl ≤ 1"));
         }
         if !(self.re.is_finite() && self.re >= 0.0) {
-            return Err(format!(
-                "key `re` = {}: allowed is re ≥ 0 (0: inviscid)",
-                self.re
+            return Err(bad(
+                "re",
+                format!("{}", self.re),
+                "allowed is re ≥ 0 (0: inviscid)",
             ));
         }
         if let Some(nu) = self.nu {
             if !(nu.is_finite() && nu >= 0.0) {
-                return Err(format!("key `nu` = {nu}: allowed is nu ≥ 0"));
+                return Err(bad("nu", nu, "allowed is nu ≥ 0"));
             }
             if self.re > 0.0 && nu > 0.0 {
-                return Err("keys `re` and `nu` both set: give one of them".into());
+                return Err(clash(&["re", "nu"], "both set: give one of them"));
             }
         }
         if let Some(g) = &self.gravity {
             if g.len() != d || g.iter().any(|x| !x.is_finite()) {
-                return Err(format!("key `gravity` needs {d} finite numbers, got {g:?}"));
+                return Err(bad(
+                    "gravity",
+                    format!("{g:?}"),
+                    format!("needs {d} finite numbers"),
+                ));
             }
         }
         if !(self.output_interval.is_finite() && self.output_interval >= 0.0) {
-            return Err(format!(
-                "key `output_interval` = {}: allowed is ≥ 0 (0: first and last frame)",
-                self.output_interval
+            return Err(bad(
+                "output_interval",
+                format!("{}", self.output_interval),
+                "allowed is ≥ 0 (0: first and last frame)",
             ));
         }
         if self.series_every == 0 {
-            return Err("key `series_every` = 0: allowed is ≥ 1".into());
+            return Err(bad("series_every", "0", "allowed is ≥ 1"));
         }
         positive("fluid.rho0", self.fluid.rho0)?;
         positive("fluid.u_ref", self.fluid.u_ref)?;
@@ -800,17 +916,28 @@ impl Case {
         match &sh.max_shift {
             Limit::Fraction(f) => range("shifting.max_shift", *f, 1e-6, 1.0)?,
             Limit::Word(w) if w == "none" => {}
-            Limit::Word(w) => return Err(format!("key `shifting.max_shift` = \"{w}\": allowed is a fraction of dx in (0, 1] or \"none\"")),
+            Limit::Word(w) => {
+                return Err(bad(
+                    "shifting.max_shift",
+                    format!("\"{w}\""),
+                    "allowed is a fraction of dx in (0, 1] or \"none\"",
+                ))
+            }
         }
         if sh.max_newton == 0 || sh.max_iter == 0 {
-            return Err("keys `shifting.max_newton` and `shifting.max_iter` must be ≥ 1".into());
+            return Err(clash(
+                &["shifting.max_newton", "shifting.max_iter"],
+                "each must be ≥ 1",
+            ));
         }
         range("shifting.tol", sh.tol, 1e-14, 1.0)?;
         range("shifting.min_decrease", sh.min_decrease, 0.0, 1.0)?;
         let [lo, hi] = self.guard.density_band;
         if !(lo > 0.0 && lo < 1.0 && hi > 1.0 && hi.is_finite()) {
-            return Err(format!(
-                "key `guard.density_band` = [{lo}, {hi}]: need 0 < lo < 1 < hi"
+            return Err(bad(
+                "guard.density_band",
+                format!("[{lo}, {hi}]"),
+                "need 0 < lo < 1 < hi",
             ));
         }
         self.validate_walls()?;
@@ -822,63 +949,73 @@ impl Case {
         )?;
         let ck = &self.checkpoint;
         if !(ck.interval.is_finite() && ck.interval >= 0.0) {
-            return Err(format!(
-                "key `checkpoint.interval` = {}: allowed is a simulated time ≥ 0 (0: none)",
-                ck.interval
+            return Err(bad(
+                "checkpoint.interval",
+                format!("{}", ck.interval),
+                "allowed is a simulated time ≥ 0 (0: none)",
             ));
         }
         if let Some(w) = ck.wall_interval {
             positive("checkpoint.wall_interval", w)?;
         }
         if ck.keep == 0 {
-            return Err("key `checkpoint.keep` = 0: allowed is ≥ 1".into());
+            return Err(bad("checkpoint.keep", "0", "allowed is ≥ 1"));
         }
         if self.case == CaseKind::Uniform {
             match &self.initial.velocity {
                 Some(v) if v.len() == d && v.iter().all(|x| x.is_finite()) => {}
                 _ => {
-                    return Err(format!(
-                        "key `initial.velocity`: the uniform case needs {d} finite numbers"
+                    return Err(needs(
+                        "initial.velocity",
+                        format!("the uniform case needs {d} finite numbers"),
                     ))
                 }
             }
         }
         range("initial.relax_to", self.initial.relax_to, 0.0, 1.0)?;
         if self.initial.relax_iterations == 0 {
-            return Err("key `initial.relax_iterations` = 0: allowed is ≥ 1".into());
+            return Err(bad("initial.relax_iterations", "0", "allowed is ≥ 1"));
         }
         if let Some(v) = &self.initial.velocity {
             if v.len() != d || v.iter().any(|x| !x.is_finite()) {
-                return Err(format!("key `initial.velocity` needs {d} finite numbers"));
+                return Err(needs(
+                    "initial.velocity",
+                    format!("needs {d} finite numbers"),
+                ));
             }
         }
         if !self.initial.pressure.is_finite() {
-            return Err("key `initial.pressure` must be finite".into());
+            return Err(bad(
+                "initial.pressure",
+                self.initial.pressure,
+                "must be finite",
+            ));
         }
         if self.initial.hydrostatic == Some(true) {
             let g = self.gravity.as_deref().unwrap_or(&[]);
             let along_walls =
                 (0..d).any(|a| g.get(a).is_some_and(|x| *x != 0.0) && !self.domain.periodic[a]);
             if self.case != CaseKind::Tank || !along_walls {
-                return Err("key `initial.hydrostatic` = true: allowed only in a `tank` case whose `gravity` has a component along a non-periodic axis".into());
+                return Err(bad("initial.hydrostatic", "true", "allowed only in a `tank` case whose `gravity` has a component along a non-periodic axis"));
             }
         }
         if matches!(self.case, CaseKind::TaylorGreen | CaseKind::Beltrami)
             || (self.case == CaseKind::PerturbedLattice && self.walls.is_empty())
         {
             if self.domain.periodic.iter().any(|p| !p) {
-                return Err(format!(
-                    "key `domain.periodic`: case `{:?}` needs every axis periodic",
-                    self.case
+                return Err(bad(
+                    "domain.periodic",
+                    format!("{:?}", self.domain.periodic),
+                    format!("case `{:?}` needs every axis periodic", self.case),
                 ));
             }
             let l0 = self.domain.hi[0] - self.domain.lo[0];
             for a in 1..d {
                 let l = self.domain.hi[a] - self.domain.lo[a];
                 if (l - l0).abs() > 1e-12 * l0 {
-                    return Err(format!(
-                        "keys `domain.lo`/`domain.hi`: case `{:?}` needs a square/cubic box",
-                        self.case
+                    return Err(clash(
+                        &["domain.lo", "domain.hi"],
+                        format!("case `{:?}` needs a square/cubic box", self.case),
                     ));
                 }
             }
@@ -886,50 +1023,65 @@ impl Case {
         Ok(())
     }
 
-    fn validate_walls(&self) -> Result<(), String> {
+    fn validate_walls(&self) -> Result<(), Problem> {
         let d = self.dimension;
         let vec_ok = |v: &Option<Vec<f64>>| {
             v.as_ref()
                 .is_some_and(|v| v.len() == d && v.iter().all(|x| x.is_finite()))
         };
         if self.case == CaseKind::Tank && self.walls.is_empty() {
-            return Err("case `tank` needs at least one `[[walls]]` group".into());
+            return Err(needs(
+                "walls",
+                "case `tank` needs at least one `[[walls]]` group",
+            ));
         }
         if !self.walls.is_empty()
             && !matches!(self.case, CaseKind::Tank | CaseKind::PerturbedLattice)
         {
-            return Err(format!(
-                "key `walls`: case `{:?}` has no walls (allowed with `tank` and `perturbed_lattice`)",
-                self.case
+            return Err(needs(
+                "walls",
+                format!(
+                    "case `{:?}` has no walls (allowed with `tank` and `perturbed_lattice`)",
+                    self.case
+                ),
             ));
         }
         let mut names = std::collections::BTreeSet::new();
         for (n, w) in self.walls.iter().enumerate() {
-            let key = format!("walls[{n}] (\"{}\")", w.name);
+            // Keys of this group: `walls[n].KEY`, with the group's name for the reader.
+            let key = |k: &str| format!("walls[{n}].{k} (group \"{}\")", w.name);
             if w.name.is_empty() || !names.insert(w.name.clone()) {
-                return Err(format!("{key}: key `name` must be non-empty and unique"));
+                return Err(needs(key("name"), "must be non-empty and unique"));
             }
             match w.shape {
                 WallShape::Box => {
                     if !vec_ok(&w.lo) || !vec_ok(&w.hi) {
-                        return Err(format!(
-                            "{key}: shape \"box\" needs `lo` and `hi` with {d} finite numbers each"
+                        return Err(needs(
+                            key("lo/hi"),
+                            format!(
+                                "shape \"box\" needs `lo` and `hi` with {d} finite numbers each"
+                            ),
                         ));
                     }
                     let (lo, hi) = (w.lo.as_ref().unwrap(), w.hi.as_ref().unwrap());
                     if lo.iter().zip(hi).any(|(a, b)| a >= b) {
-                        return Err(format!("{key}: keys `lo`/`hi` need lo < hi on every axis"));
+                        return Err(needs(key("lo/hi"), "need lo < hi on every axis"));
                     }
                     if w.fluid.is_none() {
-                        return Err(format!("{key}: shape \"box\" needs `fluid` = \"inside\" (a tank) or \"outside\" (an obstacle)"));
+                        return Err(needs(key("fluid"), "shape \"box\" needs `fluid` = \"inside\" (a tank) or \"outside\" (an obstacle)"));
                     }
                 }
                 WallShape::Polyline | WallShape::Polygon => {
                     let want = if w.shape == WallShape::Polyline { 2 } else { 3 };
                     if d != want {
-                        return Err(format!(
-                            "{key}: shape \"{}\" is for dimension {want}",
-                            if want == 2 { "polyline" } else { "polygon" }
+                        return Err(bad(
+                            key("shape"),
+                            if want == 2 {
+                                "\"polyline\""
+                            } else {
+                                "\"polygon\""
+                            },
+                            format!("is for dimension {want}"),
                         ));
                     }
                     let ok = w.vertices.as_ref().is_some_and(|v| {
@@ -938,7 +1090,10 @@ impl Case {
                                 .all(|p| p.len() == d && p.iter().all(|x| x.is_finite()))
                     });
                     if !ok {
-                        return Err(format!("{key}: key `vertices` needs at least {want} points of {d} finite numbers"));
+                        return Err(needs(
+                            key("vertices"),
+                            format!("needs at least {want} points of {d} finite numbers"),
+                        ));
                     }
                 }
             }
@@ -949,21 +1104,24 @@ impl Case {
                         if !vec_ok(&m.direction)
                             || m.direction.as_ref().unwrap().iter().all(|x| *x == 0.0)
                         {
-                            return Err(format!("{key}: key `motion.direction` needs {d} finite numbers, not all zero"));
+                            return Err(needs(
+                                key("motion.direction"),
+                                format!("needs {d} finite numbers, not all zero"),
+                            ));
                         }
                         match (m.speed, &m.file) {
                             (Some(u), None) if u.is_finite() => {}
                             (None, Some(_)) => {
                                 if m.speed_column.is_none() {
-                                    return Err(format!("{key}: key `motion.speed_column` is needed with `motion.file`"));
+                                    return Err(needs(key("motion.speed_column"), "is needed with `motion.file`"));
                                 }
                             }
-                            _ => return Err(format!("{key}: a translation needs exactly one of `motion.speed` (a number) or `motion.file` (a table)")),
+                            _ => return Err(needs(key("motion.speed/file"), "a translation needs exactly one of `motion.speed` (a number) or `motion.file` (a table)")),
                         }
                     }
                     MotionKind::Rotation => {
                         if !vec_ok(&m.centre) || !m.omega.is_some_and(f64::is_finite) {
-                            return Err(format!("{key}: a rotation needs `motion.centre` ({d} numbers) and `motion.omega` (rad/s)"));
+                            return Err(needs(key("motion.centre/omega"), format!("a rotation needs `motion.centre` ({d} numbers) and `motion.omega` (rad/s)")));
                         }
                         if d == 3
                             && !m.axis.as_ref().is_some_and(|a| {
@@ -972,14 +1130,17 @@ impl Case {
                                     && a.iter().any(|x| *x != 0.0)
                             })
                         {
-                            return Err(format!("{key}: a 3D rotation needs `motion.axis`, 3 finite numbers not all zero"));
+                            return Err(needs(
+                                key("motion.axis"),
+                                "a 3D rotation needs 3 finite numbers not all zero",
+                            ));
                         }
                         if d == 2
                             && m.axis.as_ref().is_some_and(|a| {
                                 a.len() != 3 || a[0] != 0.0 || a[1] != 0.0 || a[2] == 0.0
                             })
                         {
-                            return Err(format!("{key}: key `motion.axis` in 2D: allowed is [0, 0, 1] (counter-clockwise, the default) or [0, 0, -1]"));
+                            return Err(bad(key("motion.axis"), format!("{:?}", m.axis.as_deref().unwrap_or_default()), "in 2D allowed is [0, 0, 1] (counter-clockwise, the default) or [0, 0, -1]"));
                         }
                     }
                 }
@@ -987,16 +1148,17 @@ impl Case {
         }
         if let Some(dr) = &self.drag {
             if !self.walls.iter().any(|w| w.name == dr.group) {
-                return Err(format!(
-                    "key `drag.group` = \"{}\": no wall group has that name",
-                    dr.group
+                return Err(bad(
+                    "drag.group",
+                    format!("\"{}\"", dr.group),
+                    "no wall group has that name",
                 ));
             }
             if dr.axis >= d {
-                return Err(format!(
-                    "key `drag.axis` = {}: allowed is 0..{}",
-                    dr.axis,
-                    d - 1
+                return Err(bad(
+                    "drag.axis",
+                    format!("{}", dr.axis),
+                    format!("allowed is 0..{}", d - 1),
                 ));
             }
         }
@@ -1082,19 +1244,19 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-fn positive(key: &str, x: f64) -> Result<(), String> {
+fn positive(key: &str, x: f64) -> Result<(), Problem> {
     if x.is_finite() && x > 0.0 {
         Ok(())
     } else {
-        Err(format!("key `{key}` = {x}: allowed is a finite number > 0"))
+        Err(bad(key, x, "allowed is a finite number > 0"))
     }
 }
 
-fn range(key: &str, x: f64, lo: f64, hi: f64) -> Result<(), String> {
+fn range(key: &str, x: f64, lo: f64, hi: f64) -> Result<(), Problem> {
     if x.is_finite() && x >= lo && x <= hi {
         Ok(())
     } else {
-        Err(format!("key `{key}` = {x}: allowed is {lo} ≤ {key} ≤ {hi}"))
+        Err(bad(key, x, format!("allowed is {lo} ≤ {key} ≤ {hi}")))
     }
 }
 
@@ -1218,6 +1380,54 @@ periodic = [true, true]
         let e = Case::parse(TGV, "tgv.toml", &["acs.walls=leaky".into()]).unwrap_err();
         assert!(
             e.to_string().contains("leaky") && e.to_string().contains("impermeable"),
+            "{e}"
+        );
+    }
+
+    /// Validation errors carry the key, the value and what is allowed as data, not only as
+    /// text.
+    #[test]
+    fn errors_are_typed() {
+        let e = Case::parse(TGV, "tgv.toml", &["cfl=3".into()]).unwrap_err();
+        assert_eq!(e.file, "tgv.toml");
+        assert_eq!(
+            e.problem,
+            Problem::Value {
+                key: "cfl".into(),
+                value: Some("3".into()),
+                allowed: "allowed is 0 < cfl ≤ 1".into()
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "tgv.toml: key `cfl` = 3: allowed is 0 < cfl ≤ 1"
+        );
+        let e = Case::parse(TGV, "tgv.toml", &["re=100".into(), "nu=0.1".into()]).unwrap_err();
+        assert!(matches!(&e.problem, Problem::Keys { keys, .. } if keys == &["re", "nu"]));
+        let e = Case::parse(TGV, "tgv.toml", &["h_over_dx=9".into()]).unwrap_err();
+        assert_eq!(e.problem.key(), Some("h_over_dx"));
+        let e = Case::parse(TGV, "tgv.toml", &["nokey".into()]).unwrap_err();
+        assert!(matches!(&e.problem, Problem::Override { spec, .. } if spec == "nokey"));
+        let e = Case::parse(TGV, "tgv.toml", &["shifting.thresold=0.1".into()]).unwrap_err();
+        assert!(matches!(
+            e.problem,
+            Problem::Override { .. } | Problem::Toml(_)
+        ));
+        let tank = "case = \"tank\"\ndimension = 2\ndx = 0.1\nt_end = 1.0\n[domain]\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nperiodic = [false, false]\n[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\n";
+        let e = Case::parse(tank, "tank.toml", &[]).unwrap_err();
+        assert_eq!(
+            e.problem.key(),
+            Some("walls[0].fluid (group \"box\")"),
+            "{e}"
+        );
+        let e = Case::parse(
+            &format!("{tank}fluid = \"inside\"\n[walls.motion]\nkind = \"rotation\"\ncentre = [0.5, 0.5]\nomega = 1.0\naxis = [1.0, 0.0, 0.0]\n"),
+            "tank.toml",
+            &[],
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("motion.axis") && e.to_string().contains("[0, 0, -1]"),
             "{e}"
         );
     }
