@@ -19,6 +19,7 @@ pub mod config;
 pub mod domain;
 pub mod eos;
 pub mod fluxes;
+pub mod free_surface;
 pub mod hydrostatic;
 pub mod integrate;
 pub mod io;

@@ -9,6 +9,7 @@ use crate::fluxes::{
     ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, HydrostaticFields,
     WallForce, WallPressure,
 };
+use crate::free_surface::{self, Detection};
 use crate::hydrostatic::Hydrostatic;
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
@@ -141,6 +142,9 @@ pub enum Error {
     /// Shifting failed.
     #[error(transparent)]
     Shifting(#[from] shifting::Error),
+    /// Free-surface detection refused its input.
+    #[error(transparent)]
+    FreeSurface(#[from] free_surface::Error),
     /// The solution left the admissible set; the state is the last good one.
     #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
     Unstable {
@@ -721,6 +725,37 @@ impl<const D: usize> Simulation<D> {
             }
         }
         Ok((best, at))
+    }
+
+    /// Free-surface detection of the current arrangement ([`crate::free_surface`]): the flag
+    /// and the outward normal of every particle, with `∇·r`, and the counts.
+    ///
+    /// The pairs come from a cell list built here at the kernel support, not from the Verlet
+    /// candidates: rebinning those would move the next reorder and change the run, and a
+    /// diagnostic must not.
+    pub fn free_surface(
+        &self,
+        params: &free_surface::Params,
+    ) -> Result<(Detection<D>, free_surface::Info), Error> {
+        let support = self.support();
+        let pos = &self.particles.pos;
+        let grid = CellGrid::build(&self.domain, pos, support)?;
+        let nl = NeighborList::build(&grid, &self.domain, pos, support);
+        let wl = WallList::build(&self.domain, pos, &self.walls.pos, support)?;
+        let walls = (!self.walls.is_empty()).then_some((&wl, &self.walls));
+        let (h, vol) = (self.params.h, &self.particles.vol);
+        let mut out = Detection::default();
+        let info = match self.params.scheme.kernel {
+            KernelChoice::WendlandC6 => {
+                let k = WendlandC6::<D>::new(h);
+                free_surface::detect(&nl, walls, &k, vol, params, &mut out)?
+            }
+            KernelChoice::WendlandC2 => {
+                let k = WendlandC2::<D>::new(h);
+                free_surface::detect(&nl, walls, &k, vol, params, &mut out)?
+            }
+        };
+        Ok((out, info))
     }
 
     /// `∇C_i` of every particle (Eq. 9 with the wall terms).

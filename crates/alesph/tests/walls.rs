@@ -16,51 +16,8 @@ use alesph::reconstruct::renormalised_gradients;
 use alesph::shifting::{
     advection_correction, assemble, concentration_gradient, AcsVolume, AcsWalls, MatrixChoice,
 };
-use alesph::walls::{self, Law, Motion, Slip, WallGroup, Walls};
-use support::{load_case, neighbours, repo, XorShift64};
-
-/// The unit box filled with a cell-centred lattice of `n^D` particles and closed by walls.
-fn unit_tank<const D: usize>(n: usize) -> (Domain<D>, Vec<Vector<D>>, f64, Walls<D>) {
-    let domain = Domain {
-        lo: Vector::ZERO,
-        hi: Vector::splat(1.0),
-        periodic: [false; D],
-    };
-    let dx = 1.0 / n as f64;
-    let (pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
-    let mut w = Walls::default();
-    let elements: Vec<walls::Element<D>> = if D == 2 {
-        walls::box_2d(Vector([0.0, 0.0]), Vector([1.0, 1.0]), true, dx)
-            .into_iter()
-            .map(|e| lift(&e.pos.0, &e.normal.0, e.area))
-            .collect()
-    } else {
-        walls::box_3d(Vector::splat(0.0), Vector::splat(1.0), true, dx)
-            .into_iter()
-            .map(|e| lift(&e.pos.0, &e.normal.0, e.area))
-            .collect()
-    };
-    w.add_group(
-        WallGroup {
-            name: "tank".into(),
-            motion: Motion::Fixed,
-            slip: Slip::NoSlip,
-        },
-        &elements,
-    );
-    (domain, pos, vol, w)
-}
-
-fn lift<const D: usize>(p: &[f64], n: &[f64], area: f64) -> walls::Element<D> {
-    let (mut a, mut b) = (Vector::ZERO, Vector::ZERO);
-    a.0.copy_from_slice(&p[..D]);
-    b.0.copy_from_slice(&n[..D]);
-    walls::Element {
-        pos: a,
-        normal: b,
-        area,
-    }
-}
+use alesph::walls::{self, Law, Motion, Walls};
+use support::{load_case, neighbours, repo, unit_tank, XorShift64};
 
 fn lists<const D: usize>(
     domain: &Domain<D>,

@@ -6,6 +6,7 @@ mod mls;
 mod still_water;
 mod tank;
 mod taylor_green;
+mod taylor_jet;
 mod uniform;
 
 pub use beltrami::Beltrami;
@@ -14,4 +15,5 @@ pub use mls::mls_quadratic;
 pub use still_water::{still_water, StillWater};
 pub use tank::{build_walls, read_table, TankError};
 pub use taylor_green::TaylorGreen;
+pub use taylor_jet::TaylorJet;
 pub use uniform::Uniform;

@@ -14,6 +14,7 @@ use alesph::math::Vector;
 use alesph::neighbors::{CellGrid, NeighborList};
 use alesph::particles::Particles;
 use alesph::solver::{FlowParams, Scheme, Simulation};
+use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
 use std::path::{Path, PathBuf};
 
 /// Verlet skin (fraction of the support), as the CLI uses: candidate lists are then reused
@@ -180,4 +181,50 @@ pub fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("alesph-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
+}
+
+/// The unit box (not periodic) filled with a cell-centred lattice of `n^D` particles and
+/// closed by fixed no-slip walls (group "tank") at spacing `1/n`: the domain, the positions,
+/// the volume per particle and the walls.
+pub fn unit_tank<const D: usize>(n: usize) -> (Domain<D>, Vec<Vector<D>>, f64, Walls<D>) {
+    let domain = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(1.0),
+        periodic: [false; D],
+    };
+    let dx = 1.0 / n as f64;
+    let (pos, vol) = alesph::cases::lattice(&domain, dx).unwrap();
+    let mut w = Walls::default();
+    let elements: Vec<walls::Element<D>> = if D == 2 {
+        walls::box_2d(Vector([0.0, 0.0]), Vector([1.0, 1.0]), true, dx)
+            .into_iter()
+            .map(|e| lift(&e.pos.0, &e.normal.0, e.area))
+            .collect()
+    } else {
+        walls::box_3d(Vector::splat(0.0), Vector::splat(1.0), true, dx)
+            .into_iter()
+            .map(|e| lift(&e.pos.0, &e.normal.0, e.area))
+            .collect()
+    };
+    w.add_group(
+        WallGroup {
+            name: "tank".into(),
+            motion: Motion::Fixed,
+            slip: Slip::NoSlip,
+        },
+        &elements,
+    );
+    (domain, pos, vol, w)
+}
+
+/// A 2D or 3D element as an element of dimension `D` (the first `D` components).
+pub fn lift<const D: usize>(p: &[f64], n: &[f64], area: f64) -> walls::Element<D> {
+    let (mut a, mut b) = (Vector::ZERO, Vector::ZERO);
+    a.0.copy_from_slice(&p[..D]);
+    b.0.copy_from_slice(&n[..D]);
+    walls::Element {
+        pos: a,
+        normal: b,
+        area,
+    }
 }
