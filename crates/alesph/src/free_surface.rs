@@ -44,14 +44,20 @@
 //! Classification:
 //! 1. `∇·r_i` below the isolated threshold (1.1 in 2D, 1.8 in 3D): surface, no scan (splashes,
 //!    corners of a patch);
-//! 2. below the candidate threshold (1.7 / 2.75): a candidate, scanned. A neighbour `j` —
-//!    another particle or a wall element, since a solid closes the cone as well as fluid does —
-//!    "covers" `i` when, with `x_ji = r_j − r_i` and `T = r_i + h n_i` (Marrone's criteria, Eq.
-//!    (12)–(13) of the 2010 paper, with the angle form of their second criterion that
-//!    DualSPHysics uses in 3D and that reads the same in 2D):
+//! 2. below the candidate threshold (1.7 / 2.75): a candidate, scanned. A fluid neighbour `j`
+//!    "covers" `i` when, with `x_ji = r_j − r_i` and `T = r_i + h n_i` (Marrone's criteria,
+//!    §3 of the 2010 paper, with the angle form of their second criterion that DualSPHysics
+//!    uses in 3D and that reads the same in 2D):
 //!    `|x_ji| < √2 h` and the angle between `x_ji` and `n_i` below π/4, or
 //!    `|x_ji| ≥ √2 h` and `|r_j − T| < h`.
-//!    A candidate that nothing covers is surface;
+//!    A candidate that nothing covers is surface. Wall elements do not cover by default
+//!    (`Params::scan_walls`): next to a wall `γ` already keeps `∇·r` at `D` (no candidate to
+//!    scan), while a wall that continues beyond the fluid — a dry floor under empty space —
+//!    would cover the contact line: measured on a 20 × 20 patch standing on a longer floor, the
+//!    two lowest particles of each free side are then not flagged (interior, second layer),
+//!    while with the fluid-only scan they are surface like the rest of the side. (The dry
+//!    elements also tilt the contact-line normal away from the wall, 21° there, since the
+//!    boundary-integral terms assume fluid on the whole wall within the kernel.)
 //! 3. a particle within `h` (strictly) of a surface particle, not itself surface, is of the
 //!    second layer: it lies in the kernel-truncated band that the shifting must treat apart.
 //!
@@ -99,6 +105,9 @@ pub struct Params {
     pub cap_radius: f64,
     /// Radius of the second layer around surface particles, in units of `h` (1).
     pub second_layer_radius: f64,
+    /// Wall elements in the umbrella cover a candidate as fluid particles do (`false`: the
+    /// fluid alone, as in Marrone et al.; module documentation).
+    pub scan_walls: bool,
     /// Threaded (rayon) evaluation; `false` runs the serial path. Both give the same result.
     pub parallel: bool,
 }
@@ -114,6 +123,7 @@ impl Default for Params {
             cone_radius: std::f64::consts::SQRT_2,
             cap_radius: 1.0,
             second_layer_radius: 1.0,
+            scan_walls: false,
             parallel: true,
         }
     }
@@ -368,8 +378,8 @@ fn umbrella_empty<const D: usize>(
         return false;
     }
     match walls {
-        Some((wl, _)) => !wl.range(i).any(|p| covers(wl.dr[p], wl.r[p])),
-        None => true,
+        Some((wl, _)) if params.scan_walls => !wl.range(i).any(|p| covers(wl.dr[p], wl.r[p])),
+        _ => true,
     }
 }
 

@@ -1,7 +1,8 @@
 //! Free-surface detection (`alesph::free_surface`, issue 12 item 2): square and cube patches in
-//! free space are marked on their outer layer only, with the next layer as the second layer; a
-//! patch filling a walled box is not marked at all; a patch on a floor is marked on its open
-//! sides only; the serial and threaded paths agree exactly.
+//! free space are marked on their outer layer only, with the next layer as the second layer
+//! (also with perturbed positions); a patch filling a walled box is not marked at all; a patch
+//! on a floor is marked on its open sides only, down to the floor also where the floor goes on
+//! beyond the patch; the serial and threaded paths agree exactly.
 //!
 //! Lattices use the spacing Δ = 1/16 (binary-exact positions and separations) with `h = 2Δ`, as
 //! every case file does (`h_over_dx = 2`): a particle two rows below the surface is then exactly
@@ -165,9 +166,10 @@ fn patch_filling_a_walled_box_is_not_marked() {
     full_tank::<3>(10);
 }
 
-/// A 2D patch of `n²` particles on a floor as wide as the patch (y = 0), open on the other three
-/// sides (with `perturb`, each coordinate moved by up to ±0.1Δ).
-fn patch_on_floor(n: usize, perturb: bool) -> (Simulation<2>, Vec<[usize; 2]>) {
+/// A 2D patch of `n²` particles on a floor (y = 0) reaching `overhang` beyond the patch on
+/// each side, open on the other three sides (with `perturb`, each coordinate moved by up to
+/// ±0.1Δ).
+fn patch_on_floor(n: usize, overhang: f64, perturb: bool) -> (Simulation<2>, Vec<[usize; 2]>) {
     let (mut pos, idx, vol) = patch::<2>(n);
     if perturb {
         let mut rng = XorShift64Star::new(12);
@@ -179,11 +181,11 @@ fn patch_on_floor(n: usize, perturb: bool) -> (Simulation<2>, Vec<[usize; 2]>) {
     }
     let mut w = Walls::default();
     // Left to right: the fluid on the left of the travel direction is above.
-    let floor = walls::polyline_2d(
-        &[Vector([0.0, 0.0]), Vector([n as f64 * DX, 0.0])],
-        false,
-        DX,
-    );
+    let ends = [
+        Vector([-overhang, 0.0]),
+        Vector([n as f64 * DX + overhang, 0.0]),
+    ];
+    let floor = walls::polyline_2d(&ends, false, DX);
     w.add_group(
         WallGroup {
             name: "floor".into(),
@@ -195,11 +197,15 @@ fn patch_on_floor(n: usize, perturb: bool) -> (Simulation<2>, Vec<[usize; 2]>) {
     (at_rest(pos, vol, DX, w), idx)
 }
 
-#[test]
-fn wall_side_is_unmarked_and_open_sides_are_marked() {
-    let n = 20;
-    let (sim, idx) = patch_on_floor(n, false);
-    let (det, info) = sim.free_surface(&Params::default()).unwrap();
+/// Checks the flags of a patch on a floor against the depth below its open sides; returns
+/// the detection, the counts and the depths.
+fn check_on_floor(
+    sim: &Simulation<2>,
+    idx: &[[usize; 2]],
+    n: usize,
+    params: &Params,
+) -> (Detection<2>, Info, Vec<usize>) {
+    let (det, info) = sim.free_surface(params).unwrap();
     // Depth below the open sides only: the floor is not a surface.
     let depth: Vec<usize> = idx
         .iter()
@@ -215,19 +221,88 @@ fn wall_side_is_unmarked_and_open_sides_are_marked() {
             det.normal[p]
         );
     }
+    // Three open sides of n particles sharing two corners; the ring below them.
+    assert_eq!(info.surface, 3 * n - 2);
+    assert_eq!(info.second_layer, 3 * (n - 2));
+    (det, info, depth)
+}
+
+#[test]
+fn wall_side_is_unmarked_and_open_sides_are_marked() {
+    let n = 20;
+    let (sim, idx) = patch_on_floor(n, 0.0, false);
+    let (det, info, depth) = check_on_floor(&sim, &idx, n, &Params::default());
     let floor_row = |p: usize| idx[p][1] == 0 && depth[p] >= 2;
     let (lo, hi) = range(&det, floor_row);
     eprintln!("floor row away from the open sides: ∇·r in [{lo:.4}, {hi:.4}]; {info:?}");
     // As in the full tank (measured [1.976, 1.982]).
     assert!((lo - 2.0).abs() < 0.08 && (hi - 2.0).abs() < 0.08);
-    // Three open sides of n particles sharing two corners; the ring below them.
-    assert_eq!(info.surface, 3 * n - 2);
-    assert_eq!(info.second_layer, 3 * (n - 2));
+}
+
+/// A floor longer than the patch (dry under empty space beside it): the open sides are still
+/// surface down to the floor with the default fluid-only umbrella scan. Letting the wall
+/// elements cover (`scan_walls`) hides the two lowest particles of each side — the dry floor
+/// lies in their umbrella — which is why it is not the default.
+#[test]
+fn contact_line_on_a_longer_floor_is_surface() {
+    let n = 20;
+    let (sim, idx) = patch_on_floor(n, 1.0, false);
+    let (det, _, _) = check_on_floor(&sim, &idx, n, &Params::default());
+    let contact: Vec<usize> = (0..idx.len())
+        .filter(|&p| idx[p][0] == 0 && idx[p][1] < 2)
+        .collect();
+    for &p in &contact {
+        eprintln!(
+            "contact line {:?}: ∇·r = {:.4}, n = {:?}",
+            idx[p], det.div_r[p], det.normal[p]
+        );
+    }
+    let with_walls = Params {
+        scan_walls: true,
+        ..Params::default()
+    };
+    let (det, _) = sim.free_surface(&with_walls).unwrap();
+    let flags: Vec<Flag> = contact.iter().map(|&p| det.flag[p]).collect();
+    assert_eq!(flags, [Flag::Interior, Flag::SecondLayer]);
+}
+
+/// A free patch with every coordinate moved by up to ±0.1Δ: the outer row stays surface and
+/// nothing deeper is; the second layer reaches the row at depth 2 where a perturbation brings
+/// it within `h` of a surface particle (measured: 30 of them), and nothing at depth 3 or more
+/// is marked.
+#[test]
+fn perturbed_patch_keeps_its_outer_row() {
+    let n = 20;
+    let (mut pos, idx, vol) = patch::<2>(n);
+    let mut rng = XorShift64Star::new(7);
+    for x in pos.iter_mut() {
+        for a in 0..2 {
+            x.0[a] += 0.1 * DX * rng.symmetric();
+        }
+    }
+    let sim = at_rest(pos, vol, DX, Walls::default());
+    let (det, info) = sim.free_surface(&Params::default()).unwrap();
+    let mut layer_at_2 = 0;
+    for (p, c) in idx.iter().enumerate() {
+        let d = c.iter().map(|&k| k.min(n - 1 - k)).min().unwrap();
+        let f = det.flag[p];
+        match d {
+            0 => assert_eq!(f, Flag::Surface, "{c:?}"),
+            1 => assert_eq!(f, Flag::SecondLayer, "{c:?}"),
+            2 => {
+                assert_ne!(f, Flag::Surface, "{c:?}");
+                layer_at_2 += (f == Flag::SecondLayer) as usize;
+            }
+            _ => assert_eq!(f, Flag::Interior, "{c:?}"),
+        }
+    }
+    eprintln!("perturbed patch: {layer_at_2} second-layer particles at depth 2; {info:?}");
+    assert_eq!(info.surface, 4 * (n - 1));
 }
 
 /// Runs the detection on the perturbed patch on a floor with the given path and threads.
 fn detection(parallel: bool, threads: usize) -> (Detection<2>, Info) {
-    let (sim, _) = patch_on_floor(16, true);
+    let (sim, _) = patch_on_floor(16, 0.0, true);
     with_threads(threads, || {
         sim.free_surface(&Params {
             parallel,
