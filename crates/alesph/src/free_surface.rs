@@ -1,7 +1,7 @@
 //! Free-surface detection: the divergence of position with the boundary-integral wall term,
 //! then a geometric "umbrella" scan on the candidates (Marrone, Colagrossi, Le Touzé & Graziani
 //! 2010, *Fast free-surface detection and level-set function definition in SPH solvers*,
-//! J. Comput. Phys. 229, §2–3; the two-stage use of ∇·r as the cheap first test follows
+//! J. Comput. Phys. 229; the two-stage use of ∇·r as the cheap first test follows
 //! DualSPHysics' advanced shifting, METHOD.md §7).
 //!
 //! Per particle, with our conventions (METHOD.md §1: `∇W_ij` the gradient in `r_i`, wall
@@ -16,13 +16,13 @@
 //!   the first row of a 2D lattice, Δ/2 from a wall, where `γ ≈ 0.72`.) The boundary-integral
 //!   method divides its operators by this `γ_i` (Ferrand, Laurence, Rogers, Violeau & Kassiotis
 //!   2013, *Unified semi-analytical wall boundary conditions for inviscid, laminar or turbulent
-//!   flows in the meshless SPH method*, Int. J. Numer. Meth. Fluids 71, Eq. 12 and §3), and so
-//!   do we: `∇·r_i = tr L_i / γ_i`. Inside the fluid and next to a wall it is then ≈ D; a flat
+//!   flows in the meshless SPH method*, Int. J. Numer. Meth. Fluids 71: their wall
+//!   renormalisation factor `γ_a`), and so do we: `∇·r_i = tr L_i / γ_i`. Inside the fluid and next to a wall it is then ≈ D; a flat
 //!   free surface halves the kernel support and gives ≈ D/2 (γ counts walls only, so a free
 //!   surface keeps its deficit). Without the wall term and `γ` a particle next to a wall would
 //!   look like surface;
-//! - `γ_i` from the wall elements (our derivation; Ferrand et al. integrate per segment
-//!   analytically instead). The radial field `F(y) = (y − x) φ(|y − x|)` with
+//! - `γ_i` from the wall elements (our derivation; the semi-analytical literature integrates
+//!   it per wall segment in closed form instead). The radial field `F(y) = (y − x) φ(|y − x|)` with
 //!   `φ(r) = r^(−D) ∫_0^r s^(D−1) W(s) ds` has `∇·F = W`; beyond the support it is the field of
 //!   a unit point source, `F∞ = (y − x)/(|S| r^D)` (`|S|` = 2π, 4π), which is divergence-free
 //!   away from `x`. So `F∞ − F` vanishes beyond the support and has divergence `−W`, and the
@@ -35,9 +35,9 @@
 //!   element (in 2D the segment is known from its centroid, normal and length; in 3D the
 //!   element is taken as a square of its area with a side along `n × e_a`, `e_a` the coordinate
 //!   axis least aligned with `n`: exact for the square pieces of axis-aligned faces that
-//!   `walls::box_3d` makes, an equal-area approximation otherwise); a
-//!   centroid sample of it would overestimate the shadow by a third for the nearest element
-//!   in 2D and twice over in 3D. The smooth part `φ` is sampled at the centroid, with the
+//!   `walls::box_3d` makes, an equal-area approximation otherwise); a centroid sample of it
+//!   would overestimate the nearest element's share by 27 % in 2D and 91 % in 3D (1/π instead
+//!   of 1/4 and 1/6 at Δ/2 under an element of side Δ). The smooth part `φ` is sampled at the centroid, with the
 //!   radial integral by an 8-point Gauss–Legendre rule (exact for the polynomial Wendland
 //!   kernels);
 //!
@@ -45,8 +45,8 @@
 //! 1. `∇·r_i` below the isolated threshold (1.1 in 2D, 1.8 in 3D): surface, no scan (splashes,
 //!    corners of a patch);
 //! 2. below the candidate threshold (1.7 / 2.75): a candidate, scanned. A fluid neighbour `j`
-//!    "covers" `i` when, with `x_ji = r_j − r_i` and `T = r_i + h n_i` (Marrone's criteria,
-//!    §3 of the 2010 paper, with the angle form of their second criterion that DualSPHysics
+//!    "covers" `i` when, with `x_ji = r_j − r_i` and `T = r_i + h n_i` (Marrone et al.'s two
+//!    geometric criteria, with the angle form of their second criterion that DualSPHysics
 //!    uses in 3D and that reads the same in 2D):
 //!    `|x_ji| < √2 h` and the angle between `x_ji` and `n_i` below π/4, or
 //!    `|x_ji| ≥ √2 h` and `|r_j − T| < h`.
