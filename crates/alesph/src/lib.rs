@@ -20,6 +20,7 @@ pub mod dim;
 pub mod domain;
 pub mod eos;
 pub mod fluxes;
+pub mod free_surface;
 pub mod hydrostatic;
 pub mod integrate;
 pub mod io;

@@ -12,6 +12,7 @@ mod setup;
 mod still_water;
 mod tank;
 mod taylor_green;
+mod taylor_jet;
 mod uniform;
 
 pub use beltrami::{Beltrami, BeltramiCase};
@@ -21,6 +22,7 @@ pub use perturbed_lattice::PerturbedLatticeCase;
 pub use still_water::{still_water, StillWater};
 pub use tank::{build_walls, read_table, TankCase, TankError};
 pub use taylor_green::{TaylorGreen, TaylorGreenCase};
+pub use taylor_jet::TaylorJet;
 pub use uniform::{Uniform, UniformCase};
 
 use crate::checkpoint::{SectionReader, SectionWriter};
