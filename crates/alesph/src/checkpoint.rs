@@ -17,7 +17,13 @@
 //! [`crate::solver::Simulation`] for its own scalars and the neighbour-list state). A reader
 //! refuses sections it does not know rather than skipping them: state it cannot restore would
 //! make the continued run silently differ from the uninterrupted one. Adding a section (walls:
-//! `WALL`) therefore goes with a bump of [`FORMAT_VERSION`].
+//! `WALL`) or a field therefore goes with a bump of [`FORMAT_VERSION`], and the readers keep
+//! reading the older versions: a section added later is listed in [`ADDED_IN`] (an older
+//! file has none, and its state keeps its initial value), and a section reader asks
+//! [`SectionReader::version`] whether a field added later is there.
+//!
+//! Versions: 1, the first; 2 adds the next particle id at the end of `PART` and the section
+//! `POP ` (population changes: mass in and out, the before-step actions' state).
 
 use crate::math::Vector;
 use std::io::Write;
@@ -25,8 +31,13 @@ use std::path::{Path, PathBuf};
 
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 8] = *b"ALESPHCK";
-/// Layout version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// Layout version this build writes.
+pub const FORMAT_VERSION: u32 = 2;
+/// Oldest layout version this build reads.
+pub const OLDEST_READABLE: u32 = 1;
+/// Sections added after version 1, with the version that added them: [`Checkpoint::expect`]
+/// does not ask an older file for them.
+pub const ADDED_IN: [([u8; 4], u32); 1] = [(*b"POP ", 2)];
 const HEADER: usize = 36;
 
 /// A checkpoint could not be written or used.
@@ -75,7 +86,9 @@ pub enum Problem {
         computed: u32,
     },
     /// Another layout version.
-    #[error("format version {found}; this build reads version {FORMAT_VERSION}")]
+    #[error(
+        "format version {found}; this build reads versions {OLDEST_READABLE} to {FORMAT_VERSION}"
+    )]
     Version {
         /// Version in the file.
         found: u32,
@@ -128,6 +141,54 @@ pub trait Checkpointable {
     fn load(&mut self, s: &mut SectionReader) -> Result<(), String>;
 }
 
+/// An element type of the length-prefixed arrays of a section, so that a store can write and
+/// read all its arrays through one generic call ([`SectionWriter::column`],
+/// [`SectionReader::column`]).
+pub trait Column: Sized {
+    /// Bytes per element (bounds the length prefix before anything is allocated).
+    const BYTES: usize;
+    /// Writes one element.
+    fn put(&self, s: &mut SectionWriter);
+    /// Reads one element.
+    fn get(r: &mut SectionReader) -> Result<Self, String>;
+}
+
+impl Column for f64 {
+    const BYTES: usize = 8;
+    fn put(&self, s: &mut SectionWriter) {
+        s.f64(*self);
+    }
+    fn get(r: &mut SectionReader) -> Result<Self, String> {
+        r.f64()
+    }
+}
+
+impl Column for u32 {
+    const BYTES: usize = 4;
+    fn put(&self, s: &mut SectionWriter) {
+        s.u32(*self);
+    }
+    fn get(r: &mut SectionReader) -> Result<Self, String> {
+        r.u32()
+    }
+}
+
+impl<const D: usize> Column for Vector<D> {
+    const BYTES: usize = 8 * D;
+    fn put(&self, s: &mut SectionWriter) {
+        for c in self.0 {
+            s.f64(c);
+        }
+    }
+    fn get(r: &mut SectionReader) -> Result<Self, String> {
+        let mut x = Vector::<D>::ZERO;
+        for c in x.0.iter_mut() {
+            *c = r.f64()?;
+        }
+        Ok(x)
+    }
+}
+
 /// The payload of one section being written.
 #[derive(Default)]
 pub struct SectionWriter {
@@ -173,6 +234,15 @@ impl SectionWriter {
             }
         }
     }
+    /// A length-prefixed array of any [`Column`] type (the same bytes as [`Self::f64s`],
+    /// [`Self::u32s`] and [`Self::vectors`] for theirs).
+    pub fn column<T: Column>(&mut self, v: &[T]) {
+        self.u64(v.len() as u64);
+        self.buf.reserve(T::BYTES * v.len());
+        for x in v {
+            x.put(self);
+        }
+    }
     /// A length-prefixed UTF-8 string.
     pub fn str(&mut self, s: &str) {
         self.u64(s.len() as u64);
@@ -185,9 +255,15 @@ impl SectionWriter {
 pub struct SectionReader<'a> {
     data: &'a [u8],
     pos: usize,
+    version: u32,
 }
 
 impl<'a> SectionReader<'a> {
+    /// The format version of the file being read: a field added in a later version than the
+    /// file's is not there to read.
+    pub fn version(&self) -> u32 {
+        self.version
+    }
     fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
         if self.data.len() - self.pos < n {
             return Err(format!(
@@ -249,6 +325,11 @@ impl<'a> SectionReader<'a> {
             v.push(x);
         }
         Ok(v)
+    }
+    /// A length-prefixed array of any [`Column`] type.
+    pub fn column<T: Column>(&mut self) -> Result<Vec<T>, String> {
+        let n = self.len(T::BYTES)?;
+        (0..n).map(|_| T::get(self)).collect()
     }
     /// A length-prefixed UTF-8 string.
     pub fn str(&mut self) -> Result<String, String> {
@@ -380,6 +461,8 @@ pub fn write_atomic<T>(
 pub struct Checkpoint {
     /// The file.
     pub path: String,
+    /// Layout version it was written with.
+    pub version: u32,
     /// Dimension of the run that wrote it.
     pub dimension: u32,
     /// Fingerprint of its case.
@@ -429,7 +512,7 @@ impl Checkpoint {
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
         let version = u32_at(8);
-        if version != FORMAT_VERSION {
+        if !(OLDEST_READABLE..=FORMAT_VERSION).contains(&version) {
             return Err(fail(Problem::Version { found: version }));
         }
         let want = u64_at(24);
@@ -485,6 +568,7 @@ impl Checkpoint {
         }
         Ok(Self {
             path: path.to_string(),
+            version,
             dimension,
             fingerprint,
             bytes,
@@ -499,7 +583,8 @@ impl Checkpoint {
         }
     }
 
-    /// Refuses a checkpoint of another dimension or case, or with sections outside `known`.
+    /// Refuses a checkpoint of another dimension or case, with sections outside `known`, or
+    /// without one of `known` that its version has (see [`ADDED_IN`]).
     pub fn expect(
         &self,
         dimension: usize,
@@ -527,7 +612,11 @@ impl Checkpoint {
             }
         }
         for tag in known {
-            if !self.sections.iter().any(|(t, _)| t == tag) {
+            let added = ADDED_IN
+                .iter()
+                .find(|(t, _)| t == tag)
+                .map_or(1, |&(_, v)| v);
+            if added <= self.version && !self.sections.iter().any(|(t, _)| t == tag) {
                 return Err(self.fail(Problem::Malformed {
                     section: tag_name(*tag),
                     what: "missing".into(),
@@ -552,10 +641,19 @@ impl Checkpoint {
         let data = self
             .section_bytes(tag)
             .ok_or_else(|| malformed("missing".into()))?;
-        let mut r = SectionReader { data, pos: 0 };
+        let mut r = SectionReader {
+            data,
+            pos: 0,
+            version: self.version,
+        };
         let x = f(&mut r).map_err(malformed)?;
         r.finish().map_err(malformed)?;
         Ok(x)
+    }
+
+    /// True when the file has section `tag`.
+    pub fn has_section(&self, tag: [u8; 4]) -> bool {
+        self.sections.iter().any(|(t, _)| *t == tag)
     }
 
     /// The raw payload of section `tag`, if present.

@@ -28,6 +28,7 @@ pub mod math;
 pub mod neighbors;
 pub mod parallel;
 pub mod particles;
+pub mod population;
 pub mod reconstruct;
 pub mod riemann;
 pub mod run;

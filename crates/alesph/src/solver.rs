@@ -1,5 +1,6 @@
 //! One time step of the flow solver, phase by phase:
-//! neighbours → gradients (MUSCL slopes) → fluxes → update → integration, then, when
+//! population changes (before-step actions, [`crate::population`]) → neighbours →
+//! gradients (MUSCL slopes) → fluxes → update → integration, then, when
 //! `FlowParams::shifting` is set, shifting (L-NIIPS) → ACS ([`Simulation::shift`]).
 
 use crate::checkpoint::{self, Checkpoint};
@@ -16,6 +17,7 @@ use crate::math::{Matrix, Vector};
 use crate::neighbors::{self, CellGrid, NeighborList, VerletList, WallList};
 use crate::parallel::{Communicator, SerialComm};
 use crate::particles::Particles;
+use crate::population::{self, Change, Ledger, PopulationAction, StepStart};
 use crate::reconstruct::{
     renormalised_gradients_and_matrices, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited,
     VanAlbada,
@@ -141,6 +143,10 @@ pub enum Error {
     /// Shifting failed.
     #[error(transparent)]
     Shifting(#[from] shifting::Error),
+    /// A population change failed (before the step; the particles are as the actions
+    /// before the failing one left them, and the ledger has booked those).
+    #[error(transparent)]
+    Population(#[from] population::Error),
     /// The solution left the admissible set; the state is the last good one.
     #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
     Unstable {
@@ -177,7 +183,7 @@ pub struct Diagnostics<const D: usize> {
 /// Wall seconds spent in each phase since the simulation started.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Timings {
-    /// Cell binning, reordering and neighbour lists.
+    /// Population changes, cell binning, reordering and neighbour lists.
     pub neighbors: f64,
     /// Primitives and renormalised gradients.
     pub gradients: f64,
@@ -188,6 +194,14 @@ pub struct Timings {
 }
 
 /// Scratch arrays reused from stage to stage.
+///
+/// What is keyed on the particle count or order, and what a population change does to it
+/// ([`Simulation::population_changed`]): the Verlet candidates and their binning positions
+/// (indices; dropped, so the next step reorders and rebins as a fresh simulation does), the
+/// lists the shifting hands to the next step (`lists_at`; dropped), `nl`, `wl` and the
+/// shifting's `Pairs` (rebuilt from the candidates at every stage and every shifting
+/// iteration), and the per-particle arrays below (resized to the count at every stage or
+/// step, then overwritten whole before they are read).
 #[derive(Default)]
 struct Workspace<const D: usize> {
     verlet: VerletList<D>,
@@ -249,6 +263,12 @@ pub struct Simulation<const D: usize> {
     pub shifting_seconds: f64,
     /// Hydrostatic reference of the well-balanced gravity form (`None`: plain gravity).
     pub hydrostatic: Option<Hydrostatic<D>>,
+    /// Particles and mass that entered and left through population changes, and the mass
+    /// at construction (set it anew with [`Ledger::start`] where a run changes the mass
+    /// before its first step, as a relaxation with the ACS may).
+    pub ledger: Ledger,
+    /// Before-step actions, run in this order at the start of every step.
+    actions: Vec<Box<dyn PopulationAction<D>>>,
     comm: Box<dyn Communicator>,
     ws: Workspace<D>,
 }
@@ -258,6 +278,8 @@ impl<const D: usize> Simulation<D> {
     pub fn new(domain: Domain<D>, particles: Particles<D>, params: FlowParams<D>) -> Self {
         Self {
             domain,
+            ledger: Ledger::start(&particles),
+            actions: Vec::new(),
             particles,
             walls: Walls::default(),
             wall_forces: Vec::new(),
@@ -289,11 +311,99 @@ impl<const D: usize> Simulation<D> {
         self
     }
 
-    /// The checkpoint sections of a simulation: its scalars (`SIM `), the particles (`PART`)
-    /// and the neighbour-list state (`VRLT`). Wall motion needs no section: it is a function of
-    /// `t` (prescribed laws), re-evaluated on load. New per-step state adds a tag here and a
+    /// The same simulation with one more before-step action (run after those already
+    /// there).
+    pub fn with_action(mut self, action: impl PopulationAction<D> + 'static) -> Self {
+        self.add_action(Box::new(action));
+        self
+    }
+
+    /// Adds a before-step action, run after those already there.
+    pub fn add_action(&mut self, action: Box<dyn PopulationAction<D>>) {
+        self.actions.push(action);
+    }
+
+    /// The before-step actions, in the order they run.
+    pub fn actions(&self) -> &[Box<dyn PopulationAction<D>>] {
+        &self.actions
+    }
+
+    /// Appends `new` now, between steps, with fresh ids; books it and drops the caches keyed
+    /// on the population (the next step starts as a fresh simulation of the new set would).
+    pub fn insert(&mut self, new: &Particles<D>) -> Result<Change, Error> {
+        let c = population::insert(&mut self.particles, new)?;
+        self.population_changed(&c);
+        Ok(c)
+    }
+
+    /// Removes the particles without `keep[i]` now, between steps (see [`Self::insert`]).
+    pub fn retain(&mut self, keep: &[bool]) -> Change {
+        let c = population::remove(&mut self.particles, keep);
+        self.population_changed(&c);
+        c
+    }
+
+    /// Mass that entered, left, was there at the start and is there now, over all ranks.
+    pub fn mass_balance(&self) -> population::MassBalance {
+        let l = &self.ledger;
+        let mut v = [
+            l.initial_mass,
+            l.mass_in,
+            l.mass_out,
+            self.particles.total_mass(),
+        ];
+        self.comm.all_reduce_sum(&mut v);
+        population::MassBalance {
+            initial: v[0],
+            mass_in: v[1],
+            mass_out: v[2],
+            now: v[3],
+        }
+    }
+
+    /// Books a change and, when it added or removed particles, drops every cache keyed on
+    /// the particle count or order (see [`Workspace`]): the Verlet candidates (whose indices
+    /// name other particles now, even when the count happens to be the same) and the lists
+    /// the shifting handed over.
+    fn population_changed(&mut self, c: &Change) {
+        self.ledger.book(c);
+        if !c.is_empty() {
+            self.ws.verlet = VerletList::default();
+            self.ws.lists_at = None;
+        }
+    }
+
+    /// Runs the before-step actions at the start of a step of length `dt`.
+    fn apply_actions(&mut self, dt: f64) -> Result<(), Error> {
+        let at = StepStart {
+            t: self.t,
+            dt,
+            domain: &self.domain,
+        };
+        let mut total = Change::default();
+        let mut failed = None;
+        for a in &mut self.actions {
+            match a.apply(&at, &mut self.particles) {
+                Ok(c) => total = total.and(c),
+                Err(e) => {
+                    failed = Some(e);
+                    break;
+                }
+            }
+        }
+        self.population_changed(&total);
+        match failed {
+            Some(e) => Err(e.into()),
+            None => Ok(()),
+        }
+    }
+
+    /// The checkpoint sections of a simulation: its scalars (`SIM `), the particles (`PART`),
+    /// the neighbour-list state (`VRLT`) and the population's ledger and actions (`POP `,
+    /// from format version 2). Wall motion needs no section: it is a function of `t`
+    /// (prescribed laws), re-evaluated on load. New per-step state adds a tag here and a
     /// line in [`Self::save_checkpoint`] and [`Self::load_checkpoint`].
-    pub const CHECKPOINT_SECTIONS: [[u8; 4]; 3] = [*b"SIM ", *b"PART", *b"VRLT"];
+    pub const CHECKPOINT_SECTIONS: [[u8; 4]; 4] = [*b"SIM ", *b"PART", *b"VRLT", *b"POP "];
 
     /// Writes the state that decides the next steps: time, step count, the shifting
     /// counters, every particle array in storage order, and the positions the Verlet
@@ -311,11 +421,22 @@ impl<const D: usize> Simulation<D> {
             s.f64(radius);
             s.vectors(at);
         });
+        w.section(*b"POP ", |s| {
+            self.ledger.save(s);
+            s.u64(self.actions.len() as u64);
+            for a in &self.actions {
+                s.str(a.name());
+                a.save(s);
+            }
+        });
     }
 
     /// Replaces the state with a checkpoint's (see [`Self::save_checkpoint`]). The Verlet
     /// candidates are rebuilt from the stored binning positions, so the continued run makes
-    /// the same reordering decisions, in the same order, as the uninterrupted one.
+    /// the same reordering decisions, in the same order, as the uninterrupted one. The
+    /// simulation must have the same before-step actions as the one that wrote the file
+    /// (their state is restored). A version 1 file (fixed population) keeps the ledger and
+    /// the actions as they are.
     pub fn load_checkpoint(&mut self, c: &Checkpoint) -> Result<(), checkpoint::Error> {
         let (t, step, newton, secs) = c.read_section(*b"SIM ", |r| {
             let x = (r.f64()?, r.u64()?, r.u64()?, r.f64()?);
@@ -324,12 +445,14 @@ impl<const D: usize> Simulation<D> {
             }
             Ok(x)
         })?;
-        let n = self.particles.len();
+        let n_case = self.ledger.initial_count as usize;
+        let fixed = !c.has_section(*b"POP ");
         let mut p = Particles::default();
         c.read_section(*b"PART", |r| {
             checkpoint::Checkpointable::load(&mut p, r)?;
-            if p.len() != n {
-                return Err(format!("{} particles, the case sets up {n}", p.len()));
+            let n = p.len();
+            if fixed && n != n_case {
+                return Err(format!("{n} particles, the case sets up {n_case}"));
             }
             // The state was valid when written; a file that passes the checksum yet holds
             // an impossible state was written by something else.
@@ -349,6 +472,49 @@ impl<const D: usize> Simulation<D> {
                 None => Ok(()),
             }
         })?;
+        let n = p.len();
+        let ledger = if fixed {
+            self.ledger
+        } else {
+            let actions = &mut self.actions;
+            c.read_section(*b"POP ", |r| {
+                let l = Ledger::load(r)?;
+                if l.initial_count != n_case as u64 {
+                    return Err(format!(
+                        "the run started with {} particles, the case sets up {n_case}",
+                        l.initial_count
+                    ));
+                }
+                let expected = l
+                    .initial_count
+                    .checked_add(l.inserted)
+                    .and_then(|k| k.checked_sub(l.removed));
+                if expected != Some(n as u64) {
+                    return Err(format!(
+                        "{n} particles, the ledger gives {} + {} inserted − {} removed",
+                        l.initial_count, l.inserted, l.removed
+                    ));
+                }
+                let count = r.u64()?;
+                if count != actions.len() as u64 {
+                    return Err(format!(
+                        "{count} before-step actions, this simulation has {}",
+                        actions.len()
+                    ));
+                }
+                for a in actions.iter_mut() {
+                    let name = r.str()?;
+                    if name != a.name() {
+                        return Err(format!(
+                            "action {name} where this simulation has {}",
+                            a.name()
+                        ));
+                    }
+                    a.load(r)?;
+                }
+                Ok(l)
+            })?
+        };
         let domain = self.domain;
         let want_radius = self.candidate_radius();
         let verlet = &mut self.ws.verlet;
@@ -370,6 +536,9 @@ impl<const D: usize> Simulation<D> {
                 .map_err(|e| e.to_string())
         })?;
         self.particles = p;
+        self.ledger = ledger;
+        // The shifting's lists were of the state before the load.
+        self.ws.lists_at = None;
         self.t = t;
         self.step = step as usize;
         self.newton_iterations = newton as usize;
@@ -409,11 +578,7 @@ impl<const D: usize> Simulation<D> {
         let ws = &self.ws;
         let f = |v: &Vec<f64>| v.capacity() * 8;
         let vv = |v: &Vec<Vector<D>>| v.capacity() * vd;
-        vv(&p.pos)
-            + f(&p.vol)
-            + f(&p.mass)
-            + vv(&p.mom)
-            + p.id.capacity() * 4
+        p.memory_bytes()
             + ws.verlet.memory_bytes()
             + ws.nl.memory_bytes()
             + ws.before_shift.fluid.memory_bytes()
@@ -530,10 +695,15 @@ impl<const D: usize> Simulation<D> {
         (rho, vel, pr)
     }
 
-    /// Advances by one SSP-RK3 step of length `dt`. On failure the particles are restored to
-    /// the state before the step.
+    /// Advances by one SSP-RK3 step of length `dt`: the before-step actions change the
+    /// population first. On failure the particles are restored to the state after the
+    /// actions (which stay booked), so that a retry with a smaller step continues from a
+    /// consistent population and ledger.
     pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
         let t0 = std::time::Instant::now();
+        if !self.actions.is_empty() {
+            self.apply_actions(dt)?;
+        }
         self.reorder_and_rebin()?;
         let n = self.particles.len();
         let ws = &mut self.ws;

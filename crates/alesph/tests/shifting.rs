@@ -222,13 +222,7 @@ fn acs_translation<const D: usize>(n: usize, volume: AcsVolume) {
         m[i] = vol[i] * rho[i];
         q[i] = vel[i] * m[i];
     }
-    let mut parts = Particles {
-        pos: pos.clone(),
-        vol: w,
-        mass: m,
-        mom: q,
-        id: vec![0; pos.len()],
-    };
+    let mut parts = Particles::from_conserved(pos.clone(), w, m, q);
     advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
     let (w, m, q) = (parts.vol, parts.mass, parts.mom);
     let change = grad_rho.dot(&d).abs();
@@ -281,13 +275,7 @@ fn acs_expansion_keeps_density_uniform() {
         let w = vol.clone();
         let m: Vec<f64> = vol.iter().map(|v| v * 1.3).collect();
         let q: Vec<Vector<D>> = m.iter().map(|mi| Vector::splat(0.2) * *mi).collect();
-        let mut parts = Particles {
-            pos: pos.clone(),
-            vol: w,
-            mass: m,
-            mom: q,
-            id: vec![0; pos.len()],
-        };
+        let mut parts = Particles::from_conserved(pos.clone(), w, m, q);
         advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         let (w, m, q) = (parts.vol, parts.mass, parts.mom);
         for i in (0..pos.len()).filter(|&i| inner[i]) {
@@ -332,13 +320,7 @@ fn acs_conserves_mass_and_momentum_in_a_periodic_box() {
         let (m0, q0): (f64, Vector<D>) =
             (m.iter().sum(), q.iter().fold(Vector::ZERO, |a, b| a + *b));
         let scale: f64 = q.iter().map(|x| x.norm()).sum();
-        let mut parts = Particles {
-            pos: pos.clone(),
-            vol: w,
-            mass: m,
-            mom: q,
-            id: vec![0; pos.len()],
-        };
+        let mut parts = Particles::from_conserved(pos.clone(), w, m, q);
         advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         let (m, q) = (parts.mass, parts.mom);
         let (m1, q1): (f64, Vector<D>) =
@@ -393,13 +375,12 @@ fn consistent_acs_volume_keeps_uniform_density_on_irregular_lattices() {
         .iter_mut()
         .zip([AcsVolume::Paper, AcsVolume::Consistent])
     {
-        let mut parts = Particles {
-            pos: pos.clone(),
-            vol: vol.clone(),
-            mass: vol.clone(),
-            mom: vec![Vector::ZERO; pos.len()],
-            id: vec![0; pos.len()],
-        };
+        let mut parts = Particles::from_conserved(
+            pos.clone(),
+            vol.clone(),
+            vol.clone(),
+            vec![Vector::ZERO; pos.len()],
+        );
         advection_correction(&nl, None, &k, &shift, &rho, &vel, volume, &mut parts);
         *w = (0..pos.len())
             .map(|i| (parts.mass[i] / parts.vol[i] - 1.0).abs())

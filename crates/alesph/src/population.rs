@@ -1,0 +1,360 @@
+//! Particle populations that change during a run: before-step actions that remove particles
+//! (outlets, the open faces of the box) or insert them (inlets), and the mass ledger that
+//! accounts for what crossed.
+//!
+//! Every change goes through [`Particles::retain`] and [`Particles::append`], which act on
+//! all particle arrays at once, and happens at the start of a step (or between steps through
+//! [`crate::solver::Simulation::insert`] and [`crate::solver::Simulation::retain`]), before
+//! the neighbour search: the solver then drops every cache keyed on the particle count or
+//! order, so that the step sees the new population as a fresh simulation would. Removal at
+//! the step start, with the mass taken out booked at once, is how salva's fluid world and
+//! SPHinXsys' disposers treat outflow as well.
+
+use crate::checkpoint::{SectionReader, SectionWriter};
+use crate::domain::Domain;
+use crate::math::Vector;
+use crate::particles::{IdsExhausted, Particles};
+
+/// What one change of the population did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Change {
+    /// Particles appended.
+    pub inserted: u64,
+    /// Particles removed.
+    pub removed: u64,
+    /// Their mass, summed in storage order.
+    pub mass_in: f64,
+    /// Mass of the removed particles, summed in storage order.
+    pub mass_out: f64,
+}
+
+impl Change {
+    /// True when no particle was added or removed.
+    pub fn is_empty(&self) -> bool {
+        self.inserted == 0 && self.removed == 0
+    }
+
+    /// The sum of two changes.
+    pub fn and(self, o: Change) -> Change {
+        Change {
+            inserted: self.inserted + o.inserted,
+            removed: self.removed + o.removed,
+            mass_in: self.mass_in + o.mass_in,
+            mass_out: self.mass_out + o.mass_out,
+        }
+    }
+}
+
+/// Why a population change failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// No id left for new particles.
+    #[error(transparent)]
+    Ids(#[from] IdsExhausted),
+    /// An action refused to run (its own reason).
+    #[error("population action {action}: {what}")]
+    Action {
+        /// [`PopulationAction::name`].
+        action: String,
+        /// What went wrong.
+        what: String,
+    },
+}
+
+/// Where and when a before-step action runs.
+#[derive(Clone, Copy, Debug)]
+pub struct StepStart<'a, const D: usize> {
+    /// Time at the start of the step.
+    pub t: f64,
+    /// Length of the step about to be taken (an inlet emits what flows in during it).
+    pub dt: f64,
+    /// The box and its periodicity.
+    pub domain: &'a Domain<D>,
+}
+
+/// A change of the population run at the start of every step, before the neighbour search.
+///
+/// Actions change the particles only through [`remove`] and [`insert`] (or
+/// [`Particles::retain`] / [`Particles::append`]) and report what they did; the solver books
+/// it in its [`Ledger`]. An action with state that decides later steps (an emitter's
+/// accumulated mass, a schedule) writes it in [`Self::save`], so that a restart continues
+/// it bit for bit.
+pub trait PopulationAction<const D: usize>: Send {
+    /// A short name, stored in checkpoints so that a file is not restored into another list
+    /// of actions.
+    fn name(&self) -> &str;
+    /// Changes `particles` at the start of a step; returns what changed.
+    fn apply(&mut self, at: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error>;
+    /// Writes the state that decides later steps.
+    fn save(&self, s: &mut SectionWriter);
+    /// Restores what [`Self::save`] wrote.
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String>;
+}
+
+/// Removes the particles without `keep[i]`, booking their mass (summed in storage order).
+pub fn remove<const D: usize>(particles: &mut Particles<D>, keep: &[bool]) -> Change {
+    assert_eq!(keep.len(), particles.len(), "one flag per particle");
+    let mass_out = particles
+        .mass
+        .iter()
+        .zip(keep)
+        .filter(|(_, &k)| !k)
+        .map(|(m, _)| m)
+        .sum();
+    let removed = particles.retain(keep) as u64;
+    Change {
+        removed,
+        mass_out,
+        ..Change::default()
+    }
+}
+
+/// Appends `new` with fresh ids, booking its mass (summed in storage order). This is the
+/// primitive an inlet emits through.
+pub fn insert<const D: usize>(
+    particles: &mut Particles<D>,
+    new: &Particles<D>,
+) -> Result<Change, Error> {
+    particles.append(new)?;
+    Ok(Change {
+        inserted: new.len() as u64,
+        mass_in: new.total_mass(),
+        ..Change::default()
+    })
+}
+
+/// True when `x` lies in `[lo, hi)` on every axis. A non-finite coordinate counts as inside,
+/// so that a particle that blew up is kept for the solver's validity check to report rather
+/// than being booked as outflow.
+fn inside<const D: usize>(x: &Vector<D>, lo: &Vector<D>, hi: &Vector<D>) -> bool {
+    (0..D).all(|a| !(x.0[a] < lo.0[a] || x.0[a] >= hi.0[a]))
+}
+
+/// Removes the particles outside the box `[lo, hi)`: the open faces of the domain (see
+/// [`Self::domain`]) or any smaller box that the fluid must stay in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RemoveOutside<const D: usize> {
+    /// Lower corner (−∞ on an unbounded axis).
+    pub lo: Vector<D>,
+    /// Upper corner (+∞ on an unbounded axis).
+    pub hi: Vector<D>,
+}
+
+impl<const D: usize> RemoveOutside<D> {
+    /// Keeps the particles in `[lo, hi)`.
+    pub fn new(lo: Vector<D>, hi: Vector<D>) -> Self {
+        Self { lo, hi }
+    }
+
+    /// The domain's non-periodic faces: a particle that crosses one has left the box. The
+    /// periodic axes are unbounded (positions are wrapped there).
+    pub fn domain(domain: &Domain<D>) -> Self {
+        let (mut lo, mut hi) = (domain.lo, domain.hi);
+        for a in 0..D {
+            if domain.periodic[a] {
+                lo.0[a] = f64::NEG_INFINITY;
+                hi.0[a] = f64::INFINITY;
+            }
+        }
+        Self { lo, hi }
+    }
+}
+
+/// Stateless: the box is part of the case.
+impl<const D: usize> PopulationAction<D> for RemoveOutside<D> {
+    fn name(&self) -> &str {
+        "remove_outside"
+    }
+
+    fn apply(&mut self, _: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error> {
+        let keep: Vec<bool> = particles
+            .pos
+            .iter()
+            .map(|x| inside(x, &self.lo, &self.hi))
+            .collect();
+        if keep.iter().all(|&k| k) {
+            return Ok(Change::default());
+        }
+        Ok(remove(particles, &keep))
+    }
+
+    fn save(&self, _: &mut SectionWriter) {}
+
+    fn load(&mut self, _: &mut SectionReader) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Removes the particles inside the box `[lo, hi)`: an outlet region inside a periodic or
+/// walled domain (a buffer the flow runs into).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RemoveInside<const D: usize> {
+    /// Lower corner.
+    pub lo: Vector<D>,
+    /// Upper corner.
+    pub hi: Vector<D>,
+}
+
+/// Stateless: the box is part of the case.
+impl<const D: usize> PopulationAction<D> for RemoveInside<D> {
+    fn name(&self) -> &str {
+        "remove_inside"
+    }
+
+    fn apply(&mut self, _: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error> {
+        let keep: Vec<bool> = particles
+            .pos
+            .iter()
+            .map(|x| !(x.is_finite() && inside(x, &self.lo, &self.hi)))
+            .collect();
+        if keep.iter().all(|&k| k) {
+            return Ok(Change::default());
+        }
+        Ok(remove(particles, &keep))
+    }
+
+    fn save(&self, _: &mut SectionWriter) {}
+
+    fn load(&mut self, _: &mut SectionReader) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Appends given batches of particles, each at the first step that starts at or after its
+/// time: [`insert`] on a schedule, the building block of an inlet and of tests that change the
+/// population mid-run.
+#[derive(Clone, Debug, Default)]
+pub struct Insert<const D: usize> {
+    batches: Vec<(f64, Particles<D>)>,
+    /// Batches appended so far (the schedule's position, saved in checkpoints).
+    done: usize,
+}
+
+impl<const D: usize> Insert<D> {
+    /// The schedule `(time, particles)`, in any order (sorted here by time, stably).
+    pub fn new(mut batches: Vec<(f64, Particles<D>)>) -> Self {
+        batches.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Self { batches, done: 0 }
+    }
+
+    /// Batches appended so far.
+    pub fn done(&self) -> usize {
+        self.done
+    }
+}
+
+/// State: how many batches were appended (the batches themselves are part of the case).
+impl<const D: usize> PopulationAction<D> for Insert<D> {
+    fn name(&self) -> &str {
+        "insert"
+    }
+
+    fn apply(&mut self, at: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error> {
+        let mut change = Change::default();
+        while let Some((t, batch)) = self.batches.get(self.done) {
+            if *t > at.t {
+                break;
+            }
+            change = change.and(insert(particles, batch)?);
+            self.done += 1;
+        }
+        Ok(change)
+    }
+
+    fn save(&self, s: &mut SectionWriter) {
+        s.u64(self.batches.len() as u64);
+        s.u64(self.done as u64);
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        let (n, done) = (r.u64()?, r.u64()?);
+        if n != self.batches.len() as u64 || done > n {
+            return Err(format!(
+                "insert: {done} of {n} batches done, this run schedules {}",
+                self.batches.len()
+            ));
+        }
+        self.done = done as usize;
+        Ok(())
+    }
+}
+
+/// Cumulative mass and particle counts that entered and left, and the mass at the start:
+/// `mass_in − mass_out − (mass_now − initial_mass)` is zero to round-off when the scheme
+/// conserves mass between changes (the fluid fluxes do, pair by pair; the ACS with the
+/// paper's wall terms does not, by design).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ledger {
+    /// Particles at the start.
+    pub initial_count: u64,
+    /// Mass at the start.
+    pub initial_mass: f64,
+    /// Particles inserted.
+    pub inserted: u64,
+    /// Particles removed.
+    pub removed: u64,
+    /// Mass inserted.
+    pub mass_in: f64,
+    /// Mass removed.
+    pub mass_out: f64,
+}
+
+impl Ledger {
+    /// A ledger starting from `particles`.
+    pub fn start<const D: usize>(particles: &Particles<D>) -> Self {
+        Self {
+            initial_count: particles.len() as u64,
+            initial_mass: particles.total_mass(),
+            ..Self::default()
+        }
+    }
+
+    /// Books a change.
+    pub fn book(&mut self, c: &Change) {
+        self.inserted += c.inserted;
+        self.removed += c.removed;
+        self.mass_in += c.mass_in;
+        self.mass_out += c.mass_out;
+    }
+
+    pub(crate) fn save(&self, s: &mut SectionWriter) {
+        s.u64(self.initial_count);
+        s.f64(self.initial_mass);
+        s.u64(self.inserted);
+        s.u64(self.removed);
+        s.f64(self.mass_in);
+        s.f64(self.mass_out);
+    }
+
+    pub(crate) fn load(r: &mut SectionReader) -> Result<Self, String> {
+        Ok(Self {
+            initial_count: r.u64()?,
+            initial_mass: r.f64()?,
+            inserted: r.u64()?,
+            removed: r.u64()?,
+            mass_in: r.f64()?,
+            mass_out: r.f64()?,
+        })
+    }
+}
+
+/// The whole domain's mass account (see [`crate::solver::Simulation::mass_balance`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MassBalance {
+    /// Mass at the start.
+    pub initial: f64,
+    /// Mass inserted.
+    pub mass_in: f64,
+    /// Mass removed.
+    pub mass_out: f64,
+    /// Mass now.
+    pub now: f64,
+}
+
+impl MassBalance {
+    /// `mass_in − mass_out − (now − initial)`: zero to round-off when only population
+    /// changes move mass in or out.
+    pub fn error(&self) -> f64 {
+        self.mass_in - self.mass_out - (self.now - self.initial)
+    }
+}
