@@ -78,8 +78,9 @@ pub struct StepStart<'a, const D: usize> {
 /// [`Particles::retain`] / [`Particles::append`]) and report what they did; the solver books
 /// it in its [`Ledger`]. An action with state that decides later steps (an emitter's
 /// accumulated mass, a schedule) writes it in [`Self::save`], so that a restart continues
-/// it bit for bit.
-pub trait PopulationAction<const D: usize>: Send {
+/// it bit for bit. `Send + Sync` keeps [`crate::solver::Simulation`] shareable across
+/// threads, as it was before it held actions.
+pub trait PopulationAction<const D: usize>: Send + Sync {
     /// A short name, stored in checkpoints so that a file is not restored into another list
     /// of actions.
     fn name(&self) -> &str;

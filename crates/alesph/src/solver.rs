@@ -362,9 +362,10 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Books a change and, when it added or removed particles, drops every cache keyed on
-    /// the particle count or order (see [`Workspace`]): the Verlet candidates (whose indices
-    /// name other particles now, even when the count happens to be the same) and the lists
-    /// the shifting handed over.
+    /// the particle count or order (see [`Workspace`]): the Verlet candidates, whose indices
+    /// name other particles now (their drift check would still keep them valid, as they
+    /// depend on positions alone, but the step would not reorder and so would differ from a
+    /// fresh simulation's in the last bits), and the lists the shifting handed over.
     fn population_changed(&mut self, c: &Change) {
         self.ledger.book(c);
         if !c.is_empty() {
