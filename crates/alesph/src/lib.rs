@@ -31,6 +31,7 @@ pub mod metrics;
 pub mod neighbors;
 pub mod parallel;
 pub mod particles;
+pub mod population;
 pub mod reconstruct;
 pub mod riemann;
 pub mod run;
