@@ -298,6 +298,28 @@ pub struct DomainSpec {
     pub hi: Vec<f64>,
     /// Periodicity per axis.
     pub periodic: Vec<bool>,
+    /// Remove particles that leave the box through a non-periodic face (an open domain: jets,
+    /// channels). Off, a particle outside the box is an error of the case; on, what leaves is
+    /// booked as `mass_out`.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub outflow: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// An outlet (key `[[outlets]]`): particles that enter the box `[lo, hi]` are removed at the
+/// start of the next step and booked as `mass_out`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutletSpec {
+    /// Name (unique among the outlets).
+    pub name: String,
+    /// Lower corner of the outlet box.
+    pub lo: Vec<f64>,
+    /// Upper corner.
+    pub hi: Vec<f64>,
 }
 
 /// Fluid properties (key `[fluid]`).
@@ -709,6 +731,9 @@ pub struct Case {
     /// Solid walls (boundary-integral method).
     #[serde(default)]
     pub walls: Vec<WallSpec>,
+    /// Outlets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outlets: Vec<OutletSpec>,
     /// Advection correction step.
     #[serde(default)]
     pub acs: AcsSpec,
@@ -941,6 +966,7 @@ impl Case {
             ));
         }
         self.validate_walls()?;
+        self.validate_outlets()?;
         range(
             "guard.min_dt_fraction",
             self.guard.min_dt_fraction,
@@ -1019,6 +1045,36 @@ impl Case {
                     ));
                 }
             }
+        }
+        Ok(())
+    }
+
+    fn validate_outlets(&self) -> Result<(), Problem> {
+        let d = self.dimension;
+        let mut names = std::collections::BTreeSet::new();
+        for (n, o) in self.outlets.iter().enumerate() {
+            let key = |k: &str| format!("outlets[{n}].{k} (outlet \"{}\")", o.name);
+            if o.name.is_empty() || !names.insert(o.name.clone()) {
+                return Err(needs(key("name"), "must be non-empty and unique"));
+            }
+            for (k, v) in [("lo", &o.lo), ("hi", &o.hi)] {
+                if v.len() != d || v.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(
+                        key(k),
+                        format!("{v:?}"),
+                        format!("needs {d} finite numbers"),
+                    ));
+                }
+            }
+            if o.lo.iter().zip(&o.hi).any(|(a, b)| a >= b) {
+                return Err(needs(key("lo/hi"), "need lo < hi on every axis"));
+            }
+        }
+        if !self.outlets.is_empty() && self.case == CaseKind::PerturbedLattice {
+            return Err(needs(
+                "outlets",
+                "case `perturbed_lattice` has no time loop, so no outflow",
+            ));
         }
         Ok(())
     }

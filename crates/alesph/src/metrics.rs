@@ -104,6 +104,15 @@ metrics! {
     RelaxLinfGradcAfter => "relax_linf_gradc_after",
     /// Relaxation before t = 0: Newton–Raphson iterations.
     RelaxIterations => "relax_iterations",
+    /// Open domains: mass that entered (inlets).
+    MassIn => "mass_in",
+    /// Open domains: mass that left (outlets, open faces of the box).
+    MassOut => "mass_out",
+    /// Open domains: particles in the domain.
+    ParticleCount => "particle_count",
+    /// Open domains: |in − out − change in the domain| over the mass in (over the starting
+    /// mass while nothing has entered).
+    MassBalanceError => "mass_balance_error",
     /// L∞ of h|∇C| at the end (every run).
     LinfGradc => "linf_gradc",
     /// Newton–Raphson iterations of the shifting over the run.

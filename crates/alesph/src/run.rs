@@ -449,7 +449,7 @@ fn drive<const D: usize>(
         return solve(case, case_file, opts, sim, obs);
     }
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let m0 = obs.metrics(&sim);
+    let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
         .iter()
         .map(|s| s.to_string())
@@ -482,7 +482,7 @@ fn drive<const D: usize>(
                 series_path,
                 shifting,
             };
-            let m = obs.metrics(&sim);
+            let m = observe(obs.as_ref(), &sim);
             (st, outs, m)
         }
         None => {
@@ -553,7 +553,7 @@ fn drive<const D: usize>(
                     let last = sim.t >= t_end * (1.0 - 1e-12);
                     let due = sim.step % case.series_every == 0 || last;
                     if due {
-                        metrics = obs.metrics(&sim);
+                        metrics = observe(obs.as_ref(), &sim);
                         outs.row(&sim, dt, &metrics)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
@@ -641,6 +641,28 @@ fn drive<const D: usize>(
     write_summary(case, case_file, opts, totals, metrics, log)
 }
 
+/// The case's metrics, and in an open domain the mass account: `mass_in`, `mass_out`, the
+/// particle count and `mass_balance_error` = |in − out − (now − start)| over the mass in (over
+/// the starting mass while nothing has entered: an outlet-only case).
+fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Metrics {
+    let mut m = obs.metrics(sim);
+    if !sim.actions().is_empty() {
+        let b = sim.mass_balance();
+        let scale = if b.mass_in > 0.0 {
+            b.mass_in
+        } else {
+            b.initial
+        };
+        m.extend([
+            (Metric::MassIn, b.mass_in),
+            (Metric::MassOut, b.mass_out),
+            (Metric::ParticleCount, sim.particles.len() as f64),
+            (Metric::MassBalanceError, b.error().abs() / scale),
+        ]);
+    }
+    m
+}
+
 /// A case that does not march: its work, its history as `series.csv`, one frame and the
 /// summary.
 fn solve<const D: usize>(
@@ -653,7 +675,10 @@ fn solve<const D: usize>(
     if opts.restart.is_some() {
         return Err(Error::NoRestart {
             file: case_file.to_string(),
-            kind: format!("{:?}", case.case),
+            kind: serde_json::to_value(case.case)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
         });
     }
     let out = &opts.out;

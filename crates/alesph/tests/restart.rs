@@ -44,7 +44,7 @@ fn series_without_wall(path: &Path) -> Vec<Vec<String>> {
 /// the same Verlet binning, time, step and Newton count.
 fn assert_same_state(a: &Path, b: &Path) {
     let (ca, cb) = (Checkpoint::read(a).unwrap(), Checkpoint::read(b).unwrap());
-    for tag in [*b"PART", *b"VRLT"] {
+    for tag in [*b"PART", *b"VRLT", *b"POP "] {
         assert!(
             ca.section_bytes(tag) == cb.section_bytes(tag),
             "section {} differs between {} and {}",
@@ -362,5 +362,17 @@ fn moving_square_restarts_bit_for_bit() {
             "drag.rms_from=0.05",
         ],
         12,
+    );
+}
+
+/// An open channel losing particles through its open face and an outlet box: the removals,
+/// the ids and the mass account continue exactly across a restart.
+#[test]
+fn outflow_restarts_bit_for_bit() {
+    assert_restart_is_exact(
+        "outflow",
+        "crates/alesph/tests/data/outflow2d.toml",
+        &["scheme.riemann=low_dissipation"],
+        60,
     );
 }

@@ -117,10 +117,11 @@ where
     Dim<D>: Dimension<D>,
 {
     debug_assert_eq!(spec.dimension, D, "dispatched on the case's dimension");
-    match spec.case {
+    let (sim, case) = match spec.case {
         CaseKind::TaylorGreen | CaseKind::Beltrami => <Dim<D> as Dimension<D>>::vortex(spec, file),
         CaseKind::Uniform => UniformCase::build(spec, file),
         CaseKind::Tank => TankCase::build(spec, file),
         CaseKind::PerturbedLattice => PerturbedLatticeCase::build(spec, file),
-    }
+    }?;
+    Ok((setup::open_boundaries(spec, sim), case))
 }

@@ -7,7 +7,8 @@ use crate::dim::{Dim, Dimension};
 use crate::domain::Domain;
 use crate::eos::Tait;
 use crate::math::Vector;
-use crate::solver::FlowParams;
+use crate::population::{Ledger, RemoveInside, RemoveOutside};
+use crate::solver::{FlowParams, Simulation};
 use crate::walls::Walls;
 
 /// The box of the case file.
@@ -99,4 +100,24 @@ pub fn initial_fields<const D: usize>(
             (eos.density(p), v)
         })
         .unzip()
+}
+
+/// The simulation with the case's open boundaries: removal of what leaves the box through a
+/// non-periodic face (`domain.outflow`) and of what enters an outlet box (`[[outlets]]`). The
+/// mass ledger starts here, from the state the first step starts from (after a case's own
+/// preparation, such as a hydrostatic start, has set the masses).
+pub fn open_boundaries<const D: usize>(case: &Case, mut sim: Simulation<D>) -> Simulation<D> {
+    if case.domain.outflow {
+        let a = RemoveOutside::domain(&sim.domain);
+        sim = sim.with_action(a);
+    }
+    for o in &case.outlets {
+        let mut lo = Vector::<D>::ZERO;
+        let mut hi = Vector::<D>::ZERO;
+        lo.0.copy_from_slice(&o.lo);
+        hi.0.copy_from_slice(&o.hi);
+        sim = sim.with_action(RemoveInside { lo, hi });
+    }
+    sim.ledger = Ledger::start(&sim.particles);
+    sim
 }
