@@ -137,6 +137,9 @@ pub enum CaseKind {
     /// Fluid at rest (or at `initial.velocity`) filling the domain box minus the solids of
     /// `[[walls]]`: closed tanks, the moving square (SPHERIC Test 06).
     Tank,
+    /// An open domain, empty at the start, fed by `[[inlets]]` (nozzles) onto `[[walls]]`
+    /// (plates, buckets); what leaves is removed (`domain.outflow`, `[[outlets]]`).
+    Jet,
 }
 
 /// Geometry of a wall group (key `walls.shape`).
@@ -307,6 +310,30 @@ pub struct DomainSpec {
 
 fn is_false(b: &bool) -> bool {
     !*b
+}
+
+/// An inlet (key `[[inlets]]`): a nozzle face (a slot of `width` in 2D, a disc of diameter
+/// `width` in 3D) through `centre`, normal to `direction`, through which fluid enters along
+/// `direction` at `speed` (after a `ramp` of that duration) and the pressure `pressure`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InletSpec {
+    /// Name (unique among the inlets and the wall groups: its face is a wall group).
+    pub name: String,
+    /// Centre of the face.
+    pub centre: Vec<f64>,
+    /// Direction of the inflow, into the fluid (normalised).
+    pub direction: Vec<f64>,
+    /// Slot width (2D) or disc diameter (3D).
+    pub width: f64,
+    /// Inflow speed.
+    pub speed: f64,
+    /// Duration of the smooth start `sin²(πt/2T)` (0: none).
+    #[serde(default)]
+    pub ramp: f64,
+    /// Pressure of the inflowing fluid (its density through the equation of state).
+    #[serde(default)]
+    pub pressure: f64,
 }
 
 /// An outlet (key `[[outlets]]`): particles that enter the box `[lo, hi]` are removed at the
@@ -556,6 +583,21 @@ pub struct InitialSpec {
     /// Newton–Raphson iterations of the relaxation at most.
     #[serde(default = "default_relax_iterations")]
     pub relax_iterations: usize,
+    /// Jet: a box of fluid at the start (`{ lo = [...], hi = [...] }`, lattice points of the
+    /// domain inside it) at rest, at `pressure`, e.g. the nozzle, so that the first emitted
+    /// particles have full support; the inlet's ramp then starts it like a piston.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill: Option<FillSpec>,
+}
+
+/// A box of fluid at the start (key `initial.fill`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FillSpec {
+    /// Lower corner.
+    pub lo: Vec<f64>,
+    /// Upper corner.
+    pub hi: Vec<f64>,
 }
 
 impl Default for InitialSpec {
@@ -567,6 +609,7 @@ impl Default for InitialSpec {
             relax: true,
             relax_to: default_relax_to(),
             relax_iterations: default_relax_iterations(),
+            fill: None,
         }
     }
 }
@@ -734,6 +777,9 @@ pub struct Case {
     /// Outlets.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outlets: Vec<OutletSpec>,
+    /// Inlets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inlets: Vec<InletSpec>,
     /// Advection correction step.
     #[serde(default)]
     pub acs: AcsSpec,
@@ -842,7 +888,7 @@ impl Case {
         let need = match self.case {
             CaseKind::TaylorGreen => Some(2),
             CaseKind::Beltrami => Some(3),
-            CaseKind::Uniform | CaseKind::PerturbedLattice | CaseKind::Tank => None,
+            CaseKind::Uniform | CaseKind::PerturbedLattice | CaseKind::Tank | CaseKind::Jet => None,
         };
         if let Some(n) = need {
             if n != d {
@@ -1070,6 +1116,83 @@ impl Case {
                 return Err(needs(key("lo/hi"), "need lo < hi on every axis"));
             }
         }
+        for (n, i) in self.inlets.iter().enumerate() {
+            let key = |k: &str| format!("inlets[{n}].{k} (inlet \"{}\")", i.name);
+            if i.name.is_empty()
+                || !names.insert(i.name.clone())
+                || self.walls.iter().any(|w| w.name == i.name)
+            {
+                return Err(needs(
+                    key("name"),
+                    "must be non-empty and unique among the inlets, outlets and wall groups",
+                ));
+            }
+            for (k, v) in [("centre", &i.centre), ("direction", &i.direction)] {
+                if v.len() != d || v.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(
+                        key(k),
+                        format!("{v:?}"),
+                        format!("needs {d} finite numbers"),
+                    ));
+                }
+            }
+            if i.direction.iter().all(|x| *x == 0.0) {
+                return Err(bad(
+                    key("direction"),
+                    format!("{:?}", i.direction),
+                    "must not be zero",
+                ));
+            }
+            positive(&key("width"), i.width)?;
+            positive(&key("speed"), i.speed)?;
+            if !(i.ramp.is_finite() && i.ramp >= 0.0) {
+                return Err(bad(
+                    key("ramp"),
+                    i.ramp,
+                    "allowed is a duration ≥ 0 (0: none)",
+                ));
+            }
+            if !i.pressure.is_finite() {
+                return Err(bad(key("pressure"), i.pressure, "must be finite"));
+            }
+        }
+        if let Some(f) = &self.initial.fill {
+            if self.case != CaseKind::Jet {
+                return Err(needs("initial.fill", "allowed in a `jet` case"));
+            }
+            for (k, v) in [("initial.fill.lo", &f.lo), ("initial.fill.hi", &f.hi)] {
+                if v.len() != d || v.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(
+                        k,
+                        format!("{v:?}"),
+                        format!("needs {d} finite numbers"),
+                    ));
+                }
+            }
+            if f.lo.iter().zip(&f.hi).any(|(a, b)| a >= b) {
+                return Err(clash(
+                    &["initial.fill.lo", "initial.fill.hi"],
+                    "need lo < hi on every axis",
+                ));
+            }
+        }
+        if !self.inlets.is_empty() && self.case != CaseKind::Jet {
+            return Err(needs("inlets", "allowed in a `jet` case"));
+        }
+        if self.case == CaseKind::Jet {
+            if self.inlets.is_empty() {
+                return Err(needs(
+                    "inlets",
+                    "case `jet` needs at least one `[[inlets]]`",
+                ));
+            }
+            if !self.domain.outflow && self.outlets.is_empty() {
+                return Err(needs(
+                    "domain.outflow",
+                    "case `jet` needs `domain.outflow = true` or an `[[outlets]]` box (what flows in must be able to leave)",
+                ));
+            }
+        }
         if !self.outlets.is_empty() && self.case == CaseKind::PerturbedLattice {
             return Err(needs(
                 "outlets",
@@ -1092,12 +1215,15 @@ impl Case {
             ));
         }
         if !self.walls.is_empty()
-            && !matches!(self.case, CaseKind::Tank | CaseKind::PerturbedLattice)
+            && !matches!(
+                self.case,
+                CaseKind::Tank | CaseKind::PerturbedLattice | CaseKind::Jet
+            )
         {
             return Err(needs(
                 "walls",
                 format!(
-                    "case `{:?}` has no walls (allowed with `tank` and `perturbed_lattice`)",
+                    "case `{:?}` has no walls (allowed with `tank`, `jet` and `perturbed_lattice`)",
                     self.case
                 ),
             ));

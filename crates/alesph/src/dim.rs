@@ -47,6 +47,11 @@ pub trait Dimension<const D: usize> {
         dx: f64,
     ) -> Result<Option<Vec<Element<D>>>, WrongDimension>;
 
+    /// Wall elements of a nozzle face through `centre` normal to the unit `direction` (into
+    /// the fluid): a slot of `width` in 2D, a disc of diameter `width` in 3D.
+    fn nozzle_face(centre: Vector<D>, direction: Vector<D>, width: f64, dx: f64)
+        -> Vec<Element<D>>;
+
     /// The analytic periodic vortex case of this dimension (`taylor_green` in 2D,
     /// `beltrami` in 3D; case validation pairs each kind with its dimension).
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<D>, SetupError>;
@@ -75,6 +80,15 @@ impl Dimension<2> for Dim<2> {
         })
     }
 
+    fn nozzle_face(
+        centre: Vector<2>,
+        direction: Vector<2>,
+        width: f64,
+        dx: f64,
+    ) -> Vec<Element<2>> {
+        walls::slot_2d(centre, direction, width, dx)
+    }
+
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<2>, SetupError> {
         TaylorGreenCase::build(spec, file)
     }
@@ -101,6 +115,15 @@ impl Dimension<3> for Dim<3> {
         dx: f64,
     ) -> Result<Option<Vec<Element<3>>>, WrongDimension> {
         Ok(walls::planar_polygon(vertices, dx))
+    }
+
+    fn nozzle_face(
+        centre: Vector<3>,
+        direction: Vector<3>,
+        width: f64,
+        dx: f64,
+    ) -> Vec<Element<3>> {
+        walls::disc_3d(centre, direction, width, dx)
     }
 
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<3>, SetupError> {

@@ -113,6 +113,8 @@ metrics! {
     /// Open domains: |in − out − change in the domain| over the mass in (over the starting
     /// mass while nothing has entered).
     MassBalanceError => "mass_balance_error",
+    /// Jets: force on the wall group `plate` along the jet over the jet's momentum flux.
+    PlateForceRatio => "plate_force_ratio",
     /// L∞ of h|∇C| at the end (every run).
     LinfGradc => "linf_gradc",
     /// Newton–Raphson iterations of the shifting over the run.

@@ -359,3 +359,126 @@ impl MassBalance {
         self.mass_in - self.mass_out - (self.now - self.initial)
     }
 }
+
+/// One face element of an inlet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InletFace<const D: usize> {
+    /// Centre of the element.
+    pub pos: Vector<D>,
+    /// Its area (length in 2D).
+    pub area: f64,
+}
+
+/// An inlet's emitter: the mass that flows in through each face element, `ρ_e U(t) s dt`,
+/// accumulates in the element's reservoir; when it reaches the particle mass `m = ρ_e Δ^D`
+/// a particle of that mass (volume `Δ^D`, velocity `U(t)` along the inflow) is emitted in
+/// front of the element, at the distance from the face its centre has reached by the step's
+/// start: `Δ/2 − (m − r)/(ρ_e s)` for a reservoir `r` before the step (so successive particles
+/// of an element sit `Δ` apart at a steady inflow). Mass in is the emitted mass, exactly; what
+/// is still in the reservoirs is reported by [`Inlet::held`]. The reservoirs are the state a
+/// restart needs.
+///
+/// The face's momentum effect is the wall group of the same elements with
+/// [`crate::walls::Motion::Inflow`]: the mirror Riemann problem against the inflow velocity.
+/// The exterior density `ρ_e` is the case's inlet pressure through the equation of state (a
+/// free jet leaves its nozzle at the ambient pressure); a partial Riemann problem for it is
+/// not built yet.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inlet<const D: usize> {
+    /// Name (checkpoints name the action `inlet NAME`).
+    pub name: String,
+    /// The face elements.
+    pub faces: Vec<InletFace<D>>,
+    /// Unit direction into the fluid.
+    pub direction: Vector<D>,
+    /// Inflow speed once ramped, and the ramp's duration.
+    pub speed: f64,
+    /// Ramp duration (see [`crate::walls::inflow_speed`]).
+    pub ramp: f64,
+    /// Exterior density.
+    pub rho: f64,
+    /// Lattice spacing Δ (particle volume Δ^D).
+    pub dx: f64,
+    reservoir: Vec<f64>,
+    label: String,
+}
+
+impl<const D: usize> Inlet<D> {
+    /// An inlet with empty reservoirs.
+    pub fn new(
+        name: &str,
+        faces: Vec<InletFace<D>>,
+        direction: Vector<D>,
+        speed: f64,
+        ramp: f64,
+        rho: f64,
+        dx: f64,
+    ) -> Self {
+        let n = faces.len();
+        Self {
+            name: name.to_string(),
+            faces,
+            direction,
+            speed,
+            ramp,
+            rho,
+            dx,
+            reservoir: vec![0.0; n],
+            label: format!("inlet {name}"),
+        }
+    }
+
+    /// Mass that has flowed in but is not yet emitted.
+    pub fn held(&self) -> f64 {
+        self.reservoir.iter().sum()
+    }
+}
+
+impl<const D: usize> PopulationAction<D> for Inlet<D> {
+    fn name(&self) -> &str {
+        &self.label
+    }
+
+    fn apply(&mut self, at: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error> {
+        let vol = self.dx.powi(D as i32);
+        let m = self.rho * vol;
+        // The flux over the step at its mid-point speed (second order in dt).
+        let u = crate::walls::inflow_speed(self.speed, self.ramp, at.t + 0.5 * at.dt);
+        let u_now = crate::walls::inflow_speed(self.speed, self.ramp, at.t);
+        let (mut pos, mut vel) = (Vec::new(), Vec::new());
+        for (f, r) in self.faces.iter().zip(self.reservoir.iter_mut()) {
+            let before = *r;
+            *r += self.rho * u * f.area * at.dt;
+            if *r >= m {
+                let d = 0.5 * self.dx - (m - before) / (self.rho * f.area);
+                pos.push(f.pos + self.direction * d.max(0.0));
+                vel.push(self.direction * u_now);
+                *r -= m;
+            }
+        }
+        if pos.is_empty() {
+            return Ok(Change::default());
+        }
+        let n = pos.len();
+        let new = Particles::new(pos, vec![vol; n], &vec![self.rho; n], &vel);
+        insert(particles, &new)
+    }
+
+    fn save(&self, s: &mut SectionWriter) {
+        s.f64s(&self.reservoir);
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        let v = r.f64s()?;
+        if v.len() != self.faces.len() {
+            return Err(format!(
+                "{}: {} reservoirs, this case has {} faces",
+                self.label,
+                v.len(),
+                self.faces.len()
+            ));
+        }
+        self.reservoir = v;
+        Ok(())
+    }
+}

@@ -5,6 +5,7 @@
 
 mod beltrami;
 mod drag;
+mod jet;
 mod lattice;
 mod mls;
 mod perturbed_lattice;
@@ -16,6 +17,7 @@ mod taylor_jet;
 mod uniform;
 
 pub use beltrami::{Beltrami, BeltramiCase};
+pub use jet::JetCase;
 pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
 pub use perturbed_lattice::PerturbedLatticeCase;
@@ -122,6 +124,7 @@ where
         CaseKind::Uniform => UniformCase::build(spec, file),
         CaseKind::Tank => TankCase::build(spec, file),
         CaseKind::PerturbedLattice => PerturbedLatticeCase::build(spec, file),
+        CaseKind::Jet => JetCase::build(spec, file),
     }?;
     Ok((setup::open_boundaries(spec, sim), case))
 }

@@ -179,3 +179,87 @@ pub fn planar_polygon(vertices: &[Vector<3>], dx: f64) -> Option<Vec<Element<3>>
     }
     Some(out)
 }
+
+/// Elements of a 2D slot of `width` through `centre`, normal to the unit `direction` that
+/// points into the fluid (normal out of the fluid: `−direction`); pieces of at most Δ.
+pub fn slot_2d(centre: Vector<2>, direction: Vector<2>, width: f64, dx: f64) -> Vec<Element<2>> {
+    // Travel along τ = (d_y, −d_x): the right-hand normal (τ_y, −τ_x) is −d.
+    let tau = Vector([direction.0[1], -direction.0[0]]);
+    let a = centre - tau * (0.5 * width);
+    let b = centre + tau * (0.5 * width);
+    polyline_2d(&[a, b], false, dx)
+}
+
+/// Elements of a 3D disc of `diameter` centred at `centre`, normal to the unit `direction`
+/// that points into the fluid (normal out of the fluid: `−direction`): rings of width at most
+/// Δ, each cut into equal sectors no longer than Δ along the ring's mid-circle, one element at
+/// each sector's mid-radius and mid-angle with the sector's exact area (so `Σ s` is the disc's
+/// area to rounding).
+pub fn disc_3d(centre: Vector<3>, direction: Vector<3>, diameter: f64, dx: f64) -> Vec<Element<3>> {
+    let d = direction;
+    // Any unit vector not parallel to d gives the disc's in-plane basis.
+    let helper = if d.0[0].abs() < 0.9 {
+        Vector([1.0, 0.0, 0.0])
+    } else {
+        Vector([0.0, 1.0, 0.0])
+    };
+    let e1 = {
+        let c = cross(d, helper);
+        c * (1.0 / c.norm())
+    };
+    let e2 = cross(d, e1);
+    let radius = 0.5 * diameter;
+    let rings = pieces(radius, dx);
+    let dr = radius / rings as f64;
+    let mut out = Vec::new();
+    for k in 0..rings {
+        let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
+        let rm = 0.5 * (r0 + r1);
+        let n = pieces(2.0 * std::f64::consts::PI * rm, dx);
+        let area = std::f64::consts::PI * (r1 * r1 - r0 * r0) / n as f64;
+        for j in 0..n {
+            let th = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / n as f64;
+            let (s, c) = th.sin_cos();
+            out.push(Element {
+                pos: centre + e1 * (rm * c) + e2 * (rm * s),
+                normal: d * -1.0,
+                area,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nozzle_faces_have_the_exact_area_and_face_out_of_the_fluid() {
+        let d2 = Vector([0.6, -0.8]);
+        let s = slot_2d(Vector([1.0, 2.0]), d2, 0.3, 0.05);
+        assert_eq!(s.len(), 6);
+        let len: f64 = s.iter().map(|e| e.area).sum();
+        assert!((len - 0.3).abs() < 1e-14);
+        for e in &s {
+            assert!((e.normal + d2).norm() < 1e-15);
+            assert!((e.pos - Vector([1.0, 2.0])).dot(&d2).abs() < 1e-14);
+        }
+        let d3 = Vector([0.0, 0.0, -1.0]);
+        let c = disc_3d(Vector([0.1, 0.2, 0.3]), d3, 0.03, 0.003);
+        let area: f64 = c.iter().map(|e| e.area).sum();
+        assert!((area - std::f64::consts::PI * 0.015 * 0.015).abs() < 1e-15);
+        for e in &c {
+            assert!((e.normal - Vector([0.0, 0.0, 1.0])).norm() < 1e-15);
+            assert!((e.pos.0[2] - 0.3).abs() < 1e-15);
+            let r = ((e.pos.0[0] - 0.1).powi(2) + (e.pos.0[1] - 0.2).powi(2)).sqrt();
+            assert!(r < 0.015);
+        }
+        // Elements no larger than about Δ²: sectors of width ≤ Δ and arc ≤ Δ.
+        assert!(
+            c.iter().all(|e| e.area <= 0.003 * 0.003 * 1.6),
+            "{}",
+            c.len()
+        );
+    }
+}

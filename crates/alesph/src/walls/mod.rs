@@ -12,8 +12,8 @@
 mod geometry;
 mod motion;
 
-pub use geometry::{box_2d, box_3d, planar_polygon, polyline_2d, Element};
-pub use motion::{Law, Motion, MotionError};
+pub use geometry::{box_2d, box_3d, disc_3d, planar_polygon, polyline_2d, slot_2d, Element};
+pub use motion::{inflow_speed, Law, Motion, MotionError};
 
 use crate::math::Vector;
 

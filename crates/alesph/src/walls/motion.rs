@@ -47,6 +47,18 @@ pub enum Motion<const D: usize> {
         /// Speed and displacement over time.
         law: Law,
     },
+    /// The face of an inlet: the elements stay where they are and carry the inflow velocity
+    /// `direction · inflow_speed(speed, ramp, t)`, so that the wall terms see the fluid behind
+    /// the face move in at that speed (a piston that does not advance: what enters is emitted
+    /// as new particles by the inlet's population action).
+    Inflow {
+        /// Unit direction of the inflow, into the fluid.
+        direction: Vector<D>,
+        /// Speed once ramped.
+        speed: f64,
+        /// Duration of the start ramp (0: none).
+        ramp: f64,
+    },
     /// Rotation at the constant rate `omega` (rad/s, right-handed about `axis`) about the line
     /// through `centre`. In 2D the axis is `±z`: `[0, 0, 1]` turns counter-clockwise.
     Rotation {
@@ -187,12 +199,30 @@ fn rotate<const D: usize>(v: Vector<D>, k: [f64; 3], a: f64) -> Vector<D> {
     v + kv * s + cross_axis(k, kv) * (1.0 - c)
 }
 
+/// Inflow speed at time `t`: `speed · sin²(π t / (2 ramp))` during the ramp, `speed` after;
+/// the ramp's smooth start (zero slope at t = 0) keeps the first impact free of a pressure
+/// shock. The inlet's face and its emitter use this one law.
+pub fn inflow_speed(speed: f64, ramp: f64, t: f64) -> f64 {
+    if t <= 0.0 {
+        0.0
+    } else if t >= ramp {
+        speed
+    } else {
+        speed * (0.5 * std::f64::consts::PI * t / ramp).sin().powi(2)
+    }
+}
+
 impl<const D: usize> Motion<D> {
     /// Position, normal and velocity at time `t` of an element at `x0` with normal `n0` at
     /// time 0.
     pub fn place(&self, t: f64, x0: Vector<D>, n0: Vector<D>) -> (Vector<D>, Vector<D>, Vector<D>) {
         match self {
             Motion::Fixed => (x0, n0, Vector::ZERO),
+            Motion::Inflow {
+                direction,
+                speed,
+                ramp,
+            } => (x0, n0, *direction * inflow_speed(*speed, *ramp, t)),
             Motion::Translation { direction, law } => {
                 let (x, u) = law.at(t);
                 (x0 + *direction * x, n0, *direction * u)

@@ -1,0 +1,143 @@
+//! A jet: an open domain, empty at the start, fed through `[[inlets]]` (nozzle faces) onto the
+//! `[[walls]]` (a plate, a bucket); what leaves goes through `domain.outflow` or `[[outlets]]`.
+//! Each inlet is two things: a wall group of its face elements whose velocity is the inflow
+//! ([`Motion::Inflow`], the wall terms' view of the fluid behind the face) and an emitter
+//! ([`Inlet`], which turns the mass flowing in into particles). Metrics: the force on every
+//! wall group; the driver adds the mass account.
+
+use super::setup::params_of;
+use super::{build_walls, lattice, setup::domain_of, Built, Case, SetupError};
+use crate::config;
+use crate::dim::{Dim, Dimension};
+use crate::math::Vector;
+use crate::metrics::{Metric, Metrics};
+use crate::particles::Particles;
+use crate::population::{Inlet, InletFace};
+use crate::solver::Simulation;
+use crate::walls::{Motion, Slip, WallGroup};
+
+/// The jet case: with a wall group named `plate`, its force along the first inlet's
+/// direction over that jet's momentum flux `ρ U² A` (A = H per unit depth in 2D, πD²/4 in
+/// 3D): 1 for a jet turned through 90° on a plate.
+pub struct JetCase<const D: usize> {
+    /// The plate's group, the jet's direction and `1/(ρ U² A)`.
+    plate: Option<(usize, Vector<D>, f64)>,
+}
+
+fn vector<const D: usize>(v: &[f64]) -> Vector<D> {
+    let mut x = Vector::ZERO;
+    x.0.copy_from_slice(&v[..D]);
+    x
+}
+
+impl<const D: usize> JetCase<D> {
+    /// The case of a case file: walls and inlet faces, no particles yet.
+    pub fn build(spec: &config::Case, file: &str) -> Result<Built<D>, SetupError>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let domain = domain_of::<D>(spec);
+        let params = params_of::<D>(spec);
+        let (mut walls, _) = build_walls::<D>(spec, file)?;
+        let mut inlets = Vec::new();
+        for i in &spec.inlets {
+            let d = vector::<D>(&i.direction);
+            let direction = d * (1.0 / d.norm());
+            let elements = Dim::<D>::nozzle_face(vector(&i.centre), direction, i.width, spec.dx);
+            let faces = elements
+                .iter()
+                .map(|e| InletFace {
+                    pos: e.pos,
+                    area: e.area,
+                })
+                .collect();
+            walls.add_group(
+                WallGroup {
+                    name: i.name.clone(),
+                    motion: Motion::Inflow {
+                        direction,
+                        speed: i.speed,
+                        ramp: i.ramp,
+                    },
+                    slip: Slip::FreeSlip,
+                },
+                &elements,
+            );
+            inlets.push(Inlet::new(
+                &i.name,
+                faces,
+                direction,
+                i.speed,
+                i.ramp,
+                params.eos.density(i.pressure),
+                spec.dx,
+            ));
+        }
+        let parts = match &spec.initial.fill {
+            None => Particles::new(Vec::new(), Vec::new(), &[], &[]),
+            Some(f) => {
+                let (lo, hi) = (vector::<D>(&f.lo), vector::<D>(&f.hi));
+                let (pos, vol) =
+                    lattice(&domain, spec.dx).map_err(|source| SetupError::Lattice {
+                        file: file.to_string(),
+                        source,
+                    })?;
+                let pos: Vec<Vector<D>> = pos
+                    .into_iter()
+                    .filter(|x| (0..D).all(|a| x.0[a] > lo.0[a] && x.0[a] < hi.0[a]))
+                    .collect();
+                let n = pos.len();
+                let rho = params.eos.density(spec.initial.pressure);
+                Particles::new(pos, vec![vol; n], &vec![rho; n], &vec![Vector::ZERO; n])
+            }
+        };
+        let plate = walls
+            .groups
+            .iter()
+            .position(|g| g.name == "plate")
+            .map(|g| {
+                let i = &spec.inlets[0];
+                let d = vector::<D>(&i.direction);
+                let area = if D == 2 {
+                    i.width
+                } else {
+                    0.25 * std::f64::consts::PI * i.width * i.width
+                };
+                let rho = params.eos.density(i.pressure);
+                (
+                    g,
+                    d * (1.0 / d.norm()),
+                    1.0 / (rho * i.speed * i.speed * area),
+                )
+            });
+        let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
+        for inlet in inlets {
+            sim = sim.with_action(inlet);
+        }
+        Ok((sim, Box::new(JetCase { plate })))
+    }
+}
+
+impl<const D: usize> Case<D> for JetCase<D> {
+    fn metrics(&self, sim: &Simulation<D>) -> Metrics {
+        let mut m = Vec::new();
+        for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
+            let total = f.pressure + f.viscous;
+            for a in 0..D {
+                m.push((
+                    Metric::Force {
+                        axis: a,
+                        group: g.name.clone(),
+                    },
+                    total.0[a],
+                ));
+            }
+        }
+        if let Some((g, d, scale)) = self.plate {
+            let f = sim.wall_forces[g].pressure + sim.wall_forces[g].viscous;
+            // The fluid pushes the plate along the jet: F·d > 0.
+            m.push((Metric::PlateForceRatio, f.dot(&d) * scale));
+        }
+        m
+    }
+}
