@@ -460,6 +460,33 @@ pub struct ShiftingSpec {
     /// BiCGSTAB iterations at most (100).
     #[serde(default = "default_max_iter")]
     pub max_iter: usize,
+    /// Free-surface treatment of the shifting and the ACS (`shifting/surface.rs`): `"auto"`
+    /// (default: on when [`Case::open_domain`] finds a side of the fluid that is neither
+    /// periodic nor walled), `"on"` or `"off"`. It also decides whether the case has a free
+    /// surface for the options that assume a closed domain (`scheme.volume_closure`). Left out
+    /// of the serialised case when `"auto"`, so that the fingerprints of the cases written
+    /// before the key existed do not change.
+    #[serde(default, skip_serializing_if = "FreeSurfaceMode::is_auto")]
+    pub free_surface: FreeSurfaceMode,
+}
+
+/// Free-surface treatment (key `shifting.free_surface`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FreeSurfaceMode {
+    /// On when the domain is open ([`Case::open_domain`]).
+    #[default]
+    Auto,
+    /// Always on: detection at every shifting call.
+    On,
+    /// Off: the domain is closed or periodic (no detection, no cost).
+    Off,
+}
+
+impl FreeSurfaceMode {
+    fn is_auto(&self) -> bool {
+        *self == FreeSurfaceMode::Auto
+    }
 }
 
 impl Default for ShiftingSpec {
@@ -475,6 +502,7 @@ impl Default for ShiftingSpec {
             acs_volume: default_acs_volume(),
             tol: default_tol(),
             max_iter: default_max_iter(),
+            free_surface: FreeSurfaceMode::Auto,
         }
     }
 }
@@ -932,6 +960,23 @@ impl Case {
         }
         range("shifting.tol", sh.tol, 1e-14, 1.0)?;
         range("shifting.min_decrease", sh.min_decrease, 0.0, 1.0)?;
+        // The volume closure holds the total volume at the domain's measure, which only a
+        // domain filled with fluid has: with a free surface the fluid's volume is not fixed by
+        // the domain (and a drop's volume rate need not vanish), so removing the mean rate
+        // would be a wrong constraint. (`shifting.acs_volume = "consistent"` assumes no
+        // closure: its volume flux is antisymmetric in any domain; `shifting/acs.rs`.)
+        if self.scheme.volume_closure && self.has_free_surface() {
+            let why = match sh.free_surface {
+                FreeSurfaceMode::On => "`shifting.free_surface` = \"on\" declares a free surface",
+                _ => "the domain is open (a non-periodic axis not closed by a `box` wall with `fluid = \"inside\"`, a closed polyline or polygons)",
+            };
+            return Err(clash(
+                &["scheme.volume_closure", "shifting.free_surface"],
+                format!(
+                    "`scheme.volume_closure` = true assumes a domain filled with fluid (periodic or closed by walls) and is refused with a free surface: {why}; set `shifting.free_surface` = \"off\" only if the walls do close the domain"
+                ),
+            ));
+        }
         let [lo, hi] = self.guard.density_band;
         if !(lo > 0.0 && lo < 1.0 && hi > 1.0 && hi.is_finite()) {
             return Err(bad(
@@ -1215,7 +1260,49 @@ impl Case {
                 tol: sh.tol,
                 max_iter: sh.max_iter,
             },
+            free_surface: self
+                .has_free_surface()
+                .then(crate::free_surface::Params::default),
         })
+    }
+
+    /// True when some side of the fluid is neither periodic nor closed by walls, as far as the
+    /// case file tells: a non-periodic axis is closed by a `box` group with `fluid = "inside"`
+    /// lying within the domain on that axis (the fluid fills the domain box minus the solids,
+    /// so such a box bounds it on both sides), and a closed 2D `polyline` or a 3D `polygon` is
+    /// taken to close every axis (whether polygons close a volume is not checked: set
+    /// `shifting.free_surface` explicitly where it matters). Every case file of `cases/` is
+    /// closed or periodic by this rule.
+    pub fn open_domain(&self) -> bool {
+        let d = self.dimension.min(self.domain.periodic.len());
+        let encloses = self.walls.iter().any(|w| match w.shape {
+            WallShape::Polyline => w.closed,
+            WallShape::Polygon => true,
+            WallShape::Box => false,
+        });
+        (0..d).any(|a| {
+            !self.domain.periodic[a]
+                && !encloses
+                && !self.walls.iter().any(|w| {
+                    let tol = 1e-9 * (self.domain.hi[a] - self.domain.lo[a]).abs();
+                    w.shape == WallShape::Box
+                        && w.fluid == Some(FluidSide::Inside)
+                        && matches!((&w.lo, &w.hi), (Some(lo), Some(hi))
+                            if lo.len() > a && hi.len() > a
+                                && lo[a] >= self.domain.lo[a] - tol
+                                && hi[a] <= self.domain.hi[a] + tol)
+                })
+        })
+    }
+
+    /// True when the case has a free surface: `shifting.free_surface` is `"on"`, or `"auto"`
+    /// on an [`open_domain`](Self::open_domain).
+    pub fn has_free_surface(&self) -> bool {
+        match self.shifting.free_surface {
+            FreeSurfaceMode::On => true,
+            FreeSurfaceMode::Off => false,
+            FreeSurfaceMode::Auto => self.open_domain(),
+        }
     }
 
     /// The spatial scheme.

@@ -853,7 +853,9 @@ impl<const D: usize> Simulation<D> {
         if acs {
             let wall_terms =
                 (!walls.is_empty()).then_some((&before_shift.wall, walls, self.params.acs_walls));
-            shifting::advection_correction(
+            // With the free-surface treatment, `lniips` left the constraint of the pre-shift
+            // arrangement in `before_shift.surface` (None otherwise: the plain ACS).
+            shifting::advection_correction_at(
                 &before_shift.fluid,
                 wall_terms,
                 k,
@@ -861,6 +863,7 @@ impl<const D: usize> Simulation<D> {
                 &rho,
                 &vel,
                 sp.acs_volume,
+                before_shift.surface.as_ref(),
                 p,
             );
         }

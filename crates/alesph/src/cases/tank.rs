@@ -315,6 +315,10 @@ impl TankCase {
                 max_shift: None,
                 max_newton: case.initial.relax_iterations,
                 min_decrease: 0.0,
+                // An open tank relaxes with its free surface held, as it will be shifted.
+                free_surface: case
+                    .has_free_surface()
+                    .then(crate::free_surface::Params::default),
                 ..Default::default()
             };
             let info = sim.shift(&sp, false)?;

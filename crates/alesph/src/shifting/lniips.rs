@@ -5,11 +5,19 @@
 //! particle accumulated within the call may not exceed `max_shift·Δ`: a particle reaching it is
 //! put on the limit and leaves the unknowns. It also stops when nothing is left to move or
 //! after `max_newton` iterations.
+//!
+//! With [`Params::free_surface`] set, the free surface is detected on the first neighbour
+//! lists of the call and the shifting is constrained there (`surface.rs`): surface particles
+//! are held, the others near the surface lose the normal part of their steps, and `L∞`, the
+//! flagging and the right-hand side use the projected residual `P∇C`. Without it nothing of
+//! this runs and the iteration is unchanged bit for bit.
 
 use super::concentration::{concentration_gradient, linf};
 use super::jacobian::{assemble, right_hand_side, MatrixChoice};
 use super::localisation::{flag, NOT_FLAGGED};
+use super::surface::Surface;
 use crate::domain::Domain;
+use crate::free_surface;
 use crate::kernel::Kernel;
 use crate::linalg::{self, bicgstab, BlockCsr};
 use crate::math::Vector;
@@ -31,6 +39,9 @@ pub struct Pairs<const D: usize> {
     pub fluid: NeighborList<D>,
     /// Fluid–wall pairs.
     pub wall: WallList<D>,
+    /// The free-surface constraint of this arrangement, when [`Params::free_surface`] is set
+    /// (filled by [`lniips`] on its `before` lists, for the ACS).
+    pub surface: Option<Surface<D>>,
 }
 
 /// Parameters of L-NIIPS; `Default` is the paper's calibrated pair (Table 1, Case 1).
@@ -57,6 +68,11 @@ pub struct Params {
     pub acs_volume: super::AcsVolume,
     /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
     pub solver: linalg::Params,
+    /// Free-surface treatment (`surface.rs`): detection with these parameters at the start of
+    /// every call, then no shift of surface particles and no normal shift near them. `None`
+    /// (default): no detection, for domains that are periodic or closed by walls, which then
+    /// pay nothing for it (case key `shifting.free_surface`).
+    pub free_surface: Option<free_surface::Params>,
 }
 
 impl Default for Params {
@@ -70,6 +86,7 @@ impl Default for Params {
             matrix: MatrixChoice::Paper,
             acs_volume: super::AcsVolume::Paper,
             solver: linalg::Params::default(),
+            free_surface: None,
         }
     }
 }
@@ -105,8 +122,10 @@ pub struct Info {
     pub matrix_blocks: usize,
     /// The last breakdown, if any.
     pub last_failure: Option<String>,
-    /// Wall seconds in ∇C, assembly and BiCGSTAB.
+    /// Wall seconds in ∇C (with the free-surface detection), assembly and BiCGSTAB.
     pub seconds: [f64; 3],
+    /// Counts of the free-surface detection, when it ran.
+    pub free_surface: Option<free_surface::Info>,
 }
 
 /// Why shifting failed.
@@ -118,6 +137,9 @@ pub enum Error {
     /// The assembled matrix was inconsistent (a bug, reported rather than hidden).
     #[error("shifting system: {0}")]
     Matrix(String),
+    /// The free-surface detection refused its parameters or inputs.
+    #[error(transparent)]
+    FreeSurface(#[from] free_surface::Error),
 }
 
 /// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
@@ -147,6 +169,7 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     let mut total = vec![Vector::<D>::ZERO; n];
     let mut frozen = vec![false; n];
     let mut grad_c = vec![Vector::<D>::ZERO; n];
+    let mut surface: Option<Surface<D>> = None;
     let mut it = 0;
     loop {
         let t0 = Instant::now();
@@ -157,7 +180,22 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             &pairs.fluid,
             (!walls.is_empty()).then_some((&pairs.wall, walls)),
         );
+        if first {
+            if let Some(fp) = &params.free_surface {
+                // On the lists just built: no other neighbour search.
+                let s = Surface::build(nl, wl, kernel, vol, fp)?;
+                for (i, f) in frozen.iter_mut().enumerate() {
+                    *f = s.is_surface(i);
+                }
+                info.free_surface = Some(s.info);
+                surface = Some(s);
+            }
+        }
         concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
+        if let Some(s) = &surface {
+            // The residual of the constrained problem (zero on surface particles).
+            s.project_all(&mut grad_c);
+        }
         let l = comm.all_reduce_max(linf(h, &grad_c));
         info.history.push(l);
         if first {
@@ -217,7 +255,10 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
                 let i = i as usize;
                 let mut d = Vector::<D>::ZERO;
                 d.0.copy_from_slice(&x[k * D..(k + 1) * D]);
-                let d = d * dx;
+                let d = match &surface {
+                    Some(sf) => sf.project(i, d * dx),
+                    None => d * dx,
+                };
                 let mut s = total[i] + d;
                 let mut clamp = false;
                 if let Some(lim) = limit {
@@ -244,6 +285,9 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
             concentration_gradient(&scratch.fluid, wl, kernel, vol, &mut grad_c);
+            if let Some(s) = &surface {
+                s.project_all(&mut grad_c);
+            }
             let l = comm.all_reduce_max(linf(h, &grad_c));
             info.history.push(l);
             info.linf_after = l;
@@ -254,5 +298,6 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
                 && index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
         );
     }
+    before.surface = surface;
     Ok((info, total))
 }

@@ -4,15 +4,23 @@
 //! localised (flagged) particles, each solving the block system of Eq. (14) with BiCGSTAB
 //! (Algorithm 1), with the accumulated shift of a particle limited; then the ACS transports
 //! volume, mass and momentum by the total shift.
+//!
+//! At a free surface (`Params::free_surface`, `surface.rs`): surface particles are not shifted
+//! and leave `L∞(∇C)` and the flagging, particles within the kernel radius of the surface lose
+//! the normal part of their shift (fully on the second layer, ramped to zero at the kernel
+//! radius), and the ACS exchanges volume across the surface layer without creating any
+//! (`acs.rs`).
 
 mod acs;
 mod concentration;
 mod jacobian;
 mod lniips;
 mod localisation;
+mod surface;
 
-pub use acs::{advection_correction, AcsVolume, AcsWalls};
+pub use acs::{advection_correction, advection_correction_at, AcsVolume, AcsWalls};
 pub use concentration::{concentration_gradient, linf};
 pub use jacobian::{assemble, right_hand_side, MatrixChoice};
 pub use lniips::{lniips, Error, Info, NeighborFn, Pairs, Params};
 pub use localisation::{flag, NOT_FLAGGED};
+pub use surface::{ramp, Surface};

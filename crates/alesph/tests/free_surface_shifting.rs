@@ -1,0 +1,326 @@
+//! Shifting and the ACS at a free surface (issue 12 item 3; `shifting/surface.rs`,
+//! `shifting/acs.rs`): a square drop at rest in free space keeps its volume and its extent over
+//! 1000 steps with L-NIIPS and the ACS, and does markedly worse without the free-surface
+//! treatment; in one shifting call surface particles do not move and second-layer particles
+//! move only tangentially; a case with a free surface refuses `scheme.volume_closure`.
+//!
+//! Lattices use Δ = 1/16 with `h = 2Δ` (support 4Δ) as in `tests/free_surface.rs`.
+
+mod support;
+
+use alesph::config::{Case, FreeSurfaceMode};
+use alesph::domain::Domain;
+use alesph::free_surface::{self, Flag};
+use alesph::kernel::{Kernel, WendlandC6};
+use alesph::math::Vector;
+use alesph::neighbors::{NeighborList, WallList};
+use alesph::parallel::SerialComm;
+use alesph::particles::Particles;
+use alesph::shifting::{self, lniips, Pairs, Params};
+use alesph::solver::{Scheme, Simulation};
+use alesph::walls::Walls;
+use support::{flow_params, neighbours, repo, tait, XorShift64Star};
+
+const DX: f64 = 1.0 / 16.0;
+const N: usize = 20;
+
+/// The open box `[−5, 5]²` (far larger than the drop).
+fn open_box() -> Domain<2> {
+    Domain {
+        lo: Vector::splat(-5.0),
+        hi: Vector::splat(5.0),
+        periodic: [false; 2],
+    }
+}
+
+/// A cell-centred `N × N` lattice of spacing Δ filling `[0, NΔ]²`, each component perturbed
+/// by up to ±`amp`·Δ (seeded), with its volume per particle.
+fn square(amp: f64, seed: u64) -> (Vec<Vector<2>>, f64) {
+    let side = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(N as f64 * DX),
+        periodic: [false; 2],
+    };
+    let (mut pos, vol) = alesph::cases::lattice(&side, DX).unwrap();
+    let mut rng = XorShift64Star::new(seed);
+    for x in &mut pos {
+        for a in 0..2 {
+            x.0[a] += amp * DX * rng.symmetric();
+        }
+    }
+    (pos, vol)
+}
+
+/// The paper's shifting (threshold 0.004, limit 2 % Δ, ACS with Eq. 16's volume flux), with
+/// or without the free-surface treatment.
+fn shifting_params(free: bool) -> Params {
+    Params {
+        free_surface: free.then(free_surface::Params::default),
+        ..Params::default()
+    }
+}
+
+/// What a drop run measured.
+#[derive(Debug)]
+struct Drift {
+    /// `(Σω − Σω₀)/Σω₀` at the end.
+    volume: f64,
+    /// Largest `|Σω − Σω₀|/Σω₀` over the run.
+    volume_max: f64,
+    /// Growth of the half-width `max_i |x_i − c|_∞` (c the initial centroid), in Δ.
+    outward: f64,
+    /// Relative change of the total mass.
+    mass: f64,
+}
+
+/// The square drop (positions perturbed by ±0.05Δ, volumes Δ², density ρ0, at rest, no
+/// gravity; c0 = 10, ρ0 = 1) advanced `steps` CFL steps with shifting.
+fn drop_run(free: bool, steps: usize) -> Drift {
+    let (pos, vol) = square(0.05, 7);
+    let n = pos.len();
+    let c = pos.iter().fold(Vector::ZERO, |s, x| s + *x) * (1.0 / n as f64);
+    let half = |p: &[Vector<2>]| {
+        p.iter()
+            .map(|x| (0..2).map(|a| (x.0[a] - c.0[a]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max)
+    };
+    let parts = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
+    let mut params = flow_params::<2>(tait(), DX, Scheme::default());
+    params.shifting = Some(shifting_params(free));
+    params.acs_walls = shifting::AcsWalls::Impermeable;
+    let mut sim = Simulation::new(open_box(), parts, params);
+    let v0: f64 = sim.particles.vol.iter().sum();
+    let m0: f64 = sim.particles.mass.iter().sum();
+    let w0 = half(&sim.particles.pos);
+    let mut volume_max: f64 = 0.0;
+    for _ in 0..steps {
+        let dt = sim.time_step();
+        sim.advance(dt).expect("stable step");
+        let v: f64 = sim.particles.vol.iter().sum();
+        volume_max = volume_max.max(((v - v0) / v0).abs());
+    }
+    let v: f64 = sim.particles.vol.iter().sum();
+    let m: f64 = sim.particles.mass.iter().sum();
+    Drift {
+        volume: (v - v0) / v0,
+        volume_max,
+        outward: (half(&sim.particles.pos) - w0) / DX,
+        mass: (m - m0) / m0,
+    }
+}
+
+/// The drop at rest over 1000 steps (t ≈ 1000 · 0.2 · h/c0 ≈ 2.5 h/c0·100, about 40 acoustic
+/// crossings of the drop). Measured (2 threads or 1, the same to rounding):
+///
+/// | treatment | volume drift at the end | largest | half-width growth | mass |
+/// |---|---|---|---|---|
+/// | free surface on | see the assertion message | | | exact to 1e-13 |
+/// | off | | | | exact to 1e-13 |
+///
+/// Tolerances: with the treatment the volume may change only through the bulk's
+/// `−2 Σ ω δr·∇C` defect of the paper's volume flux (METHOD.md §4; the surface band's pairs
+/// exchange volume without creating it), which after the first steps' recovery of the
+/// ±0.05Δ perturbation is of the order of the threshold times the shift, so `1e-3` holds it
+/// with a margin while a swelling surface layer (one row of Δ around a 20Δ square adds 20 %)
+/// exceeds it a hundredfold; surface particles do not shift, so the half-width grows only by
+/// the motion of the fluid, bounded here by `0.05Δ`. Without the treatment the outer rows move
+/// outward by up to 2 % Δ per step and the volume grows with them.
+#[test]
+fn drop_at_rest_keeps_its_volume_and_extent() {
+    let on = drop_run(true, 1000);
+    let off = drop_run(false, 1000);
+    eprintln!("free-surface treatment on: {on:?}\noff: {off:?}");
+    assert!(on.volume.abs() <= on.volume_max);
+    assert!(
+        on.mass.abs() < 1e-12 && off.mass.abs() < 1e-12,
+        "{on:?} {off:?}"
+    );
+    assert!(on.volume_max < 1e-3, "on: {on:?}");
+    assert!(on.outward.abs() < 0.05, "on: {on:?}");
+    assert!(
+        off.volume_max > 10.0 * on.volume_max && off.outward > 10.0 * on.outward.abs(),
+        "the treatment should do better than none: on {on:?}, off {off:?}"
+    );
+}
+
+/// One L-NIIPS call (five Newton iterations) on a perturbed square in free space: the constraint it used, the total shifts and the L∞ history.
+fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
+    let (mut pos, vol) = square(amp, 3);
+    let vol = vec![vol; pos.len()];
+    let domain = open_box();
+    let k = WendlandC6::<2>::new(2.0 * DX);
+    let support = k.support();
+    // The paper's threshold and limit (2 % Δ). Without the limit the corners of the perturbed
+    // square are not held: measured, L∞(P∇C) 0.171 → 0.070 → 0.061 → 0.063 → 0.084 → 0.25 in
+    // five unlimited iterations, the rise at second-layer particles next to the corners,
+    // whose averaged normal leaves part of the two faces' truncation in the residual.
+    let params = Params {
+        max_newton: 5,
+        min_decrease: 0.0,
+        ..shifting_params(true)
+    };
+    let mut refresh = |p: &[Vector<2>], out: &mut NeighborList<2>, _: &mut WallList<2>| {
+        *out = neighbours(&domain, p, support);
+        Ok(())
+    };
+    let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
+    let (info, total) = lniips(
+        &k,
+        &domain,
+        DX,
+        &mut pos,
+        &vol,
+        &Walls::default(),
+        &mut refresh,
+        &params,
+        &SerialComm,
+        &mut before,
+        &mut scratch,
+    )
+    .unwrap();
+    let fs = info.free_surface.expect("the detection ran");
+    assert_eq!(fs.surface, 4 * (N - 1), "{fs:?}");
+    (
+        before.surface.expect("constraint kept"),
+        total,
+        info.history,
+    )
+}
+
+#[test]
+fn surface_particles_do_not_move_and_the_second_layer_moves_tangentially() {
+    let (s, total, history) = one_call(0.1);
+    let (mut tangential, mut normal_interior) = (0.0f64, 0.0f64);
+    for (i, d) in total.iter().enumerate() {
+        match s.flag[i] {
+            Flag::Surface => assert_eq!(*d, Vector::ZERO, "surface particle {i} moved"),
+            Flag::SecondLayer => {
+                let n = s.normal[i];
+                assert!((n.norm() - 1.0).abs() < 1e-12, "{i}: normal {n:?}");
+                assert!(
+                    n.dot(d).abs() <= 1e-14 * DX,
+                    "{i}: normal shift {} of {d:?}",
+                    n.dot(d)
+                );
+                tangential = tangential.max(d.norm());
+            }
+            Flag::Interior => {
+                if s.theta[i] == 0.0 {
+                    normal_interior = normal_interior.max(d.norm());
+                }
+            }
+        }
+    }
+    // The constraint must not be met by moving nothing: the second layer and the bulk shift.
+    assert!(
+        tangential > 1e-3 * DX,
+        "second layer max shift {tangential}"
+    );
+    assert!(
+        normal_interior > 1e-3 * DX,
+        "bulk max shift {normal_interior}"
+    );
+    // The projected residual falls (the surface's truncation gradient is not counted; with
+    // it, L∞ would stay at the surface's O(0.3)). Measured 0.171 → 0.136, held there by
+    // particles at the 2 % Δ limit.
+    let (first, last) = (history[0], *history.last().unwrap());
+    eprintln!("L∞(P∇C) over the call: {history:?}");
+    assert!(last < 0.85 * first, "L∞(P∇C): {history:?}");
+}
+
+/// The ACS of one shift on the perturbed square: with the free-surface constraint the total
+/// volume changes less than with the plain paper form, and the mass is exact in both.
+#[test]
+fn acs_creates_no_volume_across_the_surface() {
+    let (pos, vol) = square(0.1, 3);
+    let n = pos.len();
+    let k = WendlandC6::<2>::new(2.0 * DX);
+    let nl = neighbours(&open_box(), &pos, k.support());
+    let (s, total, _) = one_call(0.1);
+    let rho = vec![1.0; n];
+    let vel = vec![Vector::<2>::ZERO; n];
+    let run = |sf: Option<&shifting::Surface<2>>| {
+        let mut p = Particles::new(pos.clone(), vec![vol; n], &rho, &vel);
+        let (v0, m0): (f64, f64) = (p.vol.iter().sum(), p.mass.iter().sum());
+        shifting::advection_correction_at(
+            &nl,
+            None,
+            &k,
+            &total,
+            &rho,
+            &vel,
+            shifting::AcsVolume::Paper,
+            sf,
+            &mut p,
+        );
+        let (v, m): (f64, f64) = (p.vol.iter().sum(), p.mass.iter().sum());
+        // Uniform density stays uniform where the band's volume flux is the mass flux's.
+        let band_rho = (0..n)
+            .filter(|&i| sf.is_some_and(|s| s.theta[i] == 1.0))
+            .map(|i| (p.mass[i] / p.vol[i] - 1.0).abs())
+            .fold(0.0, f64::max);
+        ((v - v0) / v0, (m - m0) / m0, band_rho)
+    };
+    let (dv_on, dm_on, band) = run(Some(&s));
+    let (dv_off, dm_off, _) = run(None);
+    eprintln!(
+        "ACS volume change: with the constraint {dv_on:e}, plain {dv_off:e}; band |ρ−1| {band:e}"
+    );
+    assert!(dm_on.abs() < 1e-14 && dm_off.abs() < 1e-14);
+    assert!(band < 1e-12, "band density {band}");
+    assert!(dv_on.abs() < dv_off.abs(), "{dv_on} vs {dv_off}");
+}
+
+/// A small tank case: walls `walls` (TOML), domain `[0, 1]²` not periodic, `extra` keys.
+fn tank(walls: &str, extra: &[&str]) -> Result<Case, alesph::config::Error> {
+    let text = format!(
+        "case = \"tank\"\ndimension = 2\ndx = 0.1\nt_end = 1.0\n[domain]\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nperiodic = [false, false]\n{walls}"
+    );
+    let sets: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+    Case::parse(&text, "tank.toml", &sets)
+}
+
+#[test]
+fn volume_closure_is_refused_with_a_free_surface() {
+    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
+    let obstacle = "[[walls]]\nname = \"block\"\nshape = \"box\"\nlo = [0.4, 0.4]\nhi = [0.6, 0.6]\nfluid = \"outside\"\n";
+    let closure = "scheme.volume_closure=true";
+    // Closed: allowed, and no free surface.
+    let c = tank(closed, &[closure]).unwrap();
+    assert!(!c.has_free_surface());
+    // Open (the domain's sides are free): refused, naming the key.
+    let e = tank(obstacle, &[closure]).unwrap_err();
+    assert_eq!(e.problem.key(), Some("scheme.volume_closure"), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("free surface") && msg.contains("tank.toml"),
+        "{msg}"
+    );
+    // Declared on a closed case: refused too; declared off on the open one: the user's call.
+    let e = tank(closed, &[closure, "shifting.free_surface=on"]).unwrap_err();
+    assert_eq!(e.problem.key(), Some("scheme.volume_closure"), "{e}");
+    let c = tank(obstacle, &[closure, "shifting.free_surface=off"]).unwrap();
+    assert!(!c.has_free_surface());
+    // The open tank's shifting carries the treatment.
+    let c = tank(obstacle, &["shifting.method=lniips"]).unwrap();
+    assert!(c.shifting_params().unwrap().free_surface.is_some());
+    assert_eq!(c.shifting.free_surface, FreeSurfaceMode::Auto);
+}
+
+/// Every case file of `cases/` is closed or periodic: "auto" leaves them without detection
+/// (their series are unchanged bit for bit).
+#[test]
+fn shipped_cases_have_no_free_surface() {
+    let dir = repo().join("cases");
+    let mut seen = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = Case::load(&p, &[]).unwrap();
+            assert!(!c.has_free_surface(), "{}", p.display());
+            assert!(c.shifting_params().is_none_or(|s| s.free_surface.is_none()));
+            seen += 1;
+        }
+    }
+    assert!(seen >= 5);
+}
