@@ -109,22 +109,24 @@ fn drop_run(free: bool, steps: usize) -> Drift {
     }
 }
 
-/// The drop at rest over 1000 steps (t ≈ 1000 · 0.2 · h/c0 ≈ 2.5 h/c0·100, about 40 acoustic
-/// crossings of the drop). Measured (2 threads or 1, the same to rounding):
+/// The drop at rest over 1000 steps (Δt ≈ 0.2·h/c0, so about 20 acoustic crossings of the
+/// 20Δ drop). Measured (2 threads shared with other work):
 ///
-/// | treatment | volume drift at the end | largest | half-width growth | mass |
+/// | treatment | volume drift at the end | largest over the run | half-width growth | mass |
 /// |---|---|---|---|---|
-/// | free surface on | see the assertion message | | | exact to 1e-13 |
-/// | off | | | | exact to 1e-13 |
+/// | free surface on (as shipped) | +4.2e-4 | 9.4e-4 | 0.0042 Δ | 6e-14 |
+/// | on, but the ACS without its band form (plain Eq. 16) | +3.2e-4 | 6.4e-4 | 0.0001 Δ | 6e-14 |
+/// | off | +1.27e-2 | 2.14e-2 | 13.45 Δ | 6e-14 |
 ///
-/// Tolerances: with the treatment the volume may change only through the bulk's
-/// `−2 Σ ω δr·∇C` defect of the paper's volume flux (METHOD.md §4; the surface band's pairs
-/// exchange volume without creating it), which after the first steps' recovery of the
-/// ±0.05Δ perturbation is of the order of the threshold times the shift, so `1e-3` holds it
-/// with a margin while a swelling surface layer (one row of Δ around a 20Δ square adds 20 %)
-/// exceeds it a hundredfold; surface particles do not shift, so the half-width grows only by
-/// the motion of the fluid, bounded here by `0.05Δ`. Without the treatment the outer rows move
-/// outward by up to 2 % Δ per step and the volume grows with them.
+/// So the shifting constraint does the work here; the ACS's band form (which removes the
+/// volume its pairs would create, `acs_volume_is_not_created_across_the_surface`) changes the
+/// drop's drift within the bulk's noise. Tolerances: with the treatment the volume changes only
+/// through the bulk's `−2 Σ ω δr·∇C` defect of the paper's volume flux (METHOD.md §4), which
+/// over the recovery of the ±0.05Δ perturbation stays at a few 1e-4; `2e-3` holds it with a
+/// margin, while a swelling surface layer (one row of Δ around a 20Δ square is 20 %) and the
+/// untreated run (2e-2) exceed it by ten times and more. Surface particles do not shift, so the
+/// half-width grows only by the motion of the fluid, bounded here by `0.05Δ`; untreated, the
+/// outer rows move outward by up to 2 % Δ per step.
 #[test]
 fn drop_at_rest_keeps_its_volume_and_extent() {
     let on = drop_run(true, 1000);
@@ -135,7 +137,7 @@ fn drop_at_rest_keeps_its_volume_and_extent() {
         on.mass.abs() < 1e-12 && off.mass.abs() < 1e-12,
         "{on:?} {off:?}"
     );
-    assert!(on.volume_max < 1e-3, "on: {on:?}");
+    assert!(on.volume_max < 2e-3, "on: {on:?}");
     assert!(on.outward.abs() < 0.05, "on: {on:?}");
     assert!(
         off.volume_max > 10.0 * on.volume_max && off.outward > 10.0 * on.outward.abs(),
@@ -231,7 +233,7 @@ fn surface_particles_do_not_move_and_the_second_layer_moves_tangentially() {
 /// The ACS of one shift on the perturbed square: with the free-surface constraint the total
 /// volume changes less than with the plain paper form, and the mass is exact in both.
 #[test]
-fn acs_creates_no_volume_across_the_surface() {
+fn acs_volume_is_not_created_across_the_surface() {
     let (pos, vol) = square(0.1, 3);
     let n = pos.len();
     let k = WendlandC6::<2>::new(2.0 * DX);
