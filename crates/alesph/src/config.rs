@@ -1477,6 +1477,11 @@ impl Case {
         })
     }
 
+    /// The averaging window of time-averaged figures (`probes.average`), if the case gives one.
+    pub fn jet_average(&self) -> Option<[f64; 2]> {
+        None
+    }
+
     /// True when the case has a free surface: `shifting.free_surface` is `"on"`, or `"auto"`
     /// on an [`open_domain`](Self::open_domain).
     pub fn has_free_surface(&self) -> bool {

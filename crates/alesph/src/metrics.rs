@@ -113,7 +113,10 @@ metrics! {
     /// Open domains: |in − out − change in the domain| over the mass in (over the starting
     /// mass while nothing has entered).
     MassBalanceError => "mass_balance_error",
-    /// Jets: force on the wall group `plate` along the jet over the jet's momentum flux.
+    /// Jets: force on the wall group `plate` along the jet over the jet's momentum flux, now.
+    PlateForceRatioInstant => "plate_force_ratio_instant",
+    /// Jets: [`Metric::PlateForceRatioInstant`] averaged over the averaging window (the
+    /// step forces weighted by their step lengths).
     PlateForceRatio => "plate_force_ratio",
     /// L∞ of h|∇C| at the end (every run).
     LinfGradc => "linf_gradc",

@@ -376,3 +376,19 @@ fn outflow_restarts_bit_for_bit() {
         60,
     );
 }
+
+/// A jet fed by an inlet and leaving through the box's open faces: the emitters' reservoirs,
+/// the removals and the ids continue exactly across a restart.
+#[test]
+fn jet_with_inlet_and_outflow_restarts_bit_for_bit() {
+    assert_restart_is_exact(
+        "jet",
+        "cases/jet2d.toml",
+        &[
+            "t_end=0.0012",
+            "checkpoint.interval=0.0003",
+            "output_interval=0.0004",
+        ],
+        400,
+    );
+}

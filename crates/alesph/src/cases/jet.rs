@@ -7,6 +7,7 @@
 
 use super::setup::params_of;
 use super::{build_walls, lattice, setup::domain_of, Built, Case, SetupError};
+use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::config;
 use crate::dim::{Dim, Dimension};
 use crate::math::Vector;
@@ -22,6 +23,19 @@ use crate::walls::{Motion, Slip, WallGroup};
 pub struct JetCase<const D: usize> {
     /// The plate's group, the jet's direction and `1/(ρ U² A)`.
     plate: Option<(usize, Vector<D>, f64)>,
+    /// Averaging window `[t0, t1]` of the plate force.
+    window: [f64; 2],
+    /// `(Σ ratio·dt, Σ dt, time of the last step)` over the window.
+    average: (f64, f64, f64),
+}
+
+impl<const D: usize> JetCase<D> {
+    fn ratio(&self, sim: &Simulation<D>) -> Option<f64> {
+        let (g, d, scale) = self.plate?;
+        let f = sim.wall_forces[g].pressure + sim.wall_forces[g].viscous;
+        // The fluid pushes the plate along the jet: F·d > 0.
+        Some(f.dot(&d) * scale)
+    }
 }
 
 fn vector<const D: usize>(v: &[f64]) -> Vector<D> {
@@ -114,7 +128,16 @@ impl<const D: usize> JetCase<D> {
         for inlet in inlets {
             sim = sim.with_action(inlet);
         }
-        Ok((sim, Box::new(JetCase { plate })))
+        // The second half of the run unless the case names a window.
+        let window = spec.jet_average().unwrap_or([0.5 * spec.t_end, spec.t_end]);
+        Ok((
+            sim,
+            Box::new(JetCase {
+                plate,
+                window,
+                average: (0.0, 0.0, 0.0),
+            }),
+        ))
     }
 }
 
@@ -133,11 +156,50 @@ impl<const D: usize> Case<D> for JetCase<D> {
                 ));
             }
         }
-        if let Some((g, d, scale)) = self.plate {
-            let f = sim.wall_forces[g].pressure + sim.wall_forces[g].viscous;
-            // The fluid pushes the plate along the jet: F·d > 0.
-            m.push((Metric::PlateForceRatio, f.dot(&d) * scale));
+        if let Some(r) = self.ratio(sim) {
+            m.push((Metric::PlateForceRatioInstant, r));
         }
         m
+    }
+
+    fn after_step(&mut self, sim: &Simulation<D>) {
+        let (sum, weight, last) = self.average;
+        // The step's force is its RK3-weighted mean over [last, t], centred at mid-step.
+        let mid = 0.5 * (last + sim.t);
+        let (mut sum, mut weight) = (sum, weight);
+        if let Some(r) = self.ratio(sim) {
+            if mid >= self.window[0] && mid <= self.window[1] {
+                sum += r * (sim.t - last);
+                weight += sim.t - last;
+            }
+        }
+        self.average = (sum, weight, sim.t);
+    }
+
+    fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
+        let (sum, weight, _) = self.average;
+        if self.plate.is_some() && weight > 0.0 {
+            vec![(Metric::PlateForceRatio, sum / weight)]
+        } else {
+            Vec::new()
+        }
+    }
+
+    fn save(&self, w: &mut SectionWriter) {
+        let (a, b, c) = self.average;
+        w.f64s(&[a, b, c]);
+    }
+
+    fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
+        match r.f64s()?.as_slice() {
+            [a, b, c] => {
+                self.average = (*a, *b, *c);
+                Ok(())
+            }
+            v => Err(format!(
+                "jet: {} numbers for the plate-force average, not 3",
+                v.len()
+            )),
+        }
     }
 }
