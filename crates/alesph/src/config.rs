@@ -649,6 +649,62 @@ fn default_keep() -> usize {
     3
 }
 
+/// Probes (key `[probes]`; see `probes.rs` for the interpolation and the outputs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbesSpec {
+    /// Steps between samples (default `series_every`); the last step is always sampled.
+    #[serde(default)]
+    pub every: Option<usize>,
+    /// Time window `[t0, t1]` (simulated seconds) of `probes_mean.csv` (default: the whole run).
+    #[serde(default)]
+    pub average: Option<Vec<f64>>,
+    /// `"shepard"` (default) or `"mls"` (linear moving least squares).
+    #[serde(default = "default_probe_method")]
+    pub method: crate::probes::Method,
+    /// Fluid fraction `Σ ω W` below which a probe is dry and reads NaN.
+    #[serde(default = "default_min_fraction")]
+    pub min_fraction: f64,
+    /// Single points.
+    #[serde(default)]
+    pub points: Vec<ProbePointSpec>,
+    /// Lines of evenly spaced points.
+    #[serde(default)]
+    pub lines: Vec<ProbeLineSpec>,
+}
+
+fn default_probe_method() -> crate::probes::Method {
+    crate::probes::Method::Shepard
+}
+fn default_min_fraction() -> f64 {
+    crate::probes::DEFAULT_MIN_FRACTION
+}
+
+/// One probe point (array of tables `[[probes.points]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbePointSpec {
+    /// Column prefix in `probes.csv`.
+    pub name: String,
+    /// Position.
+    pub at: Vec<f64>,
+}
+
+/// A line of probes (array of tables `[[probes.lines]]`): `count` points from `from` to `to`,
+/// both included, named `NAME_0` … `NAME_{count−1}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeLineSpec {
+    /// Column prefix.
+    pub name: String,
+    /// First point.
+    pub from: Vec<f64>,
+    /// Last point.
+    pub to: Vec<f64>,
+    /// Number of points (≥ 2).
+    pub count: usize,
+}
+
 /// A whole case file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -718,6 +774,11 @@ pub struct Case {
     /// Checkpoints.
     #[serde(default)]
     pub checkpoint: CheckpointSpec,
+    /// Pressure and velocity probes (absent: none; left out of the serialised case when
+    /// absent, so the fingerprint of a case without probes is what it was before they
+    /// existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probes: Option<ProbesSpec>,
 }
 
 fn one() -> f64 {
@@ -941,6 +1002,7 @@ impl Case {
             ));
         }
         self.validate_walls()?;
+        self.validate_probes()?;
         range(
             "guard.min_dt_fraction",
             self.guard.min_dt_fraction,
@@ -1018,6 +1080,103 @@ impl Case {
                         format!("case `{:?}` needs a square/cubic box", self.case),
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_probes(&self) -> Result<(), Problem> {
+        let Some(pr) = &self.probes else {
+            return Ok(());
+        };
+        let d = self.dimension;
+        if self.case == CaseKind::PerturbedLattice {
+            return Err(needs(
+                "probes",
+                "case `perturbed_lattice` does not march in time: probes need a flow case",
+            ));
+        }
+        if pr.every == Some(0) {
+            return Err(bad(
+                "probes.every",
+                "0",
+                "allowed is ≥ 1 (steps between samples)",
+            ));
+        }
+        if let Some(w) = &pr.average {
+            let ok = w.len() == 2 && w.iter().all(|x| x.is_finite()) && w[0] >= 0.0 && w[0] < w[1];
+            if !ok {
+                return Err(bad(
+                    "probes.average",
+                    format!("{w:?}"),
+                    "allowed is [t0, t1] in simulated seconds with 0 ≤ t0 < t1",
+                ));
+            }
+        }
+        if !(pr.min_fraction > 0.0 && pr.min_fraction < 1.0) {
+            return Err(bad(
+                "probes.min_fraction",
+                pr.min_fraction,
+                "allowed is 0 < min_fraction < 1 (½ on a wall, ⅛ in a 3D corner)",
+            ));
+        }
+        if pr.points.is_empty() && pr.lines.is_empty() {
+            return Err(needs(
+                "probes.points",
+                "a [probes] table needs at least one [[probes.points]] or [[probes.lines]]",
+            ));
+        }
+        let point_ok = |v: &[f64]| v.len() == d && v.iter().all(|x| x.is_finite());
+        let name_ok = |n: &str| {
+            !n.is_empty()
+                && n.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+        };
+        let name_rule =
+            "must be non-empty, of letters, digits, `_`, `-` or `.` (a CSV column prefix)";
+        for (n, p) in pr.points.iter().enumerate() {
+            let key = |k: &str| format!("probes.points[{n}].{k}");
+            if !name_ok(&p.name) {
+                return Err(bad(key("name"), format!("\"{}\"", p.name), name_rule));
+            }
+            if !point_ok(&p.at) {
+                return Err(bad(
+                    key("at"),
+                    format!("{:?}", p.at),
+                    format!("needs {d} finite numbers"),
+                ));
+            }
+        }
+        for (n, l) in pr.lines.iter().enumerate() {
+            let key = |k: &str| format!("probes.lines[{n}].{k}");
+            if !name_ok(&l.name) {
+                return Err(bad(key("name"), format!("\"{}\"", l.name), name_rule));
+            }
+            for (k, v) in [("from", &l.from), ("to", &l.to)] {
+                if !point_ok(v) {
+                    return Err(bad(
+                        key(k),
+                        format!("{v:?}"),
+                        format!("needs {d} finite numbers"),
+                    ));
+                }
+            }
+            if l.count < 2 {
+                return Err(bad(
+                    key("count"),
+                    l.count,
+                    "allowed is ≥ 2 (the points from `from` to `to`, both included)",
+                ));
+            }
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for name in crate::probes::names_of(pr) {
+            if !seen.insert(name.clone()) {
+                return Err(bad(
+                    "probes.points/lines name",
+                    format!("\"{name}\""),
+                    "probe names must be unique (a line NAME gives NAME_0, NAME_1, …)",
+                ));
             }
         }
         Ok(())

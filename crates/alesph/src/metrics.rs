@@ -110,6 +110,8 @@ metrics! {
     NewtonIterations => "newton_iterations",
     /// Wall seconds of the shifting and the ACS over the run.
     ShiftingSeconds => "shifting_seconds",
+    /// Probes: samples inside the `probes.average` window (the whole run without it).
+    ProbeSamplesAveraged => "probe_samples_averaged",
     /// Perturbed lattice: L∞(∇C) of the perturbed lattice.
     LinfGradcInitial => "linf_gradc_initial",
     /// Perturbed lattice: L∞(∇C) recomputed from scratch after the iterations.

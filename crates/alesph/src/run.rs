@@ -7,6 +7,7 @@ use crate::config::{Case, CaseKind};
 use crate::dim::{dispatch, Dim, Dimension, ForDimension};
 use crate::io::{write_vtu, PvdWriter, SeriesWriter};
 use crate::metrics::{Metric, Metrics};
+use crate::probes::ProbeOutputs;
 use crate::solver::{self, Simulation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -407,6 +408,7 @@ fn write_checkpoint<const D: usize>(
     sim: &Simulation<D>,
     obs: &dyn cases::Case<D>,
     st: &RunState,
+    probes: Option<&ProbeOutputs<D>>,
     log: &mut CheckpointLog,
 ) -> Result<PathBuf, Error> {
     let t0 = Instant::now();
@@ -416,6 +418,9 @@ fn write_checkpoint<const D: usize>(
     sim.save_checkpoint(&mut w);
     w.section(OBSERVER_TAG, |s| obs.save(s));
     w.add(st);
+    if let Some(p) = probes {
+        p.save(&mut w);
+    }
     let path = checkpoint::path_for(&dir, sim.step);
     log.bytes = w.write(&path)?;
     checkpoint::prune(&dir, case.checkpoint.keep).map_err(io_err(&dir))?;
@@ -461,17 +466,22 @@ fn drive<const D: usize>(
     }
     let series_path = out.join("series.csv");
     let pvd_path = out.join("particles.pvd");
+    // Probes (`probes.rs`): set in the match below, sampled after each step, saved in every
+    // checkpoint, averaged at the end.
+    let mut probes: Option<ProbeOutputs<D>>;
     let (mut st, mut outs, mut metrics) = match &opts.restart {
         Some(path) => {
             let c = Checkpoint::read(path)?;
             let mut known = Simulation::<D>::CHECKPOINT_SECTIONS.to_vec();
             known.push(RunState::TAG);
             known.push(OBSERVER_TAG);
+            known.extend(ProbeOutputs::<D>::sections(case));
             c.expect(D, case.fingerprint(), &known)?;
             sim.load_checkpoint(&c)?;
             c.read_section(OBSERVER_TAG, |r| obs.load(r))?;
             let mut st = RunState::default();
             c.load(&mut st)?;
+            probes = ProbeOutputs::resume(case, out, &c)?;
             let series = SeriesWriter::resume(&series_path, &columns, st.series_bytes)
                 .map_err(io_err(&series_path))?;
             let outs = Outputs {
@@ -498,6 +508,7 @@ fn drive<const D: usize>(
             };
             outs.row(&sim, 0.0, &m0)?;
             outs.frame(&sim)?;
+            probes = ProbeOutputs::create(case, out, &sim)?;
             let st = RunState {
                 dt0: sim.time_step(),
                 next_frame: next_multiple(0.0, case.output_interval),
@@ -556,6 +567,9 @@ fn drive<const D: usize>(
                         metrics = obs.metrics(&sim);
                         outs.row(&sim, dt, &metrics)?;
                     }
+                    if let Some(p) = &mut probes {
+                        p.after_step(&sim, last)?;
+                    }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
                         outs.frame(&sim)?;
                         st.next_frame += case.output_interval;
@@ -574,7 +588,15 @@ fn drive<const D: usize>(
                         .is_some_and(|w| last_wall_checkpoint.elapsed().as_secs_f64() >= w);
                     if stop || (!last && (sim.t >= next_checkpoint * (1.0 - 1e-12) || wall_due)) {
                         snapshot(&mut st, &outs);
-                        let path = write_checkpoint(case, out, &sim, obs.as_ref(), &st, &mut log)?;
+                        let path = write_checkpoint(
+                            case,
+                            out,
+                            &sim,
+                            obs.as_ref(),
+                            &st,
+                            probes.as_ref(),
+                            &mut log,
+                        )?;
                         next_checkpoint = next_multiple(sim.t, ck.interval);
                         last_wall_checkpoint = Instant::now();
                         if stop {
@@ -599,7 +621,15 @@ fn drive<const D: usize>(
             // `advance` restored the state before the failed step: the last good one.
             let frame = outs.frame(&sim)?;
             snapshot(&mut st, &outs);
-            let path = write_checkpoint(case, out, &sim, obs.as_ref(), &st, &mut log)?;
+            let path = write_checkpoint(
+                case,
+                out,
+                &sim,
+                obs.as_ref(),
+                &st,
+                probes.as_ref(),
+                &mut log,
+            )?;
             return Err(Error::Guard {
                 source: Box::new(source),
                 t: sim.t,
@@ -620,9 +650,20 @@ fn drive<const D: usize>(
     if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
-        write_checkpoint(case, out, &sim, obs.as_ref(), &st, &mut log)?;
+        write_checkpoint(
+            case,
+            out,
+            &sim,
+            obs.as_ref(),
+            &st,
+            probes.as_ref(),
+            &mut log,
+        )?;
     }
     metrics.extend(obs.final_metrics(&sim));
+    if let Some(p) = &probes {
+        metrics.extend(p.finish(out)?);
+    }
     if opts.final_state {
         write_final_state(&out.join("final_particles.csv"), &sim)?;
     }
