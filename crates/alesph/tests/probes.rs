@@ -222,6 +222,51 @@ fn probe_outside_the_fluid_is_dry() {
     assert!(bias > 0.1 * 3.0 * h && bias < 3.0 * h, "{bias}");
 }
 
+/// Over a single row of particles (jittered across it by 1e-3 Δ) the offsets have almost no
+/// spread across the row, so the linear fit has no reliable gradient there: MLS falls back to
+/// the Shepard value (bit for bit) instead of dividing by a vanishing covariance, which would
+/// amplify any noise across the row (here the pressure carries ±1 % noise).
+#[test]
+fn mls_falls_back_to_shepard_on_a_one_sided_support() {
+    let dx = 0.05;
+    let pos: Vec<Vector<2>> = (0..20)
+        .map(|i| {
+            Vector([
+                (i as f64 + 0.5) * dx,
+                0.5 + 1e-3 * dx * (-1f64).powi(i as i32),
+            ])
+        })
+        .collect();
+    let vol = vec![dx * dx; pos.len()];
+    let p: Vec<f64> = (0..pos.len())
+        .map(|i| p_of(pos[i]) * (1.0 + 0.01 * (-1f64).powi(i as i32 / 2)))
+        .collect();
+    let vel: Vec<Vector<2>> = pos.iter().map(|x| v_of(*x)).collect();
+    let f = Fields {
+        pos: &pos,
+        vol: &vol,
+        p: &p,
+        vel: &vel,
+    };
+    let domain = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(1.0),
+        periodic: [false; 2],
+    };
+    let k = WendlandC6::<2>::new(2.0 * dx);
+    // A fluid fraction of about Δ/(2h)·… ≈ 0.2 on the row: wet at a threshold of 0.05.
+    let how = |method| Interpolation {
+        method,
+        min_fraction: 0.05,
+    };
+    let x0 = Vector([0.52, 0.5 + 0.2 * dx]);
+    let m = interpolate(&domain, &k, &f, x0, 0..pos.len(), &how(Method::Mls));
+    let s = interpolate(&domain, &k, &f, x0, 0..pos.len(), &how(Method::Shepard));
+    assert!(m.fraction > 0.05, "{}", m.fraction);
+    assert!(m.p.is_finite() && m.vel.is_finite());
+    assert_eq!(m.p.to_bits(), s.p.to_bits());
+}
+
 /// A probe on the floor of the still hydrostatic tank (cases/tank_hydrostatic.toml at
 /// Δ = 0.05, relaxed lattice, hydrostatic start) against the exact bottom pressure
 /// `p_b = p(y = 0)` of the Tait fluid.
