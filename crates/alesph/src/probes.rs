@@ -17,10 +17,10 @@
 //!   the weighted centroid. Inside a lattice `d̄ ≈ 0` (second order); on a wall or free
 //!   surface `d̄` is O(h), pointing into the fluid, and the reading is biased by `∇f·d̄`. For a
 //!   probe on the floor of water at rest that is `−ρ|g| ȳ`, `ȳ` the centroid height of the
-//!   half support: 0.34 h for Wendland C6 at h = 2Δ on the relaxed lattice of
-//!   `cases/tank_hydrostatic.toml`, whose first row is about Δ/2 above the floor (measured in
-//!   `tests/probes.rs`), i.e. 3.5 % of the bottom pressure of that 1 m tank at Δ = 0.05,
-//!   falling as h/H with resolution.
+//!   half support: 0.33 h for Wendland C6 on a continuous half plane (2D), 0.34 h at h = 2Δ
+//!   on the relaxed lattice of `cases/tank_hydrostatic.toml`, whose first row is about Δ/2
+//!   above the floor (measured in `tests/probes.rs`), i.e. 3.5 % of the bottom pressure of
+//!   that 1 m tank at Δ = 0.05, falling as h/H with resolution.
 //! - **MLS** (`method = "mls"`): the linear moving-least-squares fit `f ≈ a + b·(x − x₀)` with
 //!   the same weights, `f(x₀) = a`. It is first-order consistent: exact for a linear field
 //!   whatever the truncation of the support, so it is the first-order correction of the
@@ -92,8 +92,8 @@ pub enum Method {
 pub const DEFAULT_MIN_FRACTION: f64 = 0.1;
 
 /// The linear MLS falls back to Shepard when `det C / (tr C / D)^D`, a measure of how evenly
-/// the neighbours spread around the probe (1 for an isotropic support, about 0.6 for a half
-/// disc), is below this: the gradient along the thin direction is then undetermined.
+/// the neighbours spread around the probe (1 for an isotropic support, 0.77 for the half
+/// disc of a probe on a flat wall, Wendland C6), is below this: the gradient along the thin direction is then undetermined.
 pub const MLS_MIN_ISOTROPY: f64 = 0.01;
 
 /// How to interpolate.

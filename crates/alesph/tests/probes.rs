@@ -229,13 +229,8 @@ fn probe_outside_the_fluid_is_dry() {
 #[test]
 fn mls_falls_back_to_shepard_on_a_one_sided_support() {
     let dx = 0.05;
-    let pos: Vec<Vector<2>> = (0..20)
-        .map(|i| {
-            Vector([
-                (i as f64 + 0.5) * dx,
-                0.5 + 1e-3 * dx * (-1f64).powi(i as i32),
-            ])
-        })
+    let pos: Vec<Vector<2>> = (0..20i32)
+        .map(|i| Vector([(i as f64 + 0.5) * dx, 0.5 + 1e-3 * dx * (-1f64).powi(i)]))
         .collect();
     let vol = vec![dx * dx; pos.len()];
     let p: Vec<f64> = (0..pos.len())
