@@ -129,7 +129,9 @@ impl<const D: usize> JetCase<D> {
             sim = sim.with_action(inlet);
         }
         // The second half of the run unless the case names a window.
-        let window = spec.jet_average().unwrap_or([0.5 * spec.t_end, spec.t_end]);
+        let window = spec
+            .average_window()
+            .unwrap_or([0.5 * spec.t_end, spec.t_end]);
         Ok((
             sim,
             Box::new(JetCase {
