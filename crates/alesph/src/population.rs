@@ -435,6 +435,8 @@ impl<const D: usize> Inlet<D> {
 }
 
 impl<const D: usize> PopulationAction<D> for Inlet<D> {
+    // The action's name is `inlet NAME` (checkpoints match actions by it), not the inlet's.
+    #[allow(clippy::misnamed_getters)]
     fn name(&self) -> &str {
         &self.label
     }
