@@ -6,7 +6,7 @@
 //! wall group; the driver adds the mass account.
 
 use super::setup::params_of;
-use super::{build_walls, lattice, setup::domain_of, Built, Case, SetupError};
+use super::{build_walls, lattice, setup::domain_of, wall_forces, Built, Case, SetupError};
 use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::config;
 use crate::dim::{Dim, Dimension};
@@ -145,19 +145,7 @@ impl<const D: usize> JetCase<D> {
 
 impl<const D: usize> Case<D> for JetCase<D> {
     fn metrics(&self, sim: &Simulation<D>) -> Metrics {
-        let mut m = Vec::new();
-        for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
-            let total = f.pressure + f.viscous;
-            for a in 0..D {
-                m.push((
-                    Metric::Force {
-                        axis: a,
-                        group: g.name.clone(),
-                    },
-                    total.0[a],
-                ));
-            }
-        }
+        let mut m = wall_forces(sim);
         if let Some(r) = self.ratio(sim) {
             m.push((Metric::PlateForceRatioInstant, r));
         }

@@ -110,6 +110,25 @@ pub struct Work {
     pub wall_seconds: f64,
 }
 
+/// The force of the fluid on every wall group over the last step (pressure and viscous),
+/// one metric per axis: `force_x_NAME`, …
+pub fn wall_forces<const D: usize>(sim: &Simulation<D>) -> Metrics {
+    let mut m = Vec::new();
+    for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
+        let total = f.pressure + f.viscous;
+        for a in 0..D {
+            m.push((
+                crate::metrics::Metric::Force {
+                    axis: a,
+                    group: g.name.clone(),
+                },
+                total.0[a],
+            ));
+        }
+    }
+    m
+}
+
 /// A case ready to run: its simulation at `t = 0` and its observer.
 pub type Built<const D: usize> = (Simulation<D>, Box<dyn Case<D>>);
 

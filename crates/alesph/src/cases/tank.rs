@@ -4,7 +4,7 @@
 
 use super::drag::{load_history, save_history, Drag};
 use super::setup::{fluid_in_walls, Base};
-use super::{still_water, Built, Case as CaseTrait, SetupError};
+use super::{still_water, wall_forces, Built, Case as CaseTrait, SetupError};
 use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::config::{Case, FluidSide, GravityForm, MotionKind, WallShape};
 use crate::dim::{Dim, Dimension};
@@ -411,18 +411,7 @@ impl<const D: usize> CaseTrait<D> for TankCase {
             m.push((Metric::BottomPressureErrorPct, w.bottom_pressure_error_pct));
             m.push((Metric::InteriorDpdyErrorPct, w.interior_dpdy_error_pct));
         }
-        for (g, f) in sim.walls.groups.iter().zip(&sim.wall_forces) {
-            let total = f.pressure + f.viscous;
-            for a in 0..D {
-                m.push((
-                    Metric::Force {
-                        axis: a,
-                        group: g.name.clone(),
-                    },
-                    total.0[a],
-                ));
-            }
-        }
+        m.extend(wall_forces(sim));
         if let Some(dr) = &self.drag {
             let f = sim.wall_forces.get(dr.group).copied().unwrap_or_default();
             m.extend(dr.metrics(&f, sim.t));
