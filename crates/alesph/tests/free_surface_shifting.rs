@@ -309,8 +309,9 @@ fn volume_closure_is_refused_with_a_free_surface() {
     assert_eq!(c.shifting.free_surface, FreeSurfaceMode::Auto);
 }
 
-/// Every case file of `cases/` is closed or periodic: "auto" leaves them without detection
-/// (their series are unchanged bit for bit).
+/// Every case file of `cases/` except the jets is closed or periodic: "auto" leaves them
+/// without detection (their series are unchanged bit for bit); a jet's open box has a free
+/// surface.
 #[test]
 fn shipped_cases_have_no_free_surface() {
     let dir = repo().join("cases");
@@ -319,6 +320,10 @@ fn shipped_cases_have_no_free_surface() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
             let c = Case::load(&p, &[]).unwrap();
+            if c.case == alesph::config::CaseKind::Jet {
+                assert!(c.has_free_surface(), "{}", p.display());
+                continue;
+            }
             assert!(!c.has_free_surface(), "{}", p.display());
             assert!(c.shifting_params().is_none_or(|s| s.free_surface.is_none()));
             seen += 1;
