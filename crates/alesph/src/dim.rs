@@ -52,6 +52,10 @@ pub trait Dimension<const D: usize> {
     fn nozzle_face(centre: Vector<D>, direction: Vector<D>, width: f64, dx: f64)
         -> Vec<Element<D>>;
 
+    /// Area of that nozzle face: the width per unit depth in 2D, `π width²/4` in 3D (the
+    /// area the jet's momentum flux `ρU²A` is taken over).
+    fn nozzle_area(width: f64) -> f64;
+
     /// The analytic periodic vortex case of this dimension (`taylor_green` in 2D,
     /// `beltrami` in 3D; case validation pairs each kind with its dimension).
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<D>, SetupError>;
@@ -89,6 +93,10 @@ impl Dimension<2> for Dim<2> {
         walls::slot_2d(centre, direction, width, dx)
     }
 
+    fn nozzle_area(width: f64) -> f64 {
+        width
+    }
+
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<2>, SetupError> {
         TaylorGreenCase::build(spec, file)
     }
@@ -124,6 +132,10 @@ impl Dimension<3> for Dim<3> {
         dx: f64,
     ) -> Vec<Element<3>> {
         walls::disc_3d(centre, direction, width, dx)
+    }
+
+    fn nozzle_area(width: f64) -> f64 {
+        0.25 * std::f64::consts::PI * width * width
     }
 
     fn vortex(spec: &config::Case, file: &str) -> Result<Built<3>, SetupError> {

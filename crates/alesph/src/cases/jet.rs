@@ -112,11 +112,7 @@ impl<const D: usize> JetCase<D> {
             .map(|g| {
                 let i = &spec.inlets[0];
                 let d = vector::<D>(&i.direction);
-                let area = if D == 2 {
-                    i.width
-                } else {
-                    0.25 * std::f64::consts::PI * i.width * i.width
-                };
+                let area = Dim::<D>::nozzle_area(i.width);
                 let rho = params.eos.density(i.pressure);
                 (
                     g,
