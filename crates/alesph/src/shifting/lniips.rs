@@ -23,7 +23,7 @@ use crate::linalg::{self, bicgstab, BlockCsr};
 use crate::math::Vector;
 use crate::neighbors::{self, NeighborList, WallList};
 use crate::parallel::Communicator;
-use crate::walls::Walls;
+use crate::walls::{Motion, Walls};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -168,6 +168,8 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     let mut info = Info::default();
     let mut total = vec![Vector::<D>::ZERO; n];
     let mut frozen = vec![false; n];
+    // Held for the whole call (inlet band), unlike particles frozen on reaching the limit.
+    let mut held = vec![false; n];
     let mut grad_c = vec![Vector::<D>::ZERO; n];
     let mut surface: Option<Surface<D>> = None;
     let mut it = 0;
@@ -181,11 +183,18 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             (!walls.is_empty()).then_some((&pairs.wall, walls)),
         );
         if first {
+            // Particles whose support reaches an inlet face are held (`inlet_band`).
+            if let Some((wl, walls)) = wl {
+                for (i, f) in held.iter_mut().enumerate() {
+                    *f = inlet_band(wl, walls, i);
+                }
+                frozen.clone_from(&held);
+            }
             if let Some(fp) = &params.free_surface {
                 // On the lists just built: no other neighbour search.
                 let s = Surface::build(nl, wl, kernel, vol, fp)?;
                 for (i, f) in frozen.iter_mut().enumerate() {
-                    *f = s.is_surface(i);
+                    *f = *f || s.is_surface(i);
                 }
                 info.free_surface = Some(s.info);
                 surface = Some(s);
@@ -196,6 +205,7 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             // The residual of the constrained problem (zero on surface particles).
             s.project_all(&mut grad_c);
         }
+        release_held(&held, &mut grad_c);
         let l = comm.all_reduce_max(linf(h, &grad_c));
         info.history.push(l);
         if first {
@@ -288,6 +298,7 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             if let Some(s) = &surface {
                 s.project_all(&mut grad_c);
             }
+            release_held(&held, &mut grad_c);
             let l = comm.all_reduce_max(linf(h, &grad_c));
             info.history.push(l);
             info.linf_after = l;
@@ -300,4 +311,32 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     }
     before.surface = surface;
     Ok((info, total))
+}
+
+/// True when particle `i`'s kernel support reaches an element of an inlet face
+/// ([`Motion::Inflow`]). The emitter places each new particle at the face when its reservoir
+/// fills, so the rows next to the face trail it by a gap that grows from 0.5Δ to 1.5Δ between
+/// emissions, while the face's boundary integral closes the support as if fluid filled it:
+/// `∇C` there measures the emission's sawtooth, not a disorder of the flow. Shifting those
+/// particles into the gap, step after step, squeezed them against the face — the coarse jet's
+/// top row lost 1.6 % of its volume per step to the ACS and the run failed at tU/H ≈ 3.5
+/// (docs/validation.md). So they are held like free-surface particles: no shift, and their
+/// `∇C` left out of `L∞` and of the flagging. The band moves with the flow; particles leave
+/// it a kernel radius below the face and are shifted from there on (DualSPHysics and
+/// SPHinXsys likewise do not shift in their inlet buffers).
+pub fn inlet_band<const D: usize>(wl: &WallList<D>, walls: &Walls<D>, i: usize) -> bool {
+    wl.range(i).any(|p| {
+        let g = walls.group[wl.k[p] as usize] as usize;
+        matches!(walls.groups[g].motion, Motion::Inflow { .. })
+    })
+}
+
+/// Zeroes the residual of held particles: they are not unknowns and must not stall the
+/// stopping test nor flag their neighbours.
+fn release_held<const D: usize>(held: &[bool], grad_c: &mut [Vector<D>]) {
+    for (g, &h) in grad_c.iter_mut().zip(held) {
+        if h {
+            *g = Vector::ZERO;
+        }
+    }
 }
