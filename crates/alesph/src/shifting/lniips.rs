@@ -110,6 +110,9 @@ pub struct Info {
     pub flagged: usize,
     /// Particles clamped at the shifting limit.
     pub clamped: usize,
+    /// Steps of the constrained (free-surface) iteration undone because they raised `L∞(∇C)`
+    /// (each halving counts one).
+    pub rejected_steps: usize,
     /// Solves that did not reach the tolerance (their iterate was still used).
     pub unconverged_solves: usize,
     /// Solves that broke down (the iteration stopped there).
@@ -172,6 +175,10 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     let mut held = vec![false; n];
     let mut grad_c = vec![Vector::<D>::ZERO; n];
     let mut surface: Option<Surface<D>> = None;
+    // The last iteration's step, kept for the backtracking of the constrained iteration.
+    let mut last: Option<Step<D>> = None;
+    // Set once a rejected step was undone for good: evaluate the restored arrangement, stop.
+    let mut restored = false;
     let mut it = 0;
     loop {
         let t0 = Instant::now();
@@ -207,6 +214,24 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         }
         release_held(&held, &mut grad_c);
         let l = comm.all_reduce_max(linf(h, &grad_c));
+        if let (Some(sf), Some(step)) = (&surface, last.as_mut()) {
+            if !restored && l > step.linf {
+                // The projected step raised L∞ (see `Step`): undo it, retry at half length
+                // (twice at most), else keep the arrangement before it and stop.
+                step.undo(pos, &mut total, &mut frozen, &mut info.clamped);
+                if step.halvings < MAX_HALVINGS {
+                    step.halvings += 1;
+                    let scale = 0.5f64.powi(step.halvings as i32);
+                    step.apply(scale, sf, limit, dx, domain, pos, &mut total, &mut frozen);
+                    info.clamped += step.clamped.len();
+                } else {
+                    restored = true;
+                    last = None;
+                }
+                info.rejected_steps += 1;
+                continue;
+            }
+        }
         info.history.push(l);
         if first {
             info.linf_before = l;
@@ -216,11 +241,12 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         let stagnated = params.min_decrease > 0.0
             && it > 0
             && l > (1.0 - params.min_decrease) * info.history[info.history.len() - 2];
-        if l <= params.threshold || it >= params.max_newton || stagnated {
+        if restored || l <= params.threshold || it >= params.max_newton || stagnated {
             break;
         }
         let t1 = Instant::now();
         let (index, flagged) = flag(nl, h, params.threshold, &grad_c, &frozen);
+        debug_assert!(index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len());
         if comm.sum(flagged.len() as f64) == 0.0 {
             break;
         }
@@ -258,39 +284,37 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             }
         }
         // Move the flagged particles: δr = Δ x, clamped onto the limit of the accumulated shift.
-        let moved: Vec<(usize, Vector<D>, bool)> = flagged
-            .par_iter()
-            .enumerate()
-            .map(|(k, &i)| {
-                let i = i as usize;
-                let mut d = Vector::<D>::ZERO;
-                d.0.copy_from_slice(&x[k * D..(k + 1) * D]);
-                let d = match &surface {
-                    Some(sf) => sf.project(i, d * dx),
-                    None => d * dx,
-                };
-                let mut s = total[i] + d;
-                let mut clamp = false;
-                if let Some(lim) = limit {
-                    let m = s.norm();
-                    if m > lim {
-                        s *= lim / m;
-                        clamp = true;
-                    }
+        let reached = if let Some(sf) = &surface {
+            let mut step = Step::new(flagged, x, l);
+            step.apply(1.0, sf, limit, dx, domain, pos, &mut total, &mut frozen);
+            info.clamped += step.clamped.len();
+            let reached = !step.clamped.is_empty();
+            last = Some(step);
+            reached
+        } else {
+            let moved: Vec<(usize, Vector<D>, bool)> = flagged
+                .par_iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    let i = i as usize;
+                    let mut d = Vector::<D>::ZERO;
+                    d.0.copy_from_slice(&x[k * D..(k + 1) * D]);
+                    let (s, clamp) = clamp_total(total[i] + d * dx, limit);
+                    (i, s, clamp)
+                })
+                .collect();
+            let mut reached = false;
+            for (i, s, clamp) in moved {
+                pos[i] = domain.wrap(pos[i] + (s - total[i]));
+                total[i] = s;
+                if clamp && !frozen[i] {
+                    frozen[i] = true;
+                    info.clamped += 1;
+                    reached = true;
                 }
-                (i, s, clamp)
-            })
-            .collect();
-        let mut reached = false;
-        for (i, s, clamp) in moved {
-            pos[i] = domain.wrap(pos[i] + (s - total[i]));
-            total[i] = s;
-            if clamp && !frozen[i] {
-                frozen[i] = true;
-                info.clamped += 1;
-                reached = true;
             }
-        }
+            reached
+        };
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
             neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
@@ -304,10 +328,7 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             info.linf_after = l;
             break;
         }
-        debug_assert!(
-            index.len() == n
-                && index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
-        );
+        debug_assert!(index.len() == n);
     }
     before.surface = surface;
     Ok((info, total))
@@ -338,5 +359,110 @@ fn release_held<const D: usize>(held: &[bool], grad_c: &mut [Vector<D>]) {
         if h {
             *g = Vector::ZERO;
         }
+    }
+}
+
+/// Halvings of a rejected step before the iteration stops (a step of a quarter length).
+const MAX_HALVINGS: usize = 2;
+
+/// `s` clamped onto the limit of the accumulated shift; `true` when it was clamped.
+fn clamp_total<const D: usize>(s: Vector<D>, limit: Option<f64>) -> (Vector<D>, bool) {
+    match limit {
+        Some(lim) if s.norm() > lim => (s * (lim / s.norm()), true),
+        _ => (s, false),
+    }
+}
+
+/// One step of the constrained iteration, undoable. With a free surface the step is the
+/// projection `P x` of the Newton step `x` of the unconstrained system (`surface.rs`): not a
+/// Newton step of the constrained residual `P∇C`, so it can raise `L∞` where the projection
+/// removes most of it — on the coarse 2D jet at H/Δ = 20 one iteration took `L∞` from 0.087
+/// to 0.12 step after step, every particle moved to the limit each time, and the volumes the
+/// ACS booked for those moves drifted until the run failed at the impact. A step that raises
+/// `L∞` is therefore undone and retried at half its length, and the call ends on the
+/// arrangement before it when halving does not help (a backtracking line search on `L∞`).
+/// Without a free surface the paper's iteration is unchanged.
+struct Step<const D: usize> {
+    flagged: Vec<u32>,
+    x: Vec<f64>,
+    /// `L∞` before the step.
+    linf: f64,
+    halvings: usize,
+    /// Position and accumulated shift of each moved particle before the step.
+    saved: Vec<(usize, Vector<D>, Vector<D>)>,
+    /// Particles the step put on the limit.
+    clamped: Vec<usize>,
+}
+
+impl<const D: usize> Step<D> {
+    fn new(flagged: Vec<u32>, x: Vec<f64>, linf: f64) -> Self {
+        Self {
+            flagged,
+            x,
+            linf,
+            halvings: 0,
+            saved: Vec::new(),
+            clamped: Vec::new(),
+        }
+    }
+
+    /// Moves the flagged particles by `scale · Δ P_i x_i`, clamped onto the limit.
+    #[allow(clippy::too_many_arguments)]
+    fn apply(
+        &mut self,
+        scale: f64,
+        surface: &Surface<D>,
+        limit: Option<f64>,
+        dx: f64,
+        domain: &Domain<D>,
+        pos: &mut [Vector<D>],
+        total: &mut [Vector<D>],
+        frozen: &mut [bool],
+    ) {
+        let x = &self.x;
+        let moved: Vec<(usize, Vector<D>, bool)> = self
+            .flagged
+            .par_iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                let i = i as usize;
+                let mut d = Vector::<D>::ZERO;
+                d.0.copy_from_slice(&x[k * D..(k + 1) * D]);
+                let (s, clamp) =
+                    clamp_total(total[i] + surface.project(i, d * (dx * scale)), limit);
+                (i, s, clamp)
+            })
+            .collect();
+        self.saved.clear();
+        self.clamped.clear();
+        for (i, s, clamp) in moved {
+            self.saved.push((i, pos[i], total[i]));
+            pos[i] = domain.wrap(pos[i] + (s - total[i]));
+            total[i] = s;
+            if clamp && !frozen[i] {
+                frozen[i] = true;
+                self.clamped.push(i);
+            }
+        }
+    }
+
+    /// Restores the arrangement before the step.
+    fn undo(
+        &mut self,
+        pos: &mut [Vector<D>],
+        total: &mut [Vector<D>],
+        frozen: &mut [bool],
+        clamped: &mut usize,
+    ) {
+        for &(i, p, t) in &self.saved {
+            pos[i] = p;
+            total[i] = t;
+        }
+        for &i in &self.clamped {
+            frozen[i] = false;
+        }
+        *clamped -= self.clamped.len();
+        self.saved.clear();
+        self.clamped.clear();
     }
 }
