@@ -147,6 +147,12 @@ fn drop_at_rest_keeps_its_volume_and_extent() {
 
 /// One L-NIIPS call (five Newton iterations) on a perturbed square in free space: the constraint it used, the total shifts and the L∞ history.
 fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
+    let (s, total, info) = call(amp, Some(0.02));
+    (s, total, info.history)
+}
+
+/// [`one_call`] with the shift limit `limit` (fraction of Δ), returning the call's `Info`.
+fn call(amp: f64, limit: Option<f64>) -> (shifting::Surface<2>, Vec<Vector<2>>, shifting::Info) {
     let (mut pos, vol) = square(amp, 3);
     let vol = vec![vol; pos.len()];
     let domain = open_box();
@@ -159,6 +165,7 @@ fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
     let params = Params {
         max_newton: 5,
         min_decrease: 0.0,
+        max_shift: limit,
         ..shifting_params(true)
     };
     let mut refresh = |p: &[Vector<2>], out: &mut NeighborList<2>, _: &mut WallList<2>| {
@@ -182,11 +189,24 @@ fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
     .unwrap();
     let fs = info.free_surface.expect("the detection ran");
     assert_eq!(fs.surface, 4 * (N - 1), "{fs:?}");
-    (
-        before.surface.expect("constraint kept"),
-        total,
-        info.history,
-    )
+    (before.surface.expect("constraint kept"), total, info)
+}
+
+/// The backtracking of the constrained iteration (`shifting/lniips.rs`, `Step`): without the
+/// limit, the projected Newton steps on the perturbed square raised L∞(P∇C) from the third
+/// iteration on (measured before the backtracking: 0.171 → 0.070 → 0.061 → 0.063 → 0.084 →
+/// 0.25); now a step that raises it is undone or shortened, so the history never rises, and
+/// the call reports the rejections.
+#[test]
+fn constrained_steps_that_raise_linf_are_undone() {
+    let (_, _, info) = call(0.1, None);
+    let h = &info.history;
+    assert!(
+        h.windows(2).all(|w| w[1] <= w[0]),
+        "L∞ rose within the call: {h:?}"
+    );
+    assert!(info.rejected_steps > 0, "no step was rejected: {h:?}");
+    assert!(h[h.len() - 1] < 0.5 * h[0], "L∞ did not fall: {h:?}");
 }
 
 #[test]
