@@ -38,4 +38,5 @@ pub mod riemann;
 pub mod run;
 pub mod shifting;
 pub mod solver;
+pub mod wall_pressure;
 pub mod walls;

@@ -72,6 +72,7 @@ use crate::metrics::{Metric, Metrics};
 use crate::neighbors::{self, CellGrid};
 use crate::run::Error;
 use crate::solver::{self, Simulation};
+use crate::wall_pressure;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -84,6 +85,10 @@ pub enum Method {
     Shepard,
     /// Linear moving least squares (exact for linear fields; first-order consistent).
     Mls,
+    /// On a wall: the wall's own pressure, the boundary-integral `p*` kernel-averaged onto
+    /// the point ([`crate::wall_pressure`]); the velocity, and the pressure of a probe with
+    /// no wall element within `h`, as [`Method::Mls`].
+    Wall,
 }
 
 /// Default of `probes.min_fraction`: below this fluid fraction a probe is dry. A flat wall or
@@ -121,6 +126,17 @@ pub struct Probe<const D: usize> {
     pub name: String,
     /// Position.
     pub at: Vector<D>,
+}
+
+/// A probe's pressure averaged over the `probes.average` window.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProbeMean<const D: usize> {
+    /// The probe's name (`NAME` or `NAME_k`).
+    pub name: String,
+    /// Its position.
+    pub at: Vector<D>,
+    /// The mean pressure (NaN for a probe dry over the whole window).
+    pub p: f64,
 }
 
 /// What a probe reads.
@@ -187,7 +203,7 @@ pub fn interpolate<const D: usize, K: Kernel<D>>(
     p *= inv;
     vel *= inv;
     centroid *= inv;
-    if how.method == Method::Mls {
+    if matches!(how.method, Method::Mls | Method::Wall) {
         // a = f̄ − c·C⁻¹d̄ (module docs), with the offsets and values centred on the weighted
         // means so that the sums do not cancel.
         let mut cov = Matrix::<D>::ZERO;
@@ -257,14 +273,31 @@ pub fn sample<const D: usize>(
         vel: &vel,
     };
     let h = sim.params.h;
-    Ok(match sim.params.scheme.kernel {
+    let mut r = match sim.params.scheme.kernel {
         KernelChoice::WendlandC6 => {
             interpolate_all(&sim.domain, &WendlandC6::<D>::new(h), &grid, &f, at, how)
         }
         KernelChoice::WendlandC2 => {
             interpolate_all(&sim.domain, &WendlandC2::<D>::new(h), &grid, &f, at, how)
         }
-    })
+    };
+    if how.method == Method::Wall {
+        // A probe within h of a wall element is on that wall (a point of a wall surface is
+        // within Δ of an element centre); it reads the wall's pressure.
+        let on: Vec<(usize, (Vector<D>, usize))> = at
+            .iter()
+            .enumerate()
+            .filter_map(|(q, &x)| {
+                wall_pressure::nearest_element(&sim.walls, x, h).map(|k| (q, (x, k)))
+            })
+            .collect();
+        let points: Vec<(Vector<D>, usize)> = on.iter().map(|&(_, p)| p).collect();
+        let pw = wall_pressure::sample(sim, &points, how.min_fraction)?;
+        for (&(q, _), (p, _)) in on.iter().zip(pw) {
+            r[q].p = p;
+        }
+    }
+    Ok(r)
 }
 
 /// The probes of a `[probes]` table: its points, then each line's `count` evenly spaced
@@ -542,6 +575,21 @@ impl<const D: usize> ProbeOutputs<D> {
             s.u64(self.series.bytes());
             self.mean.save(s);
         });
+    }
+
+    /// The time-averaged pressure of every probe (over `probes.average`), for the case's
+    /// [`crate::cases::Case::probe_metrics`].
+    pub fn mean_pressures(&self) -> Vec<ProbeMean<D>> {
+        let m = self.mean.mean();
+        self.probes
+            .iter()
+            .enumerate()
+            .map(|(k, p)| ProbeMean {
+                name: p.name.clone(),
+                at: p.at,
+                p: m[k * (1 + D)],
+            })
+            .collect()
     }
 
     /// Writes `out/probes_mean.csv` (`name`, position, `p`, velocity: the time average over

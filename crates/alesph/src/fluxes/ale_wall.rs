@@ -36,9 +36,10 @@
 //! the kernel support (dry walls above a free surface carry no reference load).
 
 use super::FluxParams;
+use crate::eos::Tait;
 use crate::fluxes::FluxFields;
 use crate::kernel::Kernel;
-use crate::math::Vector;
+use crate::math::{Matrix, Vector};
 use crate::neighbors::WallList;
 use crate::reconstruct::Limiter;
 use crate::riemann::{RiemannSolver, Side};
@@ -65,6 +66,50 @@ pub struct WallForce<const D: usize> {
     pub pressure: Vector<D>,
     /// Viscous part.
     pub viscous: Vector<D>,
+}
+
+/// The wall pressure `p*` that particle `i` and the element `k` (normal `n`, velocity `v_k`,
+/// at the distance `d` from the particle along `n`) exchange: the particle's state
+/// extrapolated along `n` to the wall plane, `ρ_L = ρ_base + lim(∇ρ·n d)`,
+/// `v_L = v_i + lim(∇v·n d)`, then the mirror Riemann problem of `choice`. `ρ_base` is the
+/// particle's density (with the hydrostatic reference, the reference at the foot plus the
+/// particle's departure). One function for the fluxes and for the wall-pressure probes
+/// (`crate::wall_pressure`), so that what a probe reads is what the wall feels.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn wall_interface_pressure<const D: usize, R: RiemannSolver, L: Limiter>(
+    riemann: &R,
+    limiter: &L,
+    choice: WallPressure,
+    eos: &Tait,
+    rho_base: f64,
+    grad_rho: Vector<D>,
+    v_i: Vector<D>,
+    grad_vel: &Matrix<D>,
+    n: Vector<D>,
+    vk: Vector<D>,
+    d: f64,
+) -> f64 {
+    let rho_l = rho_base + limiter.limit(grad_rho.dot(&n) * d, grad_rho.dot(&n) * d);
+    let mut v_l = v_i;
+    for c in 0..D {
+        let s = Vector(grad_vel.0[c]).dot(&n) * d;
+        v_l.0[c] += limiter.limit(s, s);
+    }
+    let u = (v_l - vk).dot(&n);
+    let (pl, cl) = (eos.pressure(rho_l), eos.sound_speed(rho_l));
+    let left = Side {
+        rho: rho_l,
+        p: pl,
+        u,
+        c: cl,
+    };
+    let mirror = Side { u: -u, ..left };
+    match choice {
+        WallPressure::Pvrs => pl + rho_l * cl * u,
+        WallPressure::Scheme => riemann.solve(&left, &mirror).p,
+        WallPressure::Extrapolated => pl,
+    }
 }
 
 /// Adds the fluid–wall terms to `dvol` and `dmom` and returns the force on each wall group.
@@ -116,26 +161,19 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                         (foot + rho_i - hs.density[i], eos.pressure(foot))
                     }
                 };
-                let rho_l = rho_base + limiter.limit(gr_i.dot(&n) * d, gr_i.dot(&n) * d);
-                let mut v_l = v_i;
-                for c in 0..D {
-                    let s = Vector(gv_i.0[c]).dot(&n) * d;
-                    v_l.0[c] += limiter.limit(s, s);
-                }
-                let u = (v_l - vk).dot(&n);
-                let (pl, cl) = (eos.pressure(rho_l), eos.sound_speed(rho_l));
-                let left = Side {
-                    rho: rho_l,
-                    p: pl,
-                    u,
-                    c: cl,
-                };
-                let mirror = Side { u: -u, ..left };
-                let p_star = match wall_pressure {
-                    WallPressure::Pvrs => pl + rho_l * cl * u,
-                    WallPressure::Scheme => riemann.solve(&left, &mirror).p,
-                    WallPressure::Extrapolated => pl,
-                };
+                let p_star = wall_interface_pressure(
+                    riemann,
+                    limiter,
+                    wall_pressure,
+                    &eos,
+                    rho_base,
+                    gr_i,
+                    v_i,
+                    gv_i,
+                    n,
+                    vk,
+                    d,
+                );
                 // Well-balanced gravity: the fluid feels p* less the hydrostatic pressure at
                 // the foot; the wall feels the whole p*.
                 let fp = n * (2.0 * (p_star - p_ref) * a);
