@@ -118,6 +118,12 @@ metrics! {
     /// Jets: [`Metric::PlateForceRatioInstant`] averaged over the averaging window (the
     /// step forces weighted by their step lengths).
     PlateForceRatio => "plate_force_ratio",
+    /// Jets: time-averaged plate pressure coefficient `Cp = (p − p_∞)/(½ρU²)` at the probe
+    /// `stagnation` (over `probes.average`).
+    StagnationCp => "stagnation_cp",
+    /// 2D jets: RMS over the probes of the line `plate` of their time-averaged `Cp` against
+    /// Taylor's solution (paper §7.3, M = 13 probes over x/H ∈ [−2, 2]).
+    CpRmse => "cp_rmse",
     /// L∞ of h|∇C| at the end (every run).
     LinfGradc => "linf_gradc",
     /// Newton–Raphson iterations of the shifting over the run.

@@ -323,6 +323,22 @@ impl Checkpointable for RunState {
     }
 }
 
+/// The wall elements of a frame: position, normal, area, velocity, group index and the wall
+/// pressure ([`crate::wall_pressure`], NaN on dry elements).
+fn write_walls<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
+    let w = &sim.walls;
+    let group: Vec<f64> = w.group.iter().map(|&g| g as f64).collect();
+    let p = crate::wall_pressure::element_pressures(sim, crate::probes::DEFAULT_MIN_FRACTION)
+        .map_err(|e| Error::Solver(crate::solver::Error::Neighbors(e)))?;
+    write_vtu(
+        path,
+        &w.pos,
+        &[("area", &w.area), ("group", &group), ("wall_pressure", &p)],
+        &[("normal", &w.normal), ("velocity", &w.vel)],
+    )
+    .map_err(io_err(path))
+}
+
 /// The output files of a flow run.
 struct Outputs {
     dir: PathBuf,
@@ -339,12 +355,22 @@ impl Outputs {
         if !self.frames {
             return Ok(None);
         }
-        let name = format!("frame_{:05}.vtu", self.pvd.frames().len());
+        let k = self.pvd.count();
+        let name = format!("frame_{k:05}.vtu");
         let frames_dir = self.dir.join("frames");
         std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
         let path = frames_dir.join(&name);
         let (rho, vel, p) = sim.primitives();
         let id: Vec<f64> = sim.particles.id.iter().map(|&i| i as f64).collect();
+        // The free-surface flag (0 interior, 1 second layer, 2 surface) with the shifting's
+        // detection parameters, or the defaults.
+        let fs = sim
+            .params
+            .shifting
+            .and_then(|s| s.free_surface)
+            .unwrap_or_default();
+        let (detection, _) = sim.free_surface(&fs)?;
+        let flag: Vec<f64> = detection.flag.iter().map(|&f| f as u8 as f64).collect();
         write_vtu(
             &path,
             &sim.particles.pos,
@@ -353,12 +379,20 @@ impl Outputs {
                 ("density", &rho),
                 ("volume", &sim.particles.vol),
                 ("id", &id),
+                ("free_surface", &flag),
             ],
             &[("velocity", &vel)],
         )
         .map_err(io_err(&path))?;
+        let mut files = vec![format!("frames/{name}")];
+        if !sim.walls.is_empty() {
+            let walls = frames_dir.join(format!("walls_{k:05}.vtu"));
+            write_walls(&walls, sim)?;
+            files.push(format!("frames/walls_{k:05}.vtu"));
+        }
+        let files: Vec<&str> = files.iter().map(String::as_str).collect();
         self.pvd
-            .add(sim.t, &format!("frames/{name}"))
+            .add_parts(sim.t, &files)
             .map_err(io_err(&self.dir.join("particles.pvd")))?;
         Ok(Some(path))
     }
@@ -663,6 +697,7 @@ fn drive<const D: usize>(
     metrics.extend(obs.final_metrics(&sim));
     if let Some(p) = &probes {
         metrics.extend(p.finish(out)?);
+        metrics.extend(obs.probe_metrics(&p.mean_pressures()));
     }
     if opts.final_state {
         write_final_state(&out.join("final_particles.csv"), &sim)?;

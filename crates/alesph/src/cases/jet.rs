@@ -6,6 +6,7 @@
 //! wall group; the driver adds the mass account.
 
 use super::setup::params_of;
+use super::TaylorJet;
 use super::{build_walls, lattice, setup::domain_of, wall_forces, Built, Case, SetupError};
 use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::config;
@@ -14,6 +15,7 @@ use crate::math::Vector;
 use crate::metrics::{Metric, Metrics};
 use crate::particles::Particles;
 use crate::population::{Inlet, InletFace};
+use crate::probes::ProbeMean;
 use crate::solver::Simulation;
 use crate::walls::{Motion, Slip, WallGroup};
 
@@ -27,6 +29,80 @@ pub struct JetCase<const D: usize> {
     window: [f64; 2],
     /// `(Σ ratio·dt, Σ dt, time of the last step)` over the window.
     average: (f64, f64, f64),
+    /// The plate pressure reference: see [`PlateCp`].
+    cp: PlateCp<D>,
+}
+
+/// What turns the plate probes' mean pressures into `Cp = (p − p_∞)/(½ρU²)` (paper Eq. 27,
+/// with the ambient pressure `p_∞` that of the inflowing jet, a free jet being at the
+/// ambient pressure), and, for a plane jet, Taylor's `Cp(x)` with `x` the distance from the
+/// jet's axis.
+#[derive(Clone, Copy, Debug)]
+struct PlateCp<const D: usize> {
+    /// `p_∞`.
+    ambient: f64,
+    /// `½ρU²`.
+    dynamic: f64,
+    /// A point of the jet's axis and its direction.
+    axis: (Vector<D>, Vector<D>),
+    /// Taylor's solution (2D only: it is the plane jet's).
+    taylor: Option<TaylorJet>,
+}
+
+impl<const D: usize> PlateCp<D> {
+    fn cp(&self, p: f64) -> f64 {
+        (p - self.ambient) / self.dynamic
+    }
+
+    /// Distance of `x` from the jet's axis.
+    fn radius(&self, x: Vector<D>) -> f64 {
+        let (c, d) = self.axis;
+        let r = x - c;
+        (r - d * r.dot(&d)).norm()
+    }
+
+    /// `cp_rmse` over the probes `plate_k` and `stagnation_cp` of the probe `stagnation`
+    /// (each metric only when its probes exist).
+    fn metrics(&self, means: &[ProbeMean<D>]) -> Metrics {
+        let mut m = Vec::new();
+        if let Some(s) = means.iter().find(|p| p.name == "stagnation") {
+            m.push((Metric::StagnationCp, self.cp(s.p)));
+        }
+        let plate: Vec<&ProbeMean<D>> = means
+            .iter()
+            .filter(|p| {
+                p.name
+                    .strip_prefix("plate_")
+                    .is_some_and(|k| k.parse::<usize>().is_ok())
+            })
+            .collect();
+        if let (Some(t), false) = (self.taylor, plate.is_empty()) {
+            m.push((
+                Metric::CpRmse,
+                cp_rmse(
+                    plate
+                        .iter()
+                        .map(|p| (self.cp(p.p), t.cp(self.radius(p.at)))),
+                ),
+            ));
+        }
+        m
+    }
+}
+
+/// `√(Σ (Cp_num − Cp_ref)²/M)` over the `M` pairs `(Cp_num, Cp_ref)` (paper §7.3); NaN when a
+/// probe is NaN (dry over the window) or there is none, so that a missing probe shows.
+pub fn cp_rmse(pairs: impl IntoIterator<Item = (f64, f64)>) -> f64 {
+    let (mut sum, mut m) = (0.0, 0usize);
+    for (a, b) in pairs {
+        sum += (a - b) * (a - b);
+        m += 1;
+    }
+    if m == 0 {
+        f64::NAN
+    } else {
+        (sum / m as f64).sqrt()
+    }
 }
 
 impl<const D: usize> JetCase<D> {
@@ -120,6 +196,16 @@ impl<const D: usize> JetCase<D> {
                     1.0 / (rho * i.speed * i.speed * area),
                 )
             });
+        let cp = {
+            let i = &spec.inlets[0];
+            let d = vector::<D>(&i.direction);
+            PlateCp {
+                ambient: i.pressure,
+                dynamic: 0.5 * params.eos.density(i.pressure) * i.speed * i.speed,
+                axis: (vector(&i.centre), d * (1.0 / d.norm())),
+                taylor: (D == 2).then_some(TaylorJet { width: i.width }),
+            }
+        };
         let mut sim = Simulation::new(domain, parts, params).with_walls(walls);
         for inlet in inlets {
             sim = sim.with_action(inlet);
@@ -134,6 +220,7 @@ impl<const D: usize> JetCase<D> {
                 plate,
                 window,
                 average: (0.0, 0.0, 0.0),
+                cp,
             }),
         ))
     }
@@ -171,6 +258,10 @@ impl<const D: usize> Case<D> for JetCase<D> {
         }
     }
 
+    fn probe_metrics(&self, means: &[ProbeMean<D>]) -> Metrics {
+        self.cp.metrics(means)
+    }
+
     fn save(&self, w: &mut SectionWriter) {
         let (a, b, c) = self.average;
         w.f64s(&[a, b, c]);
@@ -187,5 +278,71 @@ impl<const D: usize> Case<D> for JetCase<D> {
                 v.len()
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plate() -> PlateCp<2> {
+        PlateCp {
+            ambient: 1.0e3,
+            dynamic: 0.5 * 1000.0 * 100.0 * 100.0,
+            axis: (Vector([0.01, 0.12]), Vector([0.0, -1.0])),
+            taylor: Some(TaylorJet { width: 0.04 }),
+        }
+    }
+
+    /// The paper's M = 13 probes over x/H ∈ [−2, 2] on a plate at y = 0, the jet's axis at
+    /// x = 0.01: probe `k` reads Taylor's Cp at its distance from the axis plus `e_k`, in
+    /// pressure; the metric must give `√(Σ e_k²/M)` (and the stagnation probe its own Cp).
+    #[test]
+    fn cp_rmse_of_synthetic_plate_pressures() {
+        let pc = plate();
+        let t = TaylorJet { width: 0.04 };
+        let errors: Vec<f64> = (0..13).map(|k| 0.01 * (k as f64 - 4.0)).collect();
+        let mut means: Vec<ProbeMean<2>> = errors
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                let x = -0.08 + 0.16 * k as f64 / 12.0;
+                let at = Vector([0.01 + x, 0.0]);
+                ProbeMean {
+                    name: format!("plate_{k}"),
+                    at,
+                    p: pc.ambient + pc.dynamic * (t.cp(x) + e),
+                }
+            })
+            .collect();
+        // Neither of these is a plate probe.
+        means.push(ProbeMean {
+            name: "stagnation".into(),
+            at: Vector([0.01, 0.0]),
+            p: pc.ambient + 0.9 * pc.dynamic,
+        });
+        means.push(ProbeMean {
+            name: "plate_mid".into(),
+            at: Vector([0.0, 0.5]),
+            p: 1e9,
+        });
+        let m = pc.metrics(&means);
+        let get = |k: Metric| m.iter().find(|(n, _)| *n == k).unwrap().1;
+        let want = (errors.iter().map(|e| e * e).sum::<f64>() / 13.0).sqrt();
+        assert!(
+            (get(Metric::CpRmse) - want).abs() < 1e-12,
+            "{m:?}, want {want}"
+        );
+        assert!((get(Metric::StagnationCp) - 0.9).abs() < 1e-12);
+        // Exact readings give zero; a dry probe makes the metric NaN.
+        assert_eq!(cp_rmse([(0.5, 0.5), (0.25, 0.25)]), 0.0);
+        assert!(cp_rmse([(0.5, 0.5), (f64::NAN, 0.25)]).is_nan());
+        assert!(cp_rmse(std::iter::empty()).is_nan());
+        // Without Taylor's reference (3D) there is no cp_rmse.
+        let pc3 = PlateCp { taylor: None, ..pc };
+        assert!(pc3
+            .metrics(&means)
+            .iter()
+            .all(|(n, _)| *n != Metric::CpRmse));
     }
 }

@@ -17,7 +17,7 @@ mod taylor_jet;
 mod uniform;
 
 pub use beltrami::{Beltrami, BeltramiCase};
-pub use jet::JetCase;
+pub use jet::{cp_rmse, JetCase};
 pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
 pub use perturbed_lattice::PerturbedLatticeCase;
@@ -72,6 +72,12 @@ pub trait Case<const D: usize> {
 
     /// Metrics over the whole run, added to the summary.
     fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
+        Vec::new()
+    }
+
+    /// Metrics of the probes' time-averaged pressures (`probes.average`), added to the
+    /// summary at the end of a run with `[probes]`.
+    fn probe_metrics(&self, _means: &[crate::probes::ProbeMean<D>]) -> Metrics {
         Vec::new()
     }
 

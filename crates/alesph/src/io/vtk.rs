@@ -107,8 +107,17 @@ fn base64(data: &[u8], out: &mut String) {
     }
 }
 
+/// The part of a frame's dataset in the collection: 1 for the wall elements (a file named
+/// `walls_…`), 0 for the particles. Read from the name, so that the list of files a
+/// checkpoint keeps restores the parts as they were.
+pub fn part_of(file: &str) -> usize {
+    let name = file.rsplit('/').next().unwrap_or(file);
+    usize::from(name.starts_with("walls_"))
+}
+
 /// A ParaView `.pvd` collection, rewritten after every added frame so that it is valid
-/// even if the run stops.
+/// even if the run stops. A frame may have two datasets at its time: the particles (part 0)
+/// and the wall elements (part 1), which ParaView shows as two blocks.
 pub struct PvdWriter {
     path: PathBuf,
     frames: Vec<(f64, String)>,
@@ -133,12 +142,27 @@ impl PvdWriter {
         &self.frames
     }
 
+    /// Frames so far: the datasets of part 0 (the particles), which number the files.
+    pub fn count(&self) -> usize {
+        self.frames.iter().filter(|(_, f)| part_of(f) == 0).count()
+    }
+
     /// Adds a frame at time `t` and rewrites the collection.
     pub fn add(&mut self, t: f64, file: &str) -> std::io::Result<()> {
-        self.frames.push((t, file.to_string()));
+        self.add_parts(t, &[file])
+    }
+
+    /// Adds the datasets of one frame at time `t` (the particles, then the walls) and
+    /// rewrites the collection.
+    pub fn add_parts(&mut self, t: f64, files: &[&str]) -> std::io::Result<()> {
+        self.frames.extend(files.iter().map(|f| (t, f.to_string())));
         let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
         for (t, f) in &self.frames {
-            let _ = writeln!(s, "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{f}\"/>");
+            let part = part_of(f);
+            let _ = writeln!(
+                s,
+                "<DataSet timestep=\"{t:.9e}\" part=\"{part}\" file=\"{f}\"/>"
+            );
         }
         s.push_str("</Collection>\n</VTKFile>\n");
         std::fs::write(&self.path, s)
@@ -148,6 +172,27 @@ impl PvdWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn walls_are_part_one_of_their_frame() {
+        let dir = std::env::temp_dir().join(format!("alesph-pvd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut w = PvdWriter::new(dir.join("p.pvd"));
+        w.add_parts(0.0, &["frames/frame_00000.vtu", "frames/walls_00000.vtu"])
+            .unwrap();
+        w.add(1.0, "frames/frame_00001.vtu").unwrap();
+        assert_eq!(w.count(), 2);
+        let text = std::fs::read_to_string(dir.join("p.pvd")).unwrap();
+        assert!(
+            text.contains("part=\"1\" file=\"frames/walls_00000.vtu\""),
+            "{text}"
+        );
+        assert!(
+            text.contains("part=\"0\" file=\"frames/frame_00001.vtu\""),
+            "{text}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn base64_matches_rfc4648_vectors() {
