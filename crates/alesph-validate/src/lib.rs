@@ -6,10 +6,11 @@
 //! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
 //! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
 //! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
-//! cube) and [`still_water`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
+//! cube), [`still_water`] and [`jet`] (the jets), each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]
 
 pub mod core_tgv;
+pub mod jet;
 pub mod map;
 pub mod paper;
 pub mod plot;
@@ -65,6 +66,16 @@ pub const STUDIES: &[Study] = &[
         name: "still-water",
         about: "Closed tank at rest under gravity: hydrostatic start and from p = 0, with and without shifting, two resolutions",
         run: still_water::validate_still_water,
+    },
+    Study {
+        name: "jet2d",
+        about: "2D jet on a plate: plate Cp against Taylor (RMSE), stagnation Cp over time, plate force, mass account (paper §7.3, Fig. 18–19)",
+        run: jet::validate_jet2d,
+    },
+    Study {
+        name: "jet3d",
+        about: "3D round jet on a plate: Cp along y/H = 0, 0.27, 0.53, stagnation Cp, plate force against ρU²πD²/4 (paper §8.1, Fig. 21)",
+        run: jet::validate_jet3d,
     },
     Study {
         name: "cube",

@@ -69,6 +69,29 @@ pub struct Cube {
     pub iterations: u32,
 }
 
+/// `data/jet.toml` (paper §7.3 and §8.1).
+#[derive(Debug, Deserialize)]
+pub struct Jet {
+    /// The resolutions H/Δ of [`Jet::rmse`].
+    pub rmse_h_over_dx: Vec<f64>,
+    /// RMSE of the plate Cp against Taylor at those resolutions (text under Fig. 19).
+    pub rmse: Vec<f64>,
+    /// Stagnation Cp error of H/Δ = 80 at tU/H = 100, % (Fig. 18 text).
+    pub stagnation_error_pct_h80: f64,
+    /// Goal for the 3D plate force against ρU²πD²/4, %.
+    pub force_ratio_goal_pct: f64,
+}
+
+impl Jet {
+    /// The paper's RMSE at `h_over_dx`, when it gives one.
+    pub fn rmse_at(&self, h_over_dx: f64) -> Option<f64> {
+        self.rmse_h_over_dx
+            .iter()
+            .position(|&r| (r - h_over_dx).abs() < 1e-6 * r)
+            .map(|k| self.rmse[k])
+    }
+}
+
 fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> T {
     // The files are compiled in and checked by the tests below: an error is a bug here.
     toml::from_str(text).unwrap_or_else(|e| panic!("crates/alesph-validate/data/{file}: {e}"))
@@ -92,6 +115,11 @@ pub fn cube() -> Cube {
     parse("cube.toml", include_str!("../data/cube.toml"))
 }
 
+/// The numbers of `alesph validate jet2d` and `jet3d`.
+pub fn jet() -> Jet {
+    parse("jet.toml", include_str!("../data/jet.toml"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,5 +138,9 @@ mod tests {
             (c.linf_start, c.linf_end, c.iterations),
             (0.186, 0.00406, 250)
         );
+        let j = jet();
+        assert_eq!(j.rmse_at(20.0), Some(0.0368));
+        assert_eq!(j.rmse_at(80.0), Some(0.0116));
+        assert_eq!(j.rmse_at(10.0), None);
     }
 }

@@ -172,9 +172,22 @@ impl<const D: usize> JetCase<D> {
                         file: file.to_string(),
                         source,
                     })?;
+                // Inside the box and inside some inlet's column (its face swept along its
+                // direction: |r − (r·d) d| ≤ width/2 about its centre), so that a box around
+                // a disc inlet fills a cylinder; a slot's box between its side walls is the
+                // column already.
+                let in_column = |x: &Vector<D>| {
+                    spec.inlets.iter().any(|i| {
+                        let d = vector::<D>(&i.direction);
+                        let d = d * (1.0 / d.norm());
+                        let r = *x - vector::<D>(&i.centre);
+                        (r - d * r.dot(&d)).norm() <= 0.5 * i.width
+                    })
+                };
                 let pos: Vec<Vector<D>> = pos
                     .into_iter()
                     .filter(|x| (0..D).all(|a| x.0[a] > lo.0[a] && x.0[a] < hi.0[a]))
+                    .filter(in_column)
                     .collect();
                 let n = pos.len();
                 let rho = params.eos.density(spec.initial.pressure);
