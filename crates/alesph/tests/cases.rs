@@ -7,8 +7,7 @@
 //! its own spacing is set up at the first coarser spacing of [`COARSE_DX`] that fits and divides
 //! every axis of its domain (`--set dx=…`; today only `moving_square.toml`, 125 000 particles at
 //! Δ = 0.02, runs at Δ = 0.1). The test prints the spacing each case ran at. A jet is set
-//! up at its own spacing (its box starts empty but for the nozzle); one that starts empty
-//! steps until its inlet has emitted particles.
+//! up at its own spacing (its box starts empty but for the nozzle column).
 
 mod support;
 
@@ -20,9 +19,6 @@ use support::{load_case, repo, scratch};
 
 /// Largest lattice run at the case's own spacing.
 const MAX_PARTICLES: f64 = 10_000.0;
-
-/// Steps an empty case may take to emit its first particles.
-const MAX_EMPTY_STEPS: usize = 400;
 
 /// Coarser spacings tried in order when a case is too large.
 const COARSE_DX: [f64; 6] = [0.05, 0.0625, 0.1, 0.125, 0.2, 0.25];
@@ -86,20 +82,6 @@ impl ForDimension for OneStep<'_> {
         assert!(dt.is_finite() && dt > 0.0, "{file}: time step {dt}");
         sim.advance(dt)
             .unwrap_or_else(|e| panic!("{file}: first step: {e}"));
-        // A case that starts empty (`jet3d.toml`: no fill, the inlet's sin² ramp emits its
-        // first particles after about 60 steps) steps on until it has some and one step more.
-        let mut steps = 1;
-        while sim.particles.is_empty() && steps < MAX_EMPTY_STEPS {
-            let dt = sim.time_step();
-            sim.advance(dt)
-                .unwrap_or_else(|e| panic!("{file}: step {}: {e}", steps + 1));
-            steps += 1;
-        }
-        if steps > 1 {
-            let dt = sim.time_step();
-            sim.advance(dt)
-                .unwrap_or_else(|e| panic!("{file}: step {}: {e}", steps + 1));
-        }
         assert_finite(&sim.particles, file);
     }
 }

@@ -1,6 +1,7 @@
 //! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass account closes
-//! to round-off, and the coarse 2D jet of `cases/jet2d.toml` reaches the plate and pushes it
-//! with about the jet's momentum flux.
+//! to round-off, the coarse 2D jet of `cases/jet2d.toml` reaches the plate, pushes it with
+//! about the jet's momentum flux and loads it with Taylor's pressure, and its VTK frames carry
+//! the wall elements.
 
 mod support;
 
@@ -8,18 +9,19 @@ use alesph::metrics::Metric;
 use alesph::run::{run, RunOptions};
 use support::{load_case, repo, scratch};
 
-fn jet(name: &str, sets: &[&str]) -> alesph::run::Summary {
+fn jet(name: &str, sets: &[&str]) -> (alesph::run::Summary, std::path::PathBuf) {
     let case = load_case("cases/jet2d.toml", sets);
     let full = repo().join("cases/jet2d.toml").display().to_string();
-    let mut o = RunOptions::new(scratch(name));
+    let out = scratch(name);
+    let mut o = RunOptions::new(out.clone());
     o.frames = false;
-    run(&case, &full, &o, &mut |_| {}).unwrap()
+    (run(&case, &full, &o, &mut |_| {}).unwrap(), out)
 }
 
 #[test]
 fn inlet_mass_is_the_integrated_inflow_and_the_account_closes() {
     // tU/H = 1.5: the column has not reached the plate, nothing has left.
-    let s = jet("jet-mass", &["t_end=0.0006"]);
+    let (s, _) = jet("jet-mass", &["t_end=0.0006"]);
     let m = |k: Metric| s.metric(&k).unwrap();
     // ρ U H (t − T/2) with the sin² ramp of length T: 1000·100·0.04·(0.0006 − 0.0001) = 2 kg;
     // each of the 10 face elements holds less than one particle mass ρΔ² = 0.016 kg back.
@@ -44,7 +46,7 @@ fn coarse_jet_reaches_the_plate_and_pushes_it_with_its_momentum_flux() {
     // 0.58–1.67 of ρU²H over tU/H ∈ [5, 10]), so the test asks for the right order and
     // sign at the end, the average over the window (the second half by default) within 30 %,
     // and the mass account to close.
-    let s = jet("jet-coarse", &[]);
+    let (s, out) = jet("jet-coarse", &[]);
     let m = |k: Metric| s.metric(&k).unwrap();
     let r = m(Metric::PlateForceRatio);
     assert!(
@@ -63,4 +65,84 @@ fn coarse_jet_reaches_the_plate_and_pushes_it_with_its_momentum_flux() {
         m(Metric::MassBalanceError)
     );
     assert!(s.particles > 500, "{} particles", s.particles);
+    // Plate pressure, the wall's own p* kernel-averaged (`probes.method = "wall"`), averaged
+    // over tU/H ∈ [5, 10]. Measured at this resolution: stagnation Cp 0.977 (Taylor: 1),
+    // cp_rmse 0.0102 over the 13 plate probes (Shepard 0.021, MLS 0.034); at H/Δ = 20 1.002
+    // and 0.0058. The instantaneous stagnation Cp swings by ±0.5 here (acoustic waves of the
+    // coarse impact), so its five-H/U average carries a few % of noise: the test asks for the
+    // stagnation Cp within 10 % of Taylor's 1, and an RMSE below 0.03 — under the paper's
+    // 0.0368 at twice this resolution, three times what this run measures, so that a wrong
+    // sign, scale, ambient pressure or probe position (Taylor's Cp at x/H = ±1/3 is 0.93, at
+    // 2/3 0.73) fails it.
+    let stagnation = m(Metric::StagnationCp);
+    assert!(
+        (stagnation - 1.0).abs() < 0.1,
+        "stagnation Cp averaged over the window: {stagnation}"
+    );
+    let rmse = m(Metric::CpRmse);
+    assert!(rmse < 0.03, "plate Cp RMSE against Taylor: {rmse}");
+    // The stagnation signal is a probes.csv column, sampled over the whole run (Fig. 18).
+    let probes = std::fs::read_to_string(out.join("probes.csv")).unwrap();
+    let header: Vec<&str> = probes.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|c| *c == "stagnation_p").unwrap();
+    let signal: Vec<f64> = probes
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    assert!(signal.len() > 100, "{} samples", signal.len());
+    assert_eq!(
+        m(Metric::ProbeSamplesAveraged) as usize,
+        probes
+            .lines()
+            .skip(1)
+            .filter(|l| {
+                let t: f64 = l.split(',').next().unwrap().parse().unwrap();
+                (0.002..=0.004).contains(&t)
+            })
+            .count()
+    );
+}
+
+/// VTK frames carry the wall elements as part 1 of each frame in `particles.pvd`
+/// (`frames/walls_NNNNN.vtu`: position, normal, area, velocity, group, wall pressure), and the
+/// particle frames the free-surface flag.
+#[test]
+fn frames_list_the_wall_elements_and_the_free_surface_flag() {
+    let case = load_case(
+        "cases/jet2d.toml",
+        &["t_end=0.0008", "output_interval=0.0004"],
+    );
+    let full = repo().join("cases/jet2d.toml").display().to_string();
+    let out = scratch("jet-frames");
+    let o = RunOptions::new(out.clone());
+    run(&case, &full, &o, &mut |_| {}).unwrap();
+    let sim = alesph::run::build::<2>(&case, &full).unwrap();
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    let parts: Vec<&str> = pvd.lines().filter(|l| l.contains("<DataSet")).collect();
+    // Frames at t = 0, 4e-4 and 8e-4, each with its particles and its walls.
+    assert_eq!(parts.len(), 6, "{pvd}");
+    for k in 0..3 {
+        assert!(parts[2 * k].contains(&format!("part=\"0\" file=\"frames/frame_{k:05}.vtu\"")));
+        assert!(parts[2 * k + 1].contains(&format!("part=\"1\" file=\"frames/walls_{k:05}.vtu\"")));
+        let walls = std::fs::read_to_string(out.join(format!("frames/walls_{k:05}.vtu"))).unwrap();
+        // Nozzle side walls, the inlet face and the plate.
+        assert!(
+            walls.contains(&format!("NumberOfPoints=\"{}\"", sim.walls.len())),
+            "{}",
+            &walls[..300]
+        );
+        for name in ["area", "group", "wall_pressure", "normal", "velocity"] {
+            assert!(
+                walls.contains(&format!("Name=\"{name}\"")),
+                "walls_{k}: no {name}"
+            );
+        }
+        let frame = std::fs::read_to_string(out.join(format!("frames/frame_{k:05}.vtu"))).unwrap();
+        assert!(
+            frame.contains("Name=\"free_surface\""),
+            "frame_{k}: no free_surface"
+        );
+    }
+    assert!(sim.walls.len() > 100, "{} wall elements", sim.walls.len());
 }

@@ -30,6 +30,10 @@ const MLS: Interpolation = Interpolation {
     method: Method::Mls,
     min_fraction: 0.1,
 };
+const WALL: Interpolation = Interpolation {
+    method: Method::Wall,
+    min_fraction: 0.1,
+};
 
 /// A lattice of spacing `dx` filling `[0, 1]^D` (not periodic) with the linear fields
 /// `p = a + b·x`, `v = c + M x`.
@@ -326,6 +330,25 @@ fn wall_probe_reads_the_hydrostatic_bottom_pressure() {
     );
     // At rest: velocities zero to round-off.
     assert!(shep.vel.max_abs() < 1e-12 && mls.vel.max_abs() < 1e-12);
+    // The wall's own pressure (`probes.method = "wall"`): at rest in the hydrostatic start
+    // each particle's p* is the reference at the foot of its normal on the floor (its
+    // departure and the acoustic term vanish), i.e. p_b itself, so the kernel average is p_b
+    // to rounding — where Shepard is 3.5 % low and MLS within the curvature term.
+    let wall = sample(&sim, &at, &WALL).unwrap()[0];
+    println!("wall {:.6} (error {:.2e} Pa)", wall.p, wall.p - p_b);
+    assert!(
+        (wall.p - p_b).abs() <= 1e-9 * p_b,
+        "wall {} vs {p_b}",
+        wall.p
+    );
+    // Its velocity is the MLS reading.
+    assert_eq!(wall.vel, mls.vel);
+    // Off the walls (farther than h from every element) the wall method is the MLS.
+    let inside = [Vector([0.5, 0.5])];
+    assert_eq!(
+        sample(&sim, &inside, &WALL).unwrap()[0].p.to_bits(),
+        sample(&sim, &inside, &MLS).unwrap()[0].p.to_bits()
+    );
 }
 
 /// Threaded and serial sampling give the same bits, on a flow whose particles have moved off
@@ -338,7 +361,7 @@ fn serial_equals_threaded() {
     let at: Vec<Vector<2>> = (0..64)
         .map(|_| Vector([rng.uniform(), rng.uniform()]))
         .collect();
-    for how in [SHEPARD, MLS] {
+    for how in [SHEPARD, MLS, WALL] {
         let one = with_threads(1, || sample(&sim, &at, &how).unwrap());
         let four = with_threads(4, || sample(&sim, &at, &how).unwrap());
         let bits = |r: &[Reading<2>]| -> Vec<u64> {
