@@ -124,7 +124,7 @@ fn plan_sets(a: &Options, dx: f64, t_end: f64, window: [f64; 2]) -> Vec<String> 
         format!("dx={dx}"),
         format!("t_end={t_end}"),
         format!("probes.average=[{},{}]", window[0], window[1]),
-        // Frames of the series every 1/20 H/U or so: Fig. 18's signal.
+        // probes.csv, Fig. 18's signal, every 20 steps: 0.07 H/U at H/Δ = 10, less when finer.
         "series_every=20".into(),
     ];
     s.extend(a.sets.iter().cloned());

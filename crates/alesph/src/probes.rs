@@ -35,15 +35,23 @@
 //!   ill-conditioned and its curvature term, extrapolated to the wall, amplifies particle
 //!   noise; the linear fit already removes the O(h) bias that matters there.
 //!
+//! - **Wall** (`method = "wall"`): at a probe within `h` of a wall element, the wall's own
+//!   pressure, the interface pressure `p*` each particle exchanges with that element in the
+//!   momentum equation, kernel-averaged onto the probe ([`crate::wall_pressure`]); elsewhere,
+//!   and for the velocity, the MLS reading. At rest in the hydrostatic tank it reads the floor
+//!   pressure to rounding (`tests/probes.rs`); on the jets' plates it measured closest to
+//!   Taylor's solution (docs/validation.md). It costs a gradient pass over all particles per
+//!   sample (the MUSCL extrapolation of the wall terms).
+//!
 //! A probe whose fluid fraction is below `min_fraction` (default 0.1) is **dry**: it reports
 //! NaN (pressure and every velocity component) rather than a value made up from a few
 //! particles at the edge of its support.
 //!
-//! Walls: the wall elements do not enter the sums; a probe on a wall surface sees the half
-//! support of fluid on its side, which the normalisation accounts for. The paper's plate
-//! pressures are the wall's own pressure (the mirror Riemann problem at the elements); the
-//! MLS reading on the wall is its first-order estimate from the fluid side, the Shepard
-//! reading the same minus the `h·∂p/∂n` bias.
+//! Walls: the wall elements do not enter the Shepard and MLS sums; a probe on a wall surface
+//! sees the half support of fluid on its side, which the normalisation accounts for. The
+//! paper's plate pressures are the wall's own pressure (the mirror Riemann problem at the
+//! elements: [`Method::Wall`]); the MLS reading on the wall is its first-order estimate from
+//! the fluid side, the Shepard reading the same minus the `h·∂p/∂n` bias.
 //!
 //! # Cost and determinism
 //!
