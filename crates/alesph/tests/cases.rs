@@ -6,7 +6,8 @@
 //! Cheap by construction: a case whose lattice holds more than [`MAX_PARTICLES`] particles at
 //! its own spacing is set up at the first coarser spacing of [`COARSE_DX`] that fits and divides
 //! every axis of its domain (`--set dx=…`; today only `moving_square.toml`, 125 000 particles at
-//! Δ = 0.02, runs at Δ = 0.1). The test prints the spacing each case ran at.
+//! Δ = 0.02, runs at Δ = 0.1). The test prints the spacing each case ran at. A jet is set
+//! up at its own spacing (its box starts empty but for the nozzle column).
 
 mod support;
 
@@ -40,7 +41,8 @@ fn divides(case: &Case, dx: f64) -> bool {
 
 /// The `--set dx=…` a case needs to stay small, if any.
 fn coarsening(case: &Case, file: &str) -> Option<String> {
-    if lattice_count(case, case.dx) <= MAX_PARTICLES {
+    // A jet's box starts empty but for `initial.fill`: its lattice count says nothing.
+    if case.case == CaseKind::Jet || lattice_count(case, case.dx) <= MAX_PARTICLES {
         return None;
     }
     let dx = COARSE_DX
