@@ -336,6 +336,18 @@ pub struct InletSpec {
     pub pressure: f64,
 }
 
+/// A symmetry plane (key `[[symmetry]]`, `crate::symmetry`): the plane through `point` with
+/// normal `normal` pointing into the fluid; the fluid on the other side is the mirror image.
+/// Several planes must be mutually orthogonal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SymmetrySpec {
+    /// A point of the plane.
+    pub point: Vec<f64>,
+    /// Normal into the fluid (normalised).
+    pub normal: Vec<f64>,
+}
+
 /// An outlet (key `[[outlets]]`): particles that enter the box `[lo, hi]` are removed at the
 /// start of the next step and booked as `mass_out`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -864,6 +876,10 @@ pub struct Case {
     /// Inlets.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub inlets: Vec<InletSpec>,
+    /// Symmetry planes (absent: none; left out of the serialised case then, so the
+    /// fingerprint of a case without them is what it was before they existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub symmetry: Vec<SymmetrySpec>,
     /// Advection correction step.
     #[serde(default)]
     pub acs: AcsSpec,
@@ -1120,6 +1136,7 @@ impl Case {
         self.validate_walls()?;
         self.validate_outlets()?;
         self.validate_probes()?;
+        self.validate_symmetry()?;
         range(
             "guard.min_dt_fraction",
             self.guard.min_dt_fraction,
@@ -1198,6 +1215,79 @@ impl Case {
                     ));
                 }
             }
+        }
+        Ok(())
+    }
+
+    fn validate_symmetry(&self) -> Result<(), Problem> {
+        let d = self.dimension;
+        let unit = |v: &[f64]| {
+            let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            v.iter().map(|x| x / n).collect::<Vec<f64>>()
+        };
+        if self.symmetry.len() > d {
+            return Err(needs(
+                "symmetry",
+                format!(
+                    "{} planes in {d}D: at most {d} mutually orthogonal ones",
+                    self.symmetry.len()
+                ),
+            ));
+        }
+        for (n, s) in self.symmetry.iter().enumerate() {
+            let key = |k: &str| format!("symmetry[{n}].{k}");
+            for (k, v) in [("point", &s.point), ("normal", &s.normal)] {
+                if v.len() != d || v.iter().any(|x| !x.is_finite()) {
+                    return Err(bad(
+                        key(k),
+                        format!("{v:?}"),
+                        format!("needs {d} finite numbers"),
+                    ));
+                }
+            }
+            if s.normal.iter().all(|x| *x == 0.0) {
+                return Err(bad(
+                    key("normal"),
+                    format!("{:?}", s.normal),
+                    "must not be zero",
+                ));
+            }
+            let u = unit(&s.normal);
+            // The mirror must leave the periodic coordinates as they are.
+            if let Some(a) = (0..d).find(|&a| self.domain.periodic[a] && u[a] != 0.0) {
+                return Err(clash(
+                    &[&key("normal"), "domain.periodic"],
+                    format!("a symmetry plane's normal must have no component along a periodic axis (axis {a} is periodic)"),
+                ));
+            }
+            if let Some(g) = &self.gravity {
+                let gn: f64 = g.iter().zip(&u).map(|(a, b)| a * b).sum();
+                let gm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if gn.abs() > 1e-12 * gm {
+                    return Err(clash(
+                        &[&key("normal"), "gravity"],
+                        "gravity must lie in a symmetry plane (the mirrored flow would fall the other way)",
+                    ));
+                }
+            }
+            for (m, o) in self.symmetry[..n].iter().enumerate() {
+                if o.normal.len() != d {
+                    continue;
+                }
+                let dot: f64 = unit(&o.normal).iter().zip(&u).map(|(a, b)| a * b).sum();
+                if dot.abs() > 1e-9 {
+                    return Err(clash(
+                        &[&format!("symmetry[{m}].normal"), &key("normal")],
+                        format!("symmetry planes must be mutually orthogonal (the cosine of their angle is {dot:.3e})"),
+                    ));
+                }
+            }
+        }
+        if !self.symmetry.is_empty() && self.case == CaseKind::PerturbedLattice {
+            return Err(needs(
+                "symmetry",
+                "case `perturbed_lattice` sets up a periodic box: no symmetry planes",
+            ));
         }
         Ok(())
     }

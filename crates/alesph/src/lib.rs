@@ -38,4 +38,5 @@ pub mod riemann;
 pub mod run;
 pub mod shifting;
 pub mod solver;
+pub mod symmetry;
 pub mod walls;

@@ -25,6 +25,7 @@ use crate::reconstruct::{
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
 use crate::shifting::{self, Pairs};
+use crate::symmetry::{self, Symmetry};
 use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
 
@@ -238,6 +239,34 @@ struct Workspace<const D: usize> {
     disp: Vec<Vector<D>>,
 }
 
+/// The `[owned | ghost]` arrays of the symmetry planes' mirror ghosts (`crate::symmetry`):
+/// positions and volumes, and the walls with their mirror images. Rebuilt from the owned
+/// particles by [`Simulation::refresh_halo`] before every phase that reads neighbours; never
+/// saved (a checkpoint holds the owned particles, and the ghosts are a function of them).
+#[derive(Default)]
+struct Halo<const D: usize> {
+    pos: Vec<Vector<D>>,
+    vol: Vec<f64>,
+    walls: Walls<D>,
+}
+
+/// Free-surface detection, with the ghosts' rows taken from their sources when there are
+/// symmetry planes.
+fn detect_surface<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
+    k: &K,
+    vol: &[f64],
+    params: &free_surface::Params,
+    ghosts: Option<&Symmetry<D>>,
+    out: &mut Detection<D>,
+) -> Result<free_surface::Info, free_surface::Error> {
+    match ghosts {
+        None => free_surface::detect(nl, walls, k, vol, params, out),
+        Some(g) => symmetry::detect_with_ghosts(nl, walls, k, vol, params, g, out),
+    }
+}
+
 /// A running flow simulation.
 pub struct Simulation<const D: usize> {
     /// The box and its periodicity.
@@ -275,6 +304,9 @@ pub struct Simulation<const D: usize> {
     actions: Vec<Box<dyn PopulationAction<D>>>,
     comm: Box<dyn Communicator>,
     ws: Workspace<D>,
+    /// Symmetry planes (`None`: none) and their ghosts.
+    symmetry: Option<Symmetry<D>>,
+    halo: Halo<D>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -298,7 +330,86 @@ impl<const D: usize> Simulation<D> {
             hydrostatic: None,
             comm: Box::new(SerialComm),
             ws: Workspace::default(),
+            symmetry: None,
+            halo: Halo::default(),
         }
+    }
+
+    /// The same simulation with symmetry planes (mirror ghosts, `crate::symmetry`): the
+    /// particles must be on the fluid side of every plane, and gravity along them.
+    pub fn with_symmetry(mut self, symmetry: Symmetry<D>) -> Self {
+        self.symmetry = (!symmetry.planes().is_empty()).then_some(symmetry);
+        self.ws.verlet = VerletList::default();
+        self.ws.lists_at = None;
+        self
+    }
+
+    /// The symmetry planes and their current ghosts, if any.
+    pub fn symmetry(&self) -> Option<&Symmetry<D>> {
+        self.symmetry.as_ref()
+    }
+
+    /// Depth of the ghost layer: the candidate radius (the support and the Verlet skin, so the
+    /// ghosts chosen at a rebinning still cover the support until the next one) plus `h`, so
+    /// that every ghost within `h` of the plane has a whole support (the free-surface scan's
+    /// second layer reads those ghosts' flags).
+    fn ghost_layer(&self) -> f64 {
+        self.candidate_radius() + self.params.h
+    }
+
+    /// With symmetry planes: places the ghosts of the current sources in the halo and says
+    /// whether they are still valid (the same owned count, and the Verlet candidates not
+    /// stale for them).
+    fn ghosts_current(&mut self) -> bool {
+        let Some(sym) = &self.symmetry else {
+            return true;
+        };
+        let p = &self.particles;
+        if sym.owned() != p.len() {
+            return false;
+        }
+        sym.extend_positions(&p.pos, &mut self.halo.pos);
+        let (radius, support) = (self.candidate_radius(), self.support());
+        !self
+            .ws
+            .verlet
+            .stale(&self.domain, &self.halo.pos, radius, support)
+    }
+
+    /// The halo refresh before a phase that reads neighbours (with symmetry planes; nothing
+    /// otherwise): ghost positions and volumes from the owned particles and the mirrored
+    /// walls placed. When the candidates went stale the ghosts are chosen anew and the
+    /// candidates rebinned at once, so that the sources are always those of the binning
+    /// positions (a restart rebuilds them from the stored ones). Returns whether that
+    /// happened.
+    fn refresh_halo(&mut self) -> Result<bool, Error> {
+        if self.symmetry.is_none() {
+            return Ok(false);
+        }
+        let stale = !self.ghosts_current();
+        let layer = self.ghost_layer();
+        let radius = self.candidate_radius();
+        let Some(sym) = self.symmetry.as_mut() else {
+            return Ok(false);
+        };
+        let p = &self.particles;
+        let halo = &mut self.halo;
+        if stale {
+            sym.select(&p.pos, layer);
+            sym.extend_positions(&p.pos, &mut halo.pos);
+            self.ws.verlet.rebuild(&self.domain, &halo.pos, radius)?;
+        }
+        halo.vol.clear();
+        halo.vol.extend_from_slice(&p.vol);
+        sym.push_scalars(&mut halo.vol);
+        let images = self.walls.len() << sym.planes().len();
+        let groups = self.walls.groups.len() << sym.planes().len();
+        if halo.walls.len() != images || halo.walls.groups.len() != groups {
+            halo.walls = sym.mirror_walls(&self.walls);
+        } else if self.walls.moving() {
+            sym.refresh_walls(&self.walls, &mut halo.walls);
+        }
+        Ok(stale)
     }
 
     /// The same simulation with wall elements.
@@ -422,6 +533,12 @@ impl<const D: usize> Simulation<D> {
         });
         w.add(&self.particles);
         let (at, radius) = self.ws.verlet.binned_state();
+        // With symmetry planes the ghosts' binning positions follow from the owned ones.
+        let n = self.particles.len();
+        let at = match &self.symmetry {
+            Some(_) if at.len() >= n => &at[..n],
+            _ => at,
+        };
         w.section(*b"VRLT", |s| {
             s.f64(radius);
             s.vectors(at);
@@ -522,7 +639,9 @@ impl<const D: usize> Simulation<D> {
         };
         let domain = self.domain;
         let want_radius = self.candidate_radius();
+        let layer = self.ghost_layer();
         let verlet = &mut self.ws.verlet;
+        let (symmetry, halo) = (&mut self.symmetry, &mut self.halo);
         c.read_section(*b"VRLT", |r| {
             let radius = r.f64()?;
             let at = r.vectors::<D>()?;
@@ -536,8 +655,17 @@ impl<const D: usize> Simulation<D> {
                     "candidate radius {radius}, the case gives {want_radius}"
                 ));
             }
+            let at = match symmetry {
+                // The ghosts of the binning positions, chosen as at that binning.
+                Some(sym) if !at.is_empty() => {
+                    sym.select(&at, layer);
+                    sym.extend_positions(&at, &mut halo.pos);
+                    &halo.pos
+                }
+                _ => &at,
+            };
             verlet
-                .restore(&domain, &at, radius)
+                .restore(&domain, at, radius)
                 .map_err(|e| e.to_string())
         })?;
         self.particles = p;
@@ -633,19 +761,34 @@ impl<const D: usize> Simulation<D> {
     /// cell (memory locality) and rebin.
     fn reorder_and_rebin(&mut self) -> Result<(), Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
-        if self
-            .ws
-            .verlet
-            .stale(&self.domain, &self.particles.pos, radius, support)
-        {
+        let stale = match self.symmetry {
+            None => self
+                .ws
+                .verlet
+                .stale(&self.domain, &self.particles.pos, radius, support),
+            Some(_) => !self.ghosts_current(),
+        };
+        if stale {
             let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
             let order = grid.cell_order().to_vec();
             self.particles.permute(&order);
             // New candidates order the pairs anew: the shifting's lists are not reused.
             self.ws.lists_at = None;
-            self.ws
-                .verlet
-                .rebuild(&self.domain, &self.particles.pos, radius)?;
+            let layer = self.ghost_layer();
+            match &mut self.symmetry {
+                None => self
+                    .ws
+                    .verlet
+                    .rebuild(&self.domain, &self.particles.pos, radius)?,
+                Some(sym) => {
+                    // The ghosts of the new order, binned with their sources.
+                    sym.select(&self.particles.pos, layer);
+                    sym.extend_positions(&self.particles.pos, &mut self.halo.pos);
+                    self.ws
+                        .verlet
+                        .rebuild(&self.domain, &self.halo.pos, radius)?;
+                }
+            }
         }
         Ok(())
     }
@@ -780,6 +923,10 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
+        if let Some(sym) = &self.symmetry {
+            let p = &mut self.particles;
+            sym.reflect_back(&mut p.pos, &mut p.mom);
+        }
         self.timings.update += t2.elapsed().as_secs_f64();
         self.wall_forces = forces;
         if self.walls.moving() {
@@ -816,7 +963,12 @@ impl<const D: usize> Simulation<D> {
         sp: &shifting::Params,
         acs: bool,
     ) -> Result<shifting::Info, Error> {
-        let (rho, vel, _) = self.primitives();
+        let (mut rho, mut vel, _) = self.primitives();
+        self.refresh_halo()?;
+        if let Some(sym) = &self.symmetry {
+            sym.push_scalars(&mut rho);
+            sym.push_vectors(&mut vel);
+        }
         let dx = self.params.h / self.params.h_over_dx;
         let support = self.support();
         let radius = self.candidate_radius();
@@ -830,42 +982,103 @@ impl<const D: usize> Simulation<D> {
             lists_at,
             ..
         } = &mut self.ws;
-        let walls = &self.walls;
+        let sym = self.symmetry.as_ref();
+        let Halo {
+            pos: ext_pos,
+            vol: ext_vol,
+            walls: ext_walls,
+        } = &mut self.halo;
+        let walls: &Walls<D> = match sym {
+            None => &self.walls,
+            Some(_) => ext_walls,
+        };
         let mut refresh = |pos: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
-            verlet.pairs(&domain, pos, radius, support, out)?;
+            if sym.is_some() && verlet.stale(&domain, pos, radius, support) {
+                // The ghosts are chosen at a rebinning, and their count is fixed within the
+                // shifting: a fresh cell list here, the rebinning at the next refresh.
+                let grid = CellGrid::build(&domain, pos, support)?;
+                *out = NeighborList::build(&grid, &domain, pos, support);
+            } else {
+                verlet.pairs(&domain, pos, radius, support, out)?;
+            }
             *wout = WallList::build(&domain, pos, &walls.pos, support)?;
             Ok(())
         };
         let p = &mut self.particles;
-        let (info, total) = shifting::lniips(
-            k,
-            &domain,
-            dx,
-            &mut p.pos,
-            &p.vol,
-            walls,
-            &mut refresh,
-            sp,
-            self.comm.as_ref(),
-            before_shift,
-            shift_scratch,
-        )?;
+        let n = p.len();
+        let (info, total) = match sym {
+            None => shifting::lniips(
+                k,
+                &domain,
+                dx,
+                &mut p.pos,
+                &p.vol,
+                walls,
+                &mut refresh,
+                sp,
+                self.comm.as_ref(),
+                before_shift,
+                shift_scratch,
+            )?,
+            Some(g) => {
+                let r = shifting::lniips_with_ghosts(
+                    k,
+                    &domain,
+                    dx,
+                    ext_pos,
+                    ext_vol,
+                    walls,
+                    &mut refresh,
+                    sp,
+                    self.comm.as_ref(),
+                    before_shift,
+                    shift_scratch,
+                    Some(g),
+                )?;
+                p.pos.copy_from_slice(&ext_pos[..n]);
+                r
+            }
+        };
         if acs {
             let wall_terms =
                 (!walls.is_empty()).then_some((&before_shift.wall, walls, self.params.acs_walls));
             // With the free-surface treatment, `lniips` left the constraint of the pre-shift
             // arrangement in `before_shift.surface` (None otherwise: the plain ACS).
-            shifting::advection_correction_at(
-                &before_shift.fluid,
-                wall_terms,
-                k,
-                &total,
-                &rho,
-                &vel,
-                sp.acs_volume,
-                before_shift.surface.as_ref(),
-                p,
-            );
+            match sym {
+                None => shifting::advection_correction_at(
+                    &before_shift.fluid,
+                    wall_terms,
+                    k,
+                    &total,
+                    &rho,
+                    &vel,
+                    sp.acs_volume,
+                    before_shift.surface.as_ref(),
+                    p,
+                ),
+                Some(g) => {
+                    // Over `[owned | ghost]`, of which the owned rows are kept.
+                    let (mut mass, mut mom) = (p.mass.clone(), p.mom.clone());
+                    g.push_scalars(&mut mass);
+                    g.push_vectors(&mut mom);
+                    let mut ext =
+                        Particles::from_conserved(ext_pos.clone(), ext_vol.clone(), mass, mom);
+                    shifting::advection_correction_at(
+                        &before_shift.fluid,
+                        wall_terms,
+                        k,
+                        &total,
+                        &rho,
+                        &vel,
+                        sp.acs_volume,
+                        before_shift.surface.as_ref(),
+                        &mut ext,
+                    );
+                    p.vol.copy_from_slice(&ext.vol[..n]);
+                    p.mass.copy_from_slice(&ext.mass[..n]);
+                    p.mom.copy_from_slice(&ext.mom[..n]);
+                }
+            }
         }
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
         // when it evaluated ∇C once (nothing moved), `shift_scratch` otherwise. Hand them to
@@ -877,7 +1090,11 @@ impl<const D: usize> Simulation<D> {
         };
         std::mem::swap(nl, &mut last.fluid);
         std::mem::swap(wl, &mut last.wall);
-        *lists_at = Some((p.pos.clone(), walls.pos.clone()));
+        *lists_at = Some((p.pos.clone(), self.walls.pos.clone()));
+        if let Some(g) = sym {
+            // After the lists' positions are recorded: a reflected particle makes them stale.
+            g.reflect_back(&mut p.pos, &mut p.mom);
+        }
         Ok(info)
     }
 
@@ -912,38 +1129,63 @@ impl<const D: usize> Simulation<D> {
         params: &free_surface::Params,
     ) -> Result<(Detection<D>, free_surface::Info), Error> {
         let support = self.support();
-        let pos = &self.particles.pos;
+        // With symmetry planes: ghosts chosen here, on a copy (a diagnostic changes nothing).
+        let ghosts = self.symmetry.as_ref().map(|s| {
+            let mut g = s.clone();
+            let p = &self.particles;
+            g.select(&p.pos, self.ghost_layer());
+            let (mut pos, mut vol) = (Vec::new(), p.vol.clone());
+            g.extend_positions(&p.pos, &mut pos);
+            g.push_scalars(&mut vol);
+            let walls = g.mirror_walls(&self.walls);
+            (g, pos, vol, walls)
+        });
+        let (pos, vol, all_walls) = match &ghosts {
+            None => (&self.particles.pos, &self.particles.vol, &self.walls),
+            Some((_, pos, vol, walls)) => (pos, vol, walls),
+        };
         let grid = CellGrid::build(&self.domain, pos, support)?;
         let nl = NeighborList::build(&grid, &self.domain, pos, support);
-        let wl = WallList::build(&self.domain, pos, &self.walls.pos, support)?;
-        let walls = (!self.walls.is_empty()).then_some((&wl, &self.walls));
-        let (h, vol) = (self.params.h, &self.particles.vol);
+        let wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
+        let walls = (!all_walls.is_empty()).then_some((&wl, all_walls));
+        let h = self.params.h;
         let mut out = Detection::default();
+        let g = ghosts.as_ref().map(|(g, ..)| g);
         let info = match self.params.scheme.kernel {
             KernelChoice::WendlandC6 => {
                 let k = WendlandC6::<D>::new(h);
-                free_surface::detect(&nl, walls, &k, vol, params, &mut out)?
+                detect_surface(&nl, walls, &k, vol, params, g, &mut out)?
             }
             KernelChoice::WendlandC2 => {
                 let k = WendlandC2::<D>::new(h);
-                free_surface::detect(&nl, walls, &k, vol, params, &mut out)?
+                detect_surface(&nl, walls, &k, vol, params, g, &mut out)?
             }
         };
+        let n = self.particles.len();
+        out.flag.truncate(n);
+        out.normal.truncate(n);
+        out.div_r.truncate(n);
+        out.gamma.truncate(n);
         Ok((out, info))
     }
 
-    /// `∇C_i` of every particle (Eq. 9 with the wall terms).
-    fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
+    /// `∇C_i` of every particle (Eq. 9 with the wall terms, and the mirror ghosts of the
+    /// symmetry planes).
+    pub fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
+        self.refresh_halo()?;
+        let (pos, vol, all_walls) = match self.symmetry {
+            None => (&self.particles.pos, &self.particles.vol, &self.walls),
+            Some(_) => (&self.halo.pos, &self.halo.vol, &self.halo.walls),
+        };
         let mut nl = NeighborList::default();
         self.ws
             .verlet
-            .pairs(&self.domain, &self.particles.pos, radius, support, &mut nl)?;
-        let wl = WallList::build(&self.domain, &self.particles.pos, &self.walls.pos, support)?;
-        let walls = (!self.walls.is_empty()).then_some((&wl, &self.walls));
-        let mut g = vec![Vector::ZERO; self.particles.len()];
+            .pairs(&self.domain, pos, radius, support, &mut nl)?;
+        let wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
+        let walls = (!all_walls.is_empty()).then_some((&wl, all_walls));
+        let mut g = vec![Vector::ZERO; pos.len()];
         let h = self.params.h;
-        let vol = &self.particles.vol;
         match self.params.scheme.kernel {
             KernelChoice::WendlandC6 => {
                 shifting::concentration_gradient(&nl, walls, &WendlandC6::<D>::new(h), vol, &mut g)
@@ -952,6 +1194,7 @@ impl<const D: usize> Simulation<D> {
                 shifting::concentration_gradient(&nl, walls, &WendlandC2::<D>::new(h), vol, &mut g)
             }
         }
+        g.truncate(self.particles.len());
         Ok(g)
     }
 
@@ -994,20 +1237,30 @@ impl<const D: usize> Simulation<D> {
         if self.walls.moving() {
             self.walls.set_time(t);
         }
+        let rebinned = self.refresh_halo()?;
         let p = &self.particles;
         let ws = &mut self.ws;
+        let sym = self.symmetry.as_ref();
+        // Neighbours over `[owned | ghost]` with symmetry planes (the owned alone otherwise).
+        let (pos, walls) = match sym {
+            None => (&p.pos, &self.walls),
+            Some(_) => (&self.halo.pos, &self.halo.walls),
+        };
         // The shifting ends with a refresh of the lists at the final positions (the same
         // `pairs` call on the same input, hence the same lists): reuse them once.
-        let current = matches!(ws.lists_at.take(),
+        let cached = ws.lists_at.take();
+        let current = !rebinned
+            && matches!(cached,
             Some((at, walls_at)) if at == p.pos && walls_at == self.walls.pos);
         if !current {
             ws.verlet
-                .pairs(&self.domain, &p.pos, radius, support, &mut ws.nl)?;
-            ws.wl = WallList::build(&self.domain, &p.pos, &self.walls.pos, support)?;
+                .pairs(&self.domain, pos, radius, support, &mut ws.nl)?;
+            ws.wl = WallList::build(&self.domain, pos, &walls.pos, support)?;
         }
         self.pairs_last_stage = ws.nl.pairs();
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         let n = p.len();
+        let next = pos.len();
         ws.rho.resize(n, 0.0);
         ws.vel.resize(n, Vector::ZERO);
         ws.rho
@@ -1018,27 +1271,32 @@ impl<const D: usize> Simulation<D> {
                 *r = p.rho(i);
                 *v = p.vel(i);
             });
-        ws.grad_rho.resize(n, Vector::ZERO);
-        ws.grad_vel.resize(n, Matrix::ZERO);
-        ws.l_inv.resize(n, Matrix::ZERO);
+        if let Some(g) = sym {
+            g.push_scalars(&mut ws.rho);
+            g.push_vectors(&mut ws.vel);
+        }
+        ws.grad_rho.resize(next, Vector::ZERO);
+        ws.grad_vel.resize(next, Matrix::ZERO);
+        ws.l_inv.resize(next, Matrix::ZERO);
         if let Some(hs) = &self.hydrostatic {
-            ws.a_h.resize(n, 0.0);
-            ws.rho_h.resize(n, 0.0);
-            ws.rho_dev.resize(n, 0.0);
+            // Gravity lies along the planes, so the reference is mirror-symmetric.
+            ws.a_h.resize(next, 0.0);
+            ws.rho_h.resize(next, 0.0);
+            ws.rho_dev.resize(next, 0.0);
             ws.a_h
                 .par_iter_mut()
                 .zip(ws.rho_h.par_iter_mut())
                 .zip(ws.rho_dev.par_iter_mut())
                 .enumerate()
                 .for_each(|(i, ((a, rh), dev))| {
-                    *a = hs.potential(p.pos[i]);
+                    *a = hs.potential(pos[i]);
                     *rh = hs.density_at(*a);
                     *dev = ws.rho[i] - *rh;
                 });
         }
-        ws.dvol.resize(n, 0.0);
-        ws.dmass.resize(n, 0.0);
-        ws.dmom.resize(n, Vector::ZERO);
+        ws.dvol.resize(next, 0.0);
+        ws.dmass.resize(next, 0.0);
+        ws.dmom.resize(next, Vector::ZERO);
         let s = self.params.scheme;
         match s.kernel {
             KernelChoice::WendlandC6 => self.rhs_kernel(&WendlandC6::<D>::new(self.params.h)),
@@ -1081,7 +1339,8 @@ impl<const D: usize> Simulation<D> {
     fn close_volume(&mut self) {
         let ws = &mut self.ws;
         let vol = &self.particles.vol;
-        let mut v = [ws.dvol.iter().sum::<f64>(), vol.iter().sum::<f64>()];
+        let n = vol.len();
+        let mut v = [ws.dvol[..n].iter().sum::<f64>(), vol.iter().sum::<f64>()];
         self.comm.all_reduce_sum(&mut v);
         let rate = v[0] / v[1];
         ws.dvol
@@ -1116,17 +1375,21 @@ impl<const D: usize> Simulation<D> {
     fn rhs_full<K: Kernel<D>, R: RiemannSolver, L: Limiter>(&mut self, k: &K, r: &R, l: &L) {
         let t0 = std::time::Instant::now();
         let ws = &mut self.ws;
-        let vol = &self.particles.vol;
+        let n = self.particles.len();
+        let sym = self.symmetry.as_ref();
+        let (vol, walls) = match sym {
+            None => (&self.particles.vol, &self.walls),
+            Some(_) => (&self.halo.vol, &self.halo.walls),
+        };
         let s = self.params.scheme;
-        let prescribed: Vec<bool> = self
-            .walls
+        let prescribed: Vec<bool> = walls
             .groups
             .iter()
             .map(|g| g.slip == Slip::NoSlip && self.params.nu > 0.0)
             .collect();
         let no_slip = (!ws.wl.is_empty() && prescribed.iter().any(|&b| b)).then_some((
             &ws.wl,
-            &self.walls,
+            walls,
             &prescribed[..],
         ));
         let corrected = s.correction == GradientCorrection::Symmetric;
@@ -1139,6 +1402,7 @@ impl<const D: usize> Simulation<D> {
                 Some(_) => &ws.rho_dev,
                 None => &ws.rho,
             };
+            // The owned rows; a ghost's are its source's, reflected.
             renormalised_gradients_and_matrices(
                 &ws.nl,
                 no_slip,
@@ -1146,10 +1410,17 @@ impl<const D: usize> Simulation<D> {
                 vol,
                 rho_slope,
                 &ws.vel,
-                &mut ws.grad_rho,
-                &mut ws.grad_vel,
-                corrected.then_some(&mut ws.l_inv[..]),
+                &mut ws.grad_rho[..n],
+                &mut ws.grad_vel[..n],
+                corrected.then_some(&mut ws.l_inv[..n]),
             );
+            if let Some(g) = sym {
+                g.fill_vectors(&mut ws.grad_rho);
+                g.fill_matrices(&mut ws.grad_vel);
+                if corrected {
+                    g.fill_matrices(&mut ws.l_inv);
+                }
+            }
         }
         let t1 = std::time::Instant::now();
         self.timings.gradients += (t1 - t0).as_secs_f64();
@@ -1178,19 +1449,35 @@ impl<const D: usize> Simulation<D> {
             dmom: &mut ws.dmom,
         };
         ale_fluid_fluxes(&ws.nl, k, r, l, &params, &fields, out);
-        if !self.walls.is_empty() {
+        if !walls.is_empty() {
+            // Owned rows only: the ghosts' wall terms are their sources' (reflected).
             ws.stage_forces = ale_wall_fluxes(
                 &ws.wl,
-                &self.walls,
+                walls,
                 k,
                 r,
                 l,
                 s.wall_pressure,
                 &params,
                 &fields,
-                &mut ws.dvol,
-                &mut ws.dmom,
+                &mut ws.dvol[..n],
+                &mut ws.dmom[..n],
             );
+            if let Some(g) = sym {
+                // The force on a real element is the owned particles' plus the ghosts', and a
+                // ghost's on a real element is the mirror of its source's on the element's
+                // image: fold each image group's force back onto its group, reflected.
+                let groups = self.walls.groups.len();
+                for m in 1..ws.stage_forces.len() / groups.max(1) {
+                    let r = g.subset_reflection(m);
+                    for k in 0..groups {
+                        let f = ws.stage_forces[m * groups + k];
+                        ws.stage_forces[k].pressure += r.mul_vec(&f.pressure);
+                        ws.stage_forces[k].viscous += r.mul_vec(&f.viscous);
+                    }
+                }
+                ws.stage_forces.truncate(groups);
+            }
         }
         self.timings.fluxes += t1.elapsed().as_secs_f64();
     }

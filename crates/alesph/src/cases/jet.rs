@@ -54,10 +54,32 @@ impl<const D: usize> JetCase<D> {
         let params = params_of::<D>(spec);
         let (mut walls, _) = build_walls::<D>(spec, file)?;
         let mut inlets = Vec::new();
-        for i in &spec.inlets {
+        // With symmetry planes: the part of each face on the fluid side (the half nozzle).
+        let symmetry = super::symmetry_of::<D>(spec, file)?;
+        let mut cut_fraction = 1.0;
+        for (n, i) in spec.inlets.iter().enumerate() {
             let d = vector::<D>(&i.direction);
             let direction = d * (1.0 / d.norm());
-            let elements = Dim::<D>::nozzle_face(vector(&i.centre), direction, i.width, spec.dx);
+            let mut elements =
+                Dim::<D>::nozzle_face(vector(&i.centre), direction, i.width, spec.dx);
+            if let Some(sym) = &symmetry {
+                let whole: f64 = elements.iter().map(|e| e.area).sum();
+                let tol = super::on_plane_tolerance(spec);
+                if let Some(e) = elements.iter().find(|e| sym.side_factor(e.pos, tol) == 0.5) {
+                    return Err(SetupError::Symmetry {
+                        file: file.to_string(),
+                        problem: format!(
+                            "inlets[{n}] (inlet \"{}\"): a face element at {:?} lies on a symmetry plane (it would emit particles onto it): move the plane or the face by Δ/2",
+                            i.name, e.pos.0
+                        ),
+                    });
+                }
+                elements.retain(|e| sym.side_factor(e.pos, tol) > 0.0);
+                let kept: f64 = elements.iter().map(|e| e.area).sum();
+                if n == 0 && kept > 0.0 {
+                    cut_fraction = kept / whole;
+                }
+            }
             let faces = elements
                 .iter()
                 .map(|e| InletFace {
@@ -112,7 +134,8 @@ impl<const D: usize> JetCase<D> {
             .map(|g| {
                 let i = &spec.inlets[0];
                 let d = vector::<D>(&i.direction);
-                let area = Dim::<D>::nozzle_area(i.width);
+                // The momentum flux through the face on the fluid side of the planes.
+                let area = Dim::<D>::nozzle_area(i.width) * cut_fraction;
                 let rho = params.eos.density(i.pressure);
                 (
                     g,

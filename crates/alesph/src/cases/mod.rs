@@ -30,8 +30,10 @@ pub use uniform::{Uniform, UniformCase};
 use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::config::{self, CaseKind};
 use crate::dim::{Dim, Dimension};
+use crate::math::Vector;
 use crate::metrics::Metrics;
 use crate::solver::{self, Simulation};
+use crate::symmetry::{Plane, Symmetry};
 
 /// Why a case cannot be set up.
 #[derive(Debug, thiserror::Error)]
@@ -50,6 +52,15 @@ pub enum SetupError {
     /// The solver failed while the case was being prepared (relaxation, shifting study).
     #[error(transparent)]
     Solver(#[from] solver::Error),
+    /// The symmetry planes cannot be used (a plane through a particle or an inlet face
+    /// element, or planes the reader did not check).
+    #[error("{file}: {problem}")]
+    Symmetry {
+        /// Case file.
+        file: String,
+        /// What is wrong.
+        problem: String,
+    },
 }
 
 /// A series of rows with named columns (the `series.csv` of a case that does not march).
@@ -129,6 +140,76 @@ pub fn wall_forces<const D: usize>(sim: &Simulation<D>) -> Metrics {
     m
 }
 
+/// The symmetry planes of a case file (`[[symmetry]]`; `None` without any).
+pub fn symmetry_of<const D: usize>(
+    spec: &config::Case,
+    file: &str,
+) -> Result<Option<Symmetry<D>>, SetupError> {
+    if spec.symmetry.is_empty() {
+        return Ok(None);
+    }
+    let v = |x: &[f64]| {
+        let mut r = Vector::<D>::ZERO;
+        r.0.copy_from_slice(&x[..D.min(x.len())]);
+        r
+    };
+    let planes = spec
+        .symmetry
+        .iter()
+        .map(|s| Plane::new(v(&s.point), v(&s.normal)))
+        .collect();
+    Symmetry::new(planes)
+        .map(Some)
+        .map_err(|e| SetupError::Symmetry {
+            file: file.to_string(),
+            problem: e.to_string(),
+        })
+}
+
+/// Tolerance of "on a plane": a millionth of the spacing.
+pub(crate) fn on_plane_tolerance(spec: &config::Case) -> f64 {
+    1e-6 * spec.dx
+}
+
+/// The case's symmetry planes on the simulation, which the case built whole: the particles
+/// behind a plane are dropped (the half domain of a full case file), and so are the wall
+/// elements, an element centred on a plane keeping half its area (its image holds the other
+/// half). A particle on a plane would coincide with its ghost: an error.
+fn with_symmetry<const D: usize>(
+    spec: &config::Case,
+    file: &str,
+    mut sim: Simulation<D>,
+) -> Result<Simulation<D>, SetupError> {
+    let Some(sym) = symmetry_of::<D>(spec, file)? else {
+        return Ok(sim);
+    };
+    let tol = on_plane_tolerance(spec);
+    let p = &sim.particles;
+    if let Some(i) = (0..p.len()).find(|&i| sym.side_factor(p.pos[i], tol) == 0.5) {
+        return Err(SetupError::Symmetry {
+            file: file.to_string(),
+            problem: format!(
+                "particle at {:?} lies on a symmetry plane (it would coincide with its ghost): place the planes between lattice rows",
+                p.pos[i].0
+            ),
+        });
+    }
+    let keep: Vec<bool> = p
+        .pos
+        .iter()
+        .map(|x| sym.side_factor(*x, tol) > 0.0)
+        .collect();
+    sim.particles.retain(&keep);
+    let factor: Vec<f64> = sim
+        .walls
+        .pos
+        .iter()
+        .map(|x| sym.side_factor(*x, tol))
+        .collect();
+    sim.walls.scale_elements(&factor);
+    Ok(sim.with_symmetry(sym))
+}
+
 /// A case ready to run: its simulation at `t = 0` and its observer.
 pub type Built<const D: usize> = (Simulation<D>, Box<dyn Case<D>>);
 
@@ -145,5 +226,6 @@ where
         CaseKind::PerturbedLattice => PerturbedLatticeCase::build(spec, file),
         CaseKind::Jet => JetCase::build(spec, file),
     }?;
+    let sim = with_symmetry(spec, file, sim)?;
     Ok((setup::open_boundaries(spec, sim), case))
 }

@@ -14,6 +14,7 @@ use super::localisation::NOT_FLAGGED;
 use crate::kernel::Kernel;
 use crate::math::{Matrix, Vector};
 use crate::neighbors::{NeighborList, WallList};
+use crate::symmetry::Symmetry;
 use crate::walls::Walls;
 use rayon::prelude::*;
 
@@ -40,6 +41,35 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
     choice: MatrixChoice,
     dx: f64,
 ) -> (Vec<usize>, Vec<u32>, Vec<Matrix<D>>) {
+    assemble_with_ghosts(nl, walls, kernel, vol, index, flagged, choice, dx, None)
+}
+
+/// [`assemble`] over `[owned | ghost]` rows with the mirror ghosts of `ghosts` (`crate::symmetry`):
+/// a ghost `g` of particle `s` moves with it, `δr_g = R_g δr_s`, so its coupling block
+/// `B_ig` is folded onto `s`'s column as `B_ig R_g` (a row may then hold a column twice; the
+/// product sums them). The folded system is the full domain's restricted to mirror-symmetric
+/// shifts, so the plane's particles get no normal shift from the missing half of their
+/// support. Ghosts are never unknowns; `None` is [`assemble`] bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_with_ghosts<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
+    kernel: &K,
+    vol: &[f64],
+    index: &[u32],
+    flagged: &[u32],
+    choice: MatrixChoice,
+    dx: f64,
+    ghosts: Option<&Symmetry<D>>,
+) -> (Vec<usize>, Vec<u32>, Vec<Matrix<D>>) {
+    let owned = index.len() - ghosts.map_or(0, |g| g.ghosts());
+    // The unknown of neighbour j and, for a ghost, its reflection.
+    let column = |j: usize| -> (u32, Option<&Matrix<D>>) {
+        match ghosts {
+            Some(g) if j >= owned => (index[g.source(j - owned)], Some(g.reflection(j - owned))),
+            _ => (index[j], None),
+        }
+    };
     let h = kernel.h();
     let scale = h * dx;
     let h0 = kernel.d2w(0.0);
@@ -51,7 +81,7 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
         .map(|&i| {
             1 + nl
                 .range(i as usize)
-                .filter(|&p| index[nl.j[p] as usize] != NOT_FLAGGED)
+                .filter(|&p| column(nl.j[p] as usize).0 != NOT_FLAGGED)
                 .count()
         })
         .collect();
@@ -85,9 +115,13 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
                 let j = nl.j[p] as usize;
                 let hij = kernel.hessian_r(nl.dr[p], nl.r[p]);
                 diag -= hij * vol[j];
-                if index[j] != NOT_FLAGGED {
-                    c[w] = index[j];
-                    b[w] = hij * (vol[j] * scale);
+                let (col, reflection) = column(j);
+                if col != NOT_FLAGGED {
+                    c[w] = col;
+                    b[w] = match reflection {
+                        None => hij * (vol[j] * scale),
+                        Some(r) => mat_mul(&hij, r) * (vol[j] * scale),
+                    };
                     w += 1;
                 }
             }
@@ -101,6 +135,18 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
             b[0] = diag * scale;
         });
     (start, cols, blocks)
+}
+
+fn mat_mul<const D: usize>(a: &Matrix<D>, b: &Matrix<D>) -> Matrix<D> {
+    let mut m = Matrix::ZERO;
+    for i in 0..D {
+        for j in 0..D {
+            for k in 0..D {
+                m.0[i][j] += a.0[i][k] * b.0[k][j];
+            }
+        }
+    }
+    m
 }
 
 /// The scaled right-hand side `b = h ∇C_i` of the flagged particles, flattened.

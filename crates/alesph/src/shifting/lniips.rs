@@ -13,7 +13,7 @@
 //! this runs and the iteration is unchanged bit for bit.
 
 use super::concentration::{concentration_gradient, linf};
-use super::jacobian::{assemble, right_hand_side, MatrixChoice};
+use super::jacobian::{assemble_with_ghosts, right_hand_side, MatrixChoice};
 use super::localisation::{flag, NOT_FLAGGED};
 use super::surface::Surface;
 use crate::domain::Domain;
@@ -23,6 +23,7 @@ use crate::linalg::{self, bicgstab, BlockCsr};
 use crate::math::Vector;
 use crate::neighbors::{self, NeighborList, WallList};
 use crate::parallel::Communicator;
+use crate::symmetry::Symmetry;
 use crate::walls::Walls;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -162,7 +163,35 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
     before: &mut Pairs<D>,
     scratch: &mut Pairs<D>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
+    lniips_with_ghosts(
+        kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, None,
+    )
+}
+
+/// [`lniips`] over `pos = [owned | ghost]` with the mirror ghosts of symmetry planes
+/// (`crate::symmetry`; `vol` likewise extended, `walls` with their mirror images). Ghosts are
+/// never unknowns: their rows of ∇C and of the free-surface detection are their sources'
+/// reflected, their coupling in the Newton matrix is folded onto their sources
+/// ([`super::assemble_with_ghosts`]), they are re-placed after every move, and `L∞` is over
+/// the owned particles. The returned shift holds every row, the ghosts' reflected (for the
+/// ACS). `None` is [`lniips`] bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
+    kernel: &K,
+    domain: &Domain<D>,
+    dx: f64,
+    pos: &mut [Vector<D>],
+    vol: &[f64],
+    walls: &Walls<D>,
+    neighbors: &mut NeighborFn<D>,
+    params: &Params,
+    comm: &dyn Communicator,
+    before: &mut Pairs<D>,
+    scratch: &mut Pairs<D>,
+    ghosts: Option<&Symmetry<D>>,
+) -> Result<(Info, Vec<Vector<D>>), Error> {
     let n = pos.len();
+    let owned = n - ghosts.map_or(0, |g| g.ghosts());
     let h = kernel.h();
     let limit = params.max_shift.map(|f| f * dx);
     let mut info = Info::default();
@@ -183,20 +212,28 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         if first {
             if let Some(fp) = &params.free_surface {
                 // On the lists just built: no other neighbour search.
-                let s = Surface::build(nl, wl, kernel, vol, fp)?;
+                let s = match ghosts {
+                    None => Surface::build(nl, wl, kernel, vol, fp)?,
+                    Some(g) => crate::symmetry::surface_with_ghosts(nl, wl, kernel, vol, fp, g)?,
+                };
                 for (i, f) in frozen.iter_mut().enumerate() {
                     *f = s.is_surface(i);
                 }
                 info.free_surface = Some(s.info);
                 surface = Some(s);
             }
+            // Ghosts follow their sources and are never unknowns.
+            frozen[owned..].iter_mut().for_each(|f| *f = true);
         }
         concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
         if let Some(s) = &surface {
             // The residual of the constrained problem (zero on surface particles).
             s.project_all(&mut grad_c);
         }
-        let l = comm.all_reduce_max(linf(h, &grad_c));
+        if let Some(g) = ghosts {
+            g.fill_vectors(&mut grad_c);
+        }
+        let l = comm.all_reduce_max(linf(h, &grad_c[..owned]));
         info.history.push(l);
         if first {
             info.linf_before = l;
@@ -215,8 +252,17 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             break;
         }
         info.flagged = info.flagged.max(flagged.len());
-        let (start, cols, blocks) =
-            assemble(nl, wl, kernel, vol, &index, &flagged, params.matrix, dx);
+        let (start, cols, blocks) = assemble_with_ghosts(
+            nl,
+            wl,
+            kernel,
+            vol,
+            &index,
+            &flagged,
+            params.matrix,
+            dx,
+            ghosts,
+        );
         let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
@@ -281,6 +327,9 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
                 reached = true;
             }
         }
+        if let Some(g) = ghosts {
+            g.refresh_positions(pos);
+        }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
             neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
@@ -288,7 +337,10 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
             if let Some(s) = &surface {
                 s.project_all(&mut grad_c);
             }
-            let l = comm.all_reduce_max(linf(h, &grad_c));
+            if let Some(g) = ghosts {
+                g.fill_vectors(&mut grad_c);
+            }
+            let l = comm.all_reduce_max(linf(h, &grad_c[..owned]));
             info.history.push(l);
             info.linf_after = l;
             break;
@@ -299,5 +351,8 @@ pub fn lniips<const D: usize, K: Kernel<D>>(
         );
     }
     before.surface = surface;
+    if let Some(g) = ghosts {
+        g.fill_vectors(&mut total);
+    }
     Ok((info, total))
 }

@@ -20,7 +20,7 @@ mod surface;
 
 pub use acs::{advection_correction, advection_correction_at, AcsVolume, AcsWalls};
 pub use concentration::{concentration_gradient, linf};
-pub use jacobian::{assemble, right_hand_side, MatrixChoice};
-pub use lniips::{lniips, Error, Info, NeighborFn, Pairs, Params};
+pub use jacobian::{assemble, assemble_with_ghosts, right_hand_side, MatrixChoice};
+pub use lniips::{lniips, lniips_with_ghosts, Error, Info, NeighborFn, Pairs, Params};
 pub use localisation::{flag, NOT_FLAGGED};
 pub use surface::{ramp, Surface};

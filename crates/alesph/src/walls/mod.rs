@@ -96,6 +96,33 @@ impl<const D: usize> Walls<D> {
         }
     }
 
+    /// Scales every element's area by `factor[k]`, removing those with a factor of zero (a
+    /// symmetry plane's cut: `crate::symmetry`).
+    pub fn scale_elements(&mut self, factor: &[f64]) {
+        assert_eq!(factor.len(), self.len(), "one factor per element");
+        let mut at = 0;
+        for k in 0..self.len() {
+            if factor[k] == 0.0 {
+                continue;
+            }
+            self.pos[at] = self.pos[k];
+            self.normal[at] = self.normal[k];
+            self.area[at] = self.area[k] * factor[k];
+            self.vel[at] = self.vel[k];
+            self.group[at] = self.group[k];
+            self.ref_pos[at] = self.ref_pos[k];
+            self.ref_normal[at] = self.ref_normal[k];
+            at += 1;
+        }
+        self.pos.truncate(at);
+        self.normal.truncate(at);
+        self.area.truncate(at);
+        self.vel.truncate(at);
+        self.group.truncate(at);
+        self.ref_pos.truncate(at);
+        self.ref_normal.truncate(at);
+    }
+
     /// Heap bytes held.
     pub fn memory_bytes(&self) -> usize {
         let v = std::mem::size_of::<Vector<D>>();
