@@ -392,3 +392,23 @@ fn jet_with_inlet_and_outflow_restarts_bit_for_bit() {
         400,
     );
 }
+
+/// The jet's half domain with a symmetry plane (and L-NIIPS with the free-surface treatment):
+/// the ghosts are rebuilt from the owned particles' binning positions, not saved, and the run
+/// continues exactly.
+#[test]
+fn symmetric_jet_restarts_bit_for_bit() {
+    assert_restart_is_exact(
+        "jet-symmetry",
+        "cases/jet2d.toml",
+        &[
+            "t_end=0.0012",
+            "checkpoint.interval=0.0003",
+            "output_interval=0.0004",
+            "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]",
+            "shifting.method=\"lniips\"",
+            "shifting.free_surface=\"on\"",
+        ],
+        400,
+    );
+}

@@ -608,7 +608,7 @@ fn compare_jet(r: &JetRun, tol: f64) {
         b.now,
         fb.now
     );
-    assert!(((b.mass_in - 0.5 * fb.mass_in) / fb.mass_in).abs() < 1e-12);
+    assert!((b.mass_in - 0.5 * fb.mass_in).abs() <= 1e-12 * fb.mass_in);
 }
 
 #[test]
@@ -696,4 +696,18 @@ fn a_plane_through_particles_is_a_set_up_error() {
         Err(e) => panic!("another error: {e}"),
         Ok(_) => panic!("accepted"),
     }
+}
+
+#[test]
+fn half_jet_with_shifting_equals_the_full_jet() {
+    // The same with L-NIIPS, the free-surface treatment and the ACS after every step, for
+    // 80 steps. Later, at this resolution, the shifting's solves near the inlet face (h|∇C| ≈
+    // 0.4, 25 BiCGSTAB iterations) amplify round-off: the full domain with its particles
+    // merely stored in the reverse order departs from itself by 8.6e-7 m at step 86 (and the
+    // half domain from the full one by 9.4e-7 m), so a longer comparison would test the
+    // solver's round-off sensitivity, not the mirror (measured; docs/architecture.md).
+    let r = jet_pair(80, true);
+    assert!(r.full.newton_iterations > 0);
+    assert_eq!(r.full.newton_iterations, r.half.newton_iterations);
+    compare_jet(&r, 1e-10);
 }
