@@ -731,6 +731,9 @@ impl<const D: usize> Simulation<D> {
             + f(&ws.mass0)
             + vv(&ws.mom0)
             + vv(&ws.disp)
+            + vv(&self.halo.pos)
+            + f(&self.halo.vol)
+            + self.halo.walls.memory_bytes()
     }
 
     /// Heap bytes of the Verlet candidate list alone: rebuilding it holds the old list, the

@@ -113,7 +113,7 @@ fn ghosts_and_their_refresh_match_a_naive_construction() {
     let mut ev = vel.clone();
     sym.push_vectors(&mut ev);
     let mut em: Vec<Matrix<3>> = vel.iter().map(|v| v.outer(&v3(1.0, 2.0, 3.0))).collect();
-    em.extend(std::iter::repeat(Matrix::ZERO).take(sym.ghosts()));
+    em.extend(std::iter::repeat_n(Matrix::ZERO, sym.ghosts()));
     sym.fill_matrices(&mut em);
     for (g, (src, mask, _)) in naive.iter().enumerate() {
         let mut r = Matrix::<3>::identity();
