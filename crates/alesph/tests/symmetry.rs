@@ -342,57 +342,81 @@ fn lattice_at_rest_next_to_a_plane_3d() {
 // ---------------------------------------------------------------------------------------
 // (2b) L-NIIPS and the ACS on a perturbed lattice: half domain with the plane = full domain.
 
-/// The full channel `x ∈ [−1, 1]` (walls at both ends, periodic in y), mirror-symmetric
-/// perturbation of ±`amp`·Δ per component; and its half `x ∈ [0, 1]` with the plane.
-fn perturbed_pair(n: usize, amp: f64) -> (Simulation<2>, Simulation<2>) {
+/// The full channel `x ∈ [−1, 1]` (walls at both ends, periodic in y and z, `ny` particles
+/// across each), a mirror-symmetric perturbation of ±`amp`·Δ per component and a
+/// mirror-symmetric flow; and its half `x ∈ [0, 1]` with the plane. The full domain's first
+/// particles are the half domain's, in the same order.
+fn perturbed_pair<const D: usize>(n: usize, ny: usize, amp: f64) -> (Simulation<D>, Simulation<D>) {
     let dx = 1.0 / n as f64;
-    let ny = 16;
     let ly = ny as f64 * dx;
     let mut rng = XorShift64Star::new(11);
+    let cells = n * ny.pow(D as u32 - 1);
     let mut half = Vec::new();
-    for j in 0..ny {
-        for i in 0..n {
-            let x = (i as f64 + 0.5) * dx + amp * rng.symmetric() * dx;
-            let y = (j as f64 + 0.5) * dx + amp * rng.symmetric() * dx;
-            half.push(v2(x, y));
+    for c in 0..cells {
+        let mut x = Vector::<D>::ZERO;
+        x.0[0] = ((c % n) as f64 + 0.5 + amp * rng.symmetric()) * dx;
+        let mut rest = c / n;
+        for a in 1..D {
+            x.0[a] = ((rest % ny) as f64 + 0.5 + amp * rng.symmetric()) * dx;
+            rest /= ny;
         }
+        half.push(x);
     }
-    let full: Vec<Vector<2>> = half
+    let mirror = |x: &Vector<D>| {
+        let mut y = *x;
+        y.0[0] = -y.0[0];
+        y
+    };
+    let full: Vec<Vector<D>> = half
         .iter()
         .copied()
-        .chain(half.iter().map(|x| v2(-x.0[0], x.0[1])))
+        .chain(half.iter().map(mirror))
         .collect();
     let eos = tait();
-    let vel = |x: &Vector<2>| {
-        v2(
-            0.3 * x.0[0] * (1.0 - x.0[0].abs()),
-            0.1 + 0.2 * x.0[0] * x.0[0],
-        )
+    // v_x odd in x, the other components even: a mirror-symmetric flow.
+    let vel = |x: &Vector<D>| {
+        let mut v = Vector::<D>::ZERO;
+        v.0[0] = 0.3 * x.0[0] * (1.0 - x.0[0].abs());
+        for a in 1..D {
+            v.0[a] = 0.1 * a as f64 + 0.2 * x.0[0] * x.0[0] + 0.05 * (6.0 * x.0[a]).sin();
+        }
+        v
     };
-    let make = |pos: Vec<Vector<2>>, lo: f64, plane: bool| {
+    let make = |pos: Vec<Vector<D>>, lo: f64, plane: bool| {
         let k = pos.len();
         let rho: Vec<f64> = pos.iter().map(|x| 1.0 + 0.01 * x.0[0] * x.0[0]).collect();
-        let v: Vec<Vector<2>> = pos.iter().map(vel).collect();
-        let parts = Particles::new(pos, vec![dx * dx; k], &rho, &v);
+        let v: Vec<Vector<D>> = pos.iter().map(vel).collect();
+        let parts = Particles::new(pos, vec![dx.powi(D as i32); k], &rho, &v);
+        let mut dlo = Vector::<D>::ZERO;
+        dlo.0[0] = lo;
+        let mut dhi = Vector::<D>::splat(ly);
+        dhi.0[0] = 1.0;
         let domain = Domain {
-            lo: v2(lo, 0.0),
-            hi: v2(1.0, ly),
-            periodic: [false, true],
+            lo: dlo,
+            hi: dhi,
+            periodic: std::array::from_fn(|a| a > 0),
         };
         let mut walls = Walls::default();
         let mut el = Vec::new();
-        for j in 0..ny {
-            let y = (j as f64 + 0.5) * dx;
+        for c in 0..ny.pow(D as u32 - 1) {
+            let mut x = Vector::<D>::ZERO;
+            x.0[0] = 1.0;
+            let mut rest = c;
+            for a in 1..D {
+                x.0[a] = ((rest % ny) as f64 + 0.5) * dx;
+                rest /= ny;
+            }
+            let area = dx.powi(D as i32 - 1);
             el.push(Element {
-                pos: v2(1.0, y),
-                normal: v2(1.0, 0.0),
-                area: dx,
+                pos: x,
+                normal: Vector::unit(0),
+                area,
             });
             if !plane {
                 el.push(Element {
-                    pos: v2(-1.0, y),
-                    normal: v2(-1.0, 0.0),
-                    area: dx,
+                    pos: mirror(&x),
+                    normal: Vector::unit(0) * -1.0,
+                    area,
                 });
             }
         }
@@ -407,12 +431,39 @@ fn perturbed_pair(n: usize, amp: f64) -> (Simulation<2>, Simulation<2>) {
         let sim = Simulation::new(domain, parts, flow_params(eos, dx, Scheme::default()))
             .with_walls(walls);
         if plane {
-            sim.with_symmetry(Symmetry::new(vec![Plane::new(v2(0.0, 0.0), v2(1.0, 0.0))]).unwrap())
+            sim.with_symmetry(
+                Symmetry::new(vec![Plane::new(Vector::ZERO, Vector::unit(0))]).unwrap(),
+            )
         } else {
             sim
         }
     };
     (make(full, -1.0, false), make(half, 0.0, true))
+}
+
+/// Largest difference of the half domain's particles from the full domain's same ones:
+/// position over Δ, and volume, mass and momentum relative.
+fn pair_difference<const D: usize>(
+    full: &Simulation<D>,
+    half: &Simulation<D>,
+    dx: f64,
+) -> (f64, f64) {
+    let (a, b) = (&half.particles, &full.particles);
+    // By id: the half domain's ids are the full domain's first ones (storage is reordered).
+    let mut at = vec![usize::MAX; b.len()];
+    for (k, &id) in b.id.iter().enumerate() {
+        at[id as usize] = k;
+    }
+    let (mut dp, mut ds) = (0.0f64, 0.0f64);
+    for j in 0..a.len() {
+        let i = at[a.id[j] as usize];
+        dp = dp.max((a.pos[j] - b.pos[i]).norm() / dx);
+        ds = ds
+            .max((a.vol[j] - b.vol[i]).abs() / b.vol[i])
+            .max((a.mass[j] - b.mass[i]).abs() / b.mass[i])
+            .max((a.mom[j] - b.mom[i]).norm() / b.mom[i].norm());
+    }
+    (dp, ds)
 }
 
 /// For every particle of `half`, the index of the particle of `full` at the same place (the
@@ -431,17 +482,16 @@ fn matches<const D: usize>(half: &[Vector<D>], full: &[Vector<D>]) -> Vec<(usize
         .collect()
 }
 
-#[test]
-fn shifting_with_the_acs_on_a_half_domain_equals_the_full_domain() {
-    let n = 24;
+fn shifting_and_flow_on_a_half_domain_equal_the_full_domain<const D: usize>(n: usize, ny: usize) {
     let dx = 1.0 / n as f64;
-    let (mut full, mut half) = perturbed_pair(n, 0.1);
+    let (mut full, mut half) = perturbed_pair::<D>(n, ny, 0.1);
+    assert_eq!(2 * half.particles.len(), full.particles.len());
     let sp = shifting::Params {
         max_newton: 6,
         min_decrease: 0.0,
         ..Default::default()
     };
-    let x0: Vec<Vector<2>> = half.particles.pos.clone();
+    let x0: Vec<Vector<D>> = half.particles.pos.clone();
     let fi = full.shift(&sp, true).unwrap();
     let hi = half.shift(&sp, true).unwrap();
     // The same Newton iterations, flagged set (half of it) and L∞ history.
@@ -456,30 +506,48 @@ fn shifting_with_the_acs_on_a_half_domain_equals_the_full_domain() {
             hi.history
         );
     }
-    // The first owned particles of the full domain are the half domain's (same order).
-    let mut worst_pos = 0.0f64;
-    let mut worst_state = 0.0f64;
-    for i in 0..half.particles.len() {
-        worst_pos = worst_pos.max((half.particles.pos[i] - full.particles.pos[i]).norm() / dx);
-        let (a, b) = (&half.particles, &full.particles);
-        worst_state = worst_state
-            .max((a.vol[i] - b.vol[i]).abs() / b.vol[i])
-            .max((a.mass[i] - b.mass[i]).abs() / b.mass[i])
-            .max((a.mom[i] - b.mom[i]).norm() / b.mom[i].norm());
-    }
     let moved = x0
         .iter()
         .zip(&half.particles.pos)
         .map(|(a, b)| (*a - *b).norm() / dx)
         .fold(0.0f64, f64::max);
-    assert!(moved > 1e-3, "nothing was shifted ({moved:e} Δ)");
+    assert!(moved > 1e-3, "{D}D: nothing was shifted ({moved:e} Δ)");
     // BiCGSTAB's iterates on the full system stay mirror-symmetric, and its dot products are
     // twice the half domain's: the same iterates up to the summation order.
-    assert!(worst_pos < 1e-10, "positions differ by {worst_pos:e} Δ");
+    let (dp, ds) = pair_difference(&full, &half, dx);
+    assert!(dp < 1e-10, "{D}D: shifted positions differ by {dp:e} Δ");
     assert!(
-        worst_state < 1e-10,
-        "volume, mass or momentum differ by {worst_state:e}"
+        ds < 1e-10,
+        "{D}D: ACS volume, mass or momentum differ by {ds:e}"
     );
+    // Then the flow (fluxes, MUSCL, walls, shifting and ACS every step) for a few steps.
+    full.params.shifting = Some(sp);
+    half.params.shifting = Some(sp);
+    for _ in 0..5 {
+        let dt = full.time_step();
+        full.advance(dt).unwrap();
+        half.advance(dt).unwrap();
+    }
+    let (dp, ds) = pair_difference(&full, &half, dx);
+    eprintln!("{D}D perturbed lattice, half vs full after the shift and 5 steps: positions {dp:.1e} Δ, state {ds:.1e}");
+    assert!(
+        dp < 1e-10,
+        "{D}D: positions differ by {dp:e} Δ after 5 steps"
+    );
+    assert!(
+        ds < 1e-10,
+        "{D}D: volume, mass or momentum differ by {ds:e} after 5 steps"
+    );
+}
+
+#[test]
+fn shifting_and_flow_on_a_half_domain_equal_the_full_domain_2d() {
+    shifting_and_flow_on_a_half_domain_equal_the_full_domain::<2>(24, 16);
+}
+
+#[test]
+fn shifting_and_flow_on_a_half_domain_equal_the_full_domain_3d() {
+    shifting_and_flow_on_a_half_domain_equal_the_full_domain::<3>(8, 13);
 }
 
 // ---------------------------------------------------------------------------------------
