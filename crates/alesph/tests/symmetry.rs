@@ -746,7 +746,10 @@ fn case_file_planes_are_checked() {
             )
         })
         .unwrap_err();
-    assert!(e.to_string().contains("periodic"), "{e}");
+    assert!(
+        matches!(&e.problem, Problem::Keys { keys, .. } if keys == &["symmetry[0].normal", "domain.periodic"]),
+        "{e}"
+    );
 }
 
 #[test]
