@@ -38,5 +38,6 @@ pub mod riemann;
 pub mod run;
 pub mod shifting;
 pub mod solver;
+pub mod symmetry;
 pub mod wall_pressure;
 pub mod walls;
