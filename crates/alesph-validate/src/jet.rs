@@ -255,26 +255,8 @@ pub fn validate_jet2d(a: &Options, dest: &Dest) -> Result<(), Error> {
     dest.plot("jet2d_plate_cp.png", &plot)?;
     let _ = writeln!(o, "![Cp along the plate](results/jet2d_plate_cp.png)\n");
     // Fig. 18: the stagnation Cp over time.
-    let mut stag = Plot {
-        title: "2D jet: Cp at the stagnation point (Fig. 18)".into(),
-        xlabel: "t U/H".into(),
-        ylabel: "Cp".into(),
-        log_y: false,
-        curves: Vec::new(),
-    };
-    let mut stag_csv = String::from("run,t_u_over_h,cp\n");
-    for r in &runs {
-        let (t, cp) = r.stagnation()?;
-        for (t, c) in t.iter().zip(&cp) {
-            let _ = writeln!(stag_csv, "{},{t:.5},{c:.6}", r.label);
-        }
-        stag.curves.push(Curve {
-            label: format!("H/D = {}", r.label.trim_start_matches('h')),
-            x: t,
-            y: cp,
-            markers: false,
-        });
-    }
+    let (mut stag, stag_csv) =
+        stagnation_plot("2D jet: Cp at the stagnation point (Fig. 18)", &runs)?;
     let tmax = runs
         .iter()
         .map(|r| r.case.t_end * r.case.inlets[0].speed / r.h())
@@ -299,6 +281,31 @@ pub fn validate_jet2d(a: &Options, dest: &Dest) -> Result<(), Error> {
             ("jet2d_stagnation_cp.csv", &stag_csv),
         ],
     )
+}
+
+/// The stagnation Cp over time of every run (Fig. 18's axes) and its CSV table.
+fn stagnation_plot(title: &str, runs: &[JetRun]) -> Result<(Plot, String), Error> {
+    let mut stag = Plot {
+        title: title.into(),
+        xlabel: "t U/H".into(),
+        ylabel: "Cp".into(),
+        log_y: false,
+        curves: Vec::new(),
+    };
+    let mut csv = String::from("run,t_u_over_h,cp\n");
+    for r in runs {
+        let (t, cp) = r.stagnation()?;
+        for (t, c) in t.iter().zip(&cp) {
+            let _ = writeln!(csv, "{},{t:.5},{c:.6}", r.label);
+        }
+        stag.curves.push(Curve {
+            label: format!("H/D = {}", r.label.trim_start_matches('h')),
+            x: t,
+            y: cp,
+            markers: false,
+        });
+    }
+    Ok((stag, csv))
 }
 
 fn commands(case_file: &str, runs: &[JetRun]) -> String {
@@ -408,26 +415,7 @@ pub fn validate_jet3d(a: &Options, dest: &Dest) -> Result<(), Error> {
             r.label, r.label
         );
     }
-    let mut stag = Plot {
-        title: "3D jet: Cp at the stagnation point".into(),
-        xlabel: "t U/H".into(),
-        ylabel: "Cp".into(),
-        log_y: false,
-        curves: Vec::new(),
-    };
-    let mut stag_csv = String::from("run,t_u_over_h,cp\n");
-    for r in &runs {
-        let (t, cp) = r.stagnation()?;
-        for (t, c) in t.iter().zip(&cp) {
-            let _ = writeln!(stag_csv, "{},{t:.5},{c:.6}", r.label);
-        }
-        stag.curves.push(Curve {
-            label: format!("H/D = {}", r.label.trim_start_matches('h')),
-            x: t,
-            y: cp,
-            markers: false,
-        });
-    }
+    let (stag, stag_csv) = stagnation_plot("3D jet: Cp at the stagnation point", &runs)?;
     dest.plot("jet3d_stagnation_cp.png", &stag)?;
     let _ = writeln!(
         o,
