@@ -252,10 +252,7 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
         }
         let l = comm.all_reduce_max(linf(h, &grad_c[..owned]));
         if let (Some(sf), Some(step)) = (&surface, last.as_mut()) {
-            // A tie (the worst particle untouched by the step) is not a rise: compared with a
-            // margin far above round-off, so that equal arrangements (a half domain and its
-            // full one) take the same decision.
-            if !restored && l > step.linf * (1.0 + REJECT_MARGIN) {
+            if !restored && l > step.linf {
                 // The projected step raised L∞ (see `Step`): undo it, retry at half length
                 // (twice at most), else keep the arrangement before it and stop.
                 step.undo(pos, &mut total, &mut frozen, &mut info.clamped);
@@ -425,9 +422,6 @@ fn release_held<const D: usize>(held: &[bool], grad_c: &mut [Vector<D>]) {
 
 /// Halvings of a rejected step before the iteration stops (a step of a quarter length).
 const MAX_HALVINGS: usize = 2;
-
-/// Relative rise of `L∞` above which a constrained step is rejected.
-const REJECT_MARGIN: f64 = 1e-9;
 
 /// `s` clamped onto the limit of the accumulated shift; `true` when it was clamped.
 fn clamp_total<const D: usize>(s: Vector<D>, limit: Option<f64>) -> (Vector<D>, bool) {
