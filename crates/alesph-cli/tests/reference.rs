@@ -9,15 +9,16 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Studies rerun by default, the cheapest (about 70 s together on 2 cores). `moving-square`
+/// Studies rerun by default, the cheapest (about 85 s together on 2 cores). `moving-square`
 /// (about 50 s) is stored too and checked with `ALESPH_REFERENCE_ALL=1`.
-const STUDIES: [&str; 6] = [
+const STUDIES: [&str; 7] = [
     "core",
     "tgv",
     "tgv-convergence",
     "tgv-volume",
     "cube",
     "still-water",
+    "jet2d",
 ];
 const SLOW: [&str; 1] = ["moving-square"];
 

@@ -23,7 +23,8 @@
 //! [`SectionReader::version`] whether a field added later is there.
 //!
 //! Versions: 1, the first; 2 adds the next particle id at the end of `PART` and the section
-//! `POP ` (population changes: mass in and out, the before-step actions' state).
+//! `POP ` (population changes: mass in and out, the before-step actions' state); 3 replaces an
+//! inlet's reservoirs in `POP ` by its faces' lags and exterior densities (the piston face).
 
 use crate::math::Vector;
 use std::io::Write;
@@ -32,7 +33,7 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 8] = *b"ALESPHCK";
 /// Layout version this build writes.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Oldest layout version this build reads.
 pub const OLDEST_READABLE: u32 = 1;
 /// Sections added after version 1, with the version that added them: [`Checkpoint::expect`]

@@ -331,9 +331,14 @@ pub struct InletSpec {
     /// Duration of the smooth start `sin²(πt/2T)` (0: none).
     #[serde(default)]
     pub ramp: f64,
-    /// Pressure of the inflowing fluid (its density through the equation of state).
+    /// Pressure of the inflowing fluid: with `density = "prescribed"` its density through
+    /// the equation of state at every face; with `"riemann"` a dry face's.
     #[serde(default)]
     pub pressure: f64,
+    /// How the exterior density is set (`crate::population::InletDensity`): `"prescribed"`
+    /// (default: from `pressure`) or `"riemann"` (the face's partial Riemann problem).
+    #[serde(default)]
+    pub density: crate::population::InletDensity,
 }
 
 /// A symmetry plane (key `[[symmetry]]`, `crate::symmetry`): the plane through `point` with

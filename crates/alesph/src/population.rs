@@ -12,6 +12,7 @@
 
 use crate::checkpoint::{SectionReader, SectionWriter};
 use crate::domain::Domain;
+use crate::eos::Tait;
 use crate::math::Vector;
 use crate::particles::{IdsExhausted, Particles};
 
@@ -90,6 +91,25 @@ pub trait PopulationAction<const D: usize>: Send + Sync {
     fn save(&self, s: &mut SectionWriter);
     /// Restores what [`Self::save`] wrote.
     fn load(&mut self, r: &mut SectionReader) -> Result<(), String>;
+    /// The wall group that is this action's face (an inlet's), if any: the solver places
+    /// its elements by [`Self::face_lags`] after every [`Self::apply`] and after a restart.
+    fn face_group(&self) -> Option<u16> {
+        None
+    }
+    /// The lag of each element of [`Self::face_group`], in order
+    /// ([`crate::walls::Walls::set_lags`]).
+    fn face_lags(&self) -> &[f64] {
+        &[]
+    }
+    /// True when [`Self::end_step`] wants the face's pressure.
+    fn reads_face_pressure(&self) -> bool {
+        false
+    }
+    /// Called at the end of every step, where [`Self::reads_face_pressure`], with the
+    /// kernel-averaged wall pressure `p*` and the fluid fraction `Γ` at each element of
+    /// [`Self::face_group`], in order
+    /// ([`crate::wall_pressure::element_pressures_from_pairs`]).
+    fn end_step(&mut self, _face: &[(f64, f64)]) {}
 }
 
 /// Removes the particles without `keep[i]`, booking their mass (summed in storage order).
@@ -369,68 +389,131 @@ pub struct InletFace<const D: usize> {
     pub area: f64,
 }
 
-/// An inlet's emitter: the mass that flows in through each face element, `ρ_e U(t) s dt`,
-/// accumulates in the element's reservoir; when it reaches the particle mass `m = ρ_e Δ^D`
-/// a particle of that mass (volume `Δ^D`, velocity `U(t)` along the inflow) is emitted in
-/// front of the element, at the distance from the face its centre has reached by the step's
-/// start: `Δ/2 − (m − r)/(ρ_e s)` for a reservoir `r` before the step (so successive particles
-/// of an element sit `Δ` apart at a steady inflow). Mass in is the emitted mass, exactly; what
-/// is still in the reservoirs is reported by [`Inlet::held`]. The reservoirs are the state a
-/// restart needs.
+/// An inlet's emitter and the piston its face is. The fluid that enters through face element
+/// `f` (area `s_f`) fills a slab behind it; when the slab holds a particle's volume `Δ^D`,
+/// i.e. is `Δ^D/s_f` thick, a particle of that volume (velocity `U(t)` along the inflow) is
+/// emitted at the slab's centre and the element moves back by the slab. The element thus
+/// sits at the front of the fluid that has entered and is not yet a particle, `X(t) − lag_f`
+/// ahead of its reference position ([`crate::walls::inflow_distance`] `X`,
+/// [`crate::walls::Walls::set_lags`]), and moves with the inflow in between: the support
+/// of the first particles stays closed by it at all times. (A face that stays where it is
+/// leaves a gap under the rows that grows from Δ/2 to 3Δ/2 between emissions; its boundary
+/// integral does not see the gap, so under a back pressure `p` the first rows feel a force
+/// of order `p` per row: a channel fed at `p0 = 0.05 ρ0c0²` lost half its pressure at the
+/// face (`crates/alesph/tests/inlet_density.rs`).) Mass in is the emitted mass, exactly; what
+/// has entered and is not yet emitted is [`Inlet::held`]. The lags and the faces' densities
+/// are the state a restart needs.
 ///
 /// The face's momentum effect is the wall group of the same elements with
-/// [`crate::walls::Motion::Inflow`]: the mirror Riemann problem against the inflow velocity.
-/// The exterior density `ρ_e` is the case's inlet pressure through the equation of state (a
-/// free jet leaves its nozzle at the ambient pressure); a partial Riemann problem for it is
-/// not built yet.
+/// [`crate::walls::Motion::Inflow`]: the partial Riemann problem between the interior state
+/// and an exterior state whose velocity is imposed (the inflow), which for the PVRS is the
+/// mirror problem against a wall moving with the inflow, `p* = p_L + ρ_L c_L (v_L − U)·n`.
+/// The exterior density is what that problem leaves free. With [`InletDensity::Riemann`]
+/// it is the one on the outgoing characteristic, `ρ_e = ρ(p*)` through the equation of
+/// state, with `p*` the face element's kernel-averaged interface pressure at the end of the
+/// last step where the face has fluid within its support (`Γ ≥` [`WET_FRACTION`]; the
+/// case's inlet pressure elsewhere): the emitted particles then carry the pressure the face
+/// exchanges with the fluid. With [`InletDensity::Prescribed`] `ρ_e` is the case's inlet
+/// pressure through the equation of state at every face and step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Inlet<const D: usize> {
     /// Name (checkpoints name the action `inlet NAME`).
     pub name: String,
+    /// The wall group of the face, whose elements are `faces` in order.
+    pub group: u16,
     /// The face elements.
     pub faces: Vec<InletFace<D>>,
     /// Unit direction into the fluid.
     pub direction: Vector<D>,
-    /// Inflow speed once ramped, and the ramp's duration.
+    /// Inflow speed once ramped.
     pub speed: f64,
     /// Ramp duration (see [`crate::walls::inflow_speed`]).
     pub ramp: f64,
-    /// Exterior density.
+    /// How the exterior density is set.
+    pub density: InletDensity,
+    /// Exterior density at the case's inlet pressure (every face's with
+    /// [`InletDensity::Prescribed`], a dry face's otherwise).
     pub rho: f64,
     /// Lattice spacing Δ (particle volume Δ^D).
     pub dx: f64,
-    reservoir: Vec<f64>,
+    /// The equation of state that turns a face's `p*` into its density.
+    eos: Tait,
+    /// Length of fluid each face has turned into particles.
+    lag: Vec<f64>,
+    /// Each face's exterior density for the next emission.
+    face_rho: Vec<f64>,
     label: String,
 }
 
+/// How an inlet's exterior density is set (case key `inlets.density`): see [`Inlet`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InletDensity {
+    /// From the face's partial Riemann problem (the outgoing characteristic).
+    Riemann,
+    /// The case's inlet pressure through the equation of state.
+    #[default]
+    Prescribed,
+}
+
+/// Fluid fraction `Γ = Σ_i ω_i W` at a face element above which its `p*` sets the face's
+/// density (a flat face with full support has `Γ ≈ ½`).
+pub const WET_FRACTION: f64 = 0.25;
+
 impl<const D: usize> Inlet<D> {
-    /// An inlet with empty reservoirs.
+    /// An inlet whose face is the wall group `group` (elements `faces`, in order), nothing
+    /// emitted yet, at the density of the inlet pressure `pressure`
+    /// ([`InletDensity::Prescribed`]; see [`Self::with_density`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         name: &str,
+        group: u16,
         faces: Vec<InletFace<D>>,
         direction: Vector<D>,
         speed: f64,
         ramp: f64,
-        rho: f64,
+        eos: Tait,
+        pressure: f64,
         dx: f64,
     ) -> Self {
         let n = faces.len();
+        let rho = eos.density(pressure);
         Self {
             name: name.to_string(),
+            group,
             faces,
             direction,
             speed,
             ramp,
+            density: InletDensity::Prescribed,
             rho,
             dx,
-            reservoir: vec![0.0; n],
+            eos,
+            lag: vec![0.0; n],
+            face_rho: vec![rho; n],
             label: format!("inlet {name}"),
         }
     }
 
-    /// Mass that has flowed in but is not yet emitted.
-    pub fn held(&self) -> f64 {
-        self.reservoir.iter().sum()
+    /// The same inlet with its exterior density set by `density`.
+    pub fn with_density(mut self, density: InletDensity) -> Self {
+        self.density = density;
+        self
+    }
+
+    /// Each face's exterior density for the next emission.
+    pub fn face_densities(&self) -> &[f64] {
+        &self.face_rho
+    }
+
+    /// Mass that has entered by time `t` and is not yet emitted, at the faces' densities.
+    pub fn held(&self, t: f64) -> f64 {
+        let x = crate::walls::inflow_distance(self.speed, self.ramp, t);
+        self.faces
+            .iter()
+            .zip(self.lag.iter().zip(&self.face_rho))
+            .map(|(f, (lag, rho))| rho * f.area * (x - lag))
+            .sum()
     }
 }
 
@@ -443,44 +526,78 @@ impl<const D: usize> PopulationAction<D> for Inlet<D> {
 
     fn apply(&mut self, at: &StepStart<D>, particles: &mut Particles<D>) -> Result<Change, Error> {
         let vol = self.dx.powi(D as i32);
-        let m = self.rho * vol;
-        // The flux over the step at its mid-point speed (second order in dt).
-        let u = crate::walls::inflow_speed(self.speed, self.ramp, at.t + 0.5 * at.dt);
-        let u_now = crate::walls::inflow_speed(self.speed, self.ramp, at.t);
-        let (mut pos, mut vel) = (Vec::new(), Vec::new());
-        for (f, r) in self.faces.iter().zip(self.reservoir.iter_mut()) {
-            let before = *r;
-            *r += self.rho * u * f.area * at.dt;
-            if *r >= m {
-                let d = 0.5 * self.dx - (m - before) / (self.rho * f.area);
-                pos.push(f.pos + self.direction * d.max(0.0));
-                vel.push(self.direction * u_now);
-                *r -= m;
+        let x = crate::walls::inflow_distance(self.speed, self.ramp, at.t);
+        let u = crate::walls::inflow_speed(self.speed, self.ramp, at.t);
+        let (mut pos, mut vel, mut rho) = (Vec::new(), Vec::new(), Vec::new());
+        for (f, (lag, &rho_e)) in self
+            .faces
+            .iter()
+            .zip(self.lag.iter_mut().zip(&self.face_rho))
+        {
+            let slab = vol / f.area;
+            // The fluid behind the element is `x − lag` thick: a particle per full slab.
+            while x - *lag >= slab {
+                pos.push(f.pos + self.direction * (x - *lag - 0.5 * slab));
+                vel.push(self.direction * u);
+                rho.push(rho_e);
+                *lag += slab;
             }
         }
         if pos.is_empty() {
             return Ok(Change::default());
         }
         let n = pos.len();
-        let new = Particles::new(pos, vec![vol; n], &vec![self.rho; n], &vel);
+        let new = Particles::new(pos, vec![vol; n], &rho, &vel);
         insert(particles, &new)
     }
 
     fn save(&self, s: &mut SectionWriter) {
-        s.f64s(&self.reservoir);
+        s.f64s(&self.lag);
+        s.f64s(&self.face_rho);
     }
 
     fn load(&mut self, r: &mut SectionReader) -> Result<(), String> {
-        let v = r.f64s()?;
-        if v.len() != self.faces.len() {
+        if r.version() < 3 {
             return Err(format!(
-                "{}: {} reservoirs, this case has {} faces",
+                "{}: the file holds the reservoirs of the fixed-face emitter of format version {} (this build's inlet face is a piston): restart the run from the start",
                 self.label,
-                v.len(),
-                self.faces.len()
+                r.version()
             ));
         }
-        self.reservoir = v;
+        let n = self.faces.len();
+        let (lag, rho) = (r.f64s()?, r.f64s()?);
+        if lag.len() != n || rho.len() != n {
+            return Err(format!(
+                "{}: {} lags and {} face densities, this case has {n} faces",
+                self.label,
+                lag.len(),
+                rho.len()
+            ));
+        }
+        self.lag = lag;
+        self.face_rho = rho;
         Ok(())
+    }
+
+    fn face_group(&self) -> Option<u16> {
+        Some(self.group)
+    }
+
+    fn face_lags(&self) -> &[f64] {
+        &self.lag
+    }
+
+    fn reads_face_pressure(&self) -> bool {
+        self.density == InletDensity::Riemann
+    }
+
+    fn end_step(&mut self, face: &[(f64, f64)]) {
+        for (rho, &(p, gamma)) in self.face_rho.iter_mut().zip(face) {
+            *rho = if gamma >= WET_FRACTION && p.is_finite() {
+                self.eos.density(p)
+            } else {
+                self.rho
+            };
+        }
     }
 }

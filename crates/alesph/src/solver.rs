@@ -26,6 +26,7 @@ use crate::reconstruct::{
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
 use crate::shifting::{self, Pairs};
 use crate::symmetry::{self, Symmetry};
+use crate::wall_pressure;
 use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
 
@@ -508,9 +509,62 @@ impl<const D: usize> Simulation<D> {
             }
         }
         self.population_changed(&total);
+        self.place_faces();
         match failed {
             Some(e) => Err(e.into()),
             None => Ok(()),
+        }
+    }
+
+    /// Places the actions' faces (an inlet's piston, [`PopulationAction::face_lags`]) at the
+    /// current time.
+    fn place_faces(&mut self) {
+        let mut any = false;
+        for a in &self.actions {
+            if let Some(g) = a.face_group() {
+                self.walls.set_lags(g, a.face_lags());
+                any = true;
+            }
+        }
+        if any {
+            self.walls.set_time(self.t);
+        }
+    }
+
+    /// Hands each action that watches wall elements (an inlet's faces) their pressure from
+    /// the last stage's wall pairs and states ([`wall_pressure::element_pressures_from_pairs`]):
+    /// part of the step, so a restart, which saves what the actions made of it, continues
+    /// bit for bit.
+    fn report_wall_pressures(&mut self) {
+        if !self.actions.iter().any(|a| a.reads_face_pressure()) {
+            return;
+        }
+        // The last stage's arrays: `[owned | ghost]` with symmetry planes.
+        let (walls, vol) = match self.symmetry {
+            None => (&self.walls, &self.particles.vol),
+            Some(_) => (&self.halo.walls, &self.halo.vol),
+        };
+        let ws = &self.ws;
+        let watched: Vec<Vec<(f64, f64)>> = self
+            .actions
+            .iter()
+            .map(|a| match a.face_group() {
+                Some(g) if a.reads_face_pressure() => wall_pressure::element_pressures_from_pairs(
+                    self,
+                    &ws.wl,
+                    walls,
+                    vol,
+                    &ws.rho,
+                    &ws.vel,
+                    &self.walls.elements_of(g),
+                ),
+                _ => Vec::new(),
+            })
+            .collect();
+        for (a, w) in self.actions.iter_mut().zip(&watched) {
+            if !w.is_empty() {
+                a.end_step(w);
+            }
         }
     }
 
@@ -677,7 +731,9 @@ impl<const D: usize> Simulation<D> {
         self.newton_iterations = newton as usize;
         self.shifting_seconds = secs;
         self.last_shift = None;
-        // Wall motion is a function of time alone: placing the walls at t restores it exactly.
+        // Wall motion is a function of time and of the actions' state (an inlet's lags):
+        // placing the walls at t restores it exactly.
+        self.place_faces();
         if self.walls.moving() {
             self.walls.set_time(t);
         }
@@ -931,6 +987,7 @@ impl<const D: usize> Simulation<D> {
             sym.reflect_back(&mut p.pos, &mut p.mom);
         }
         self.timings.update += t2.elapsed().as_secs_f64();
+        self.report_wall_pressures();
         self.wall_forces = forces;
         if self.walls.moving() {
             self.walls.set_time(self.t + dt);

@@ -226,3 +226,101 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
         })
         .collect())
 }
+
+/// The wall pressure and fluid fraction `Γ` at the wall elements `elements` (indices into
+/// `walls`) from the pairs of a step's own wall list `wl` over the particles at `vol`, `rho`
+/// and `vel` (the last stage's): `Σ_i ω_i W_ik p*_ik / Σ_i ω_i W_ik` as in [`sample`], with
+/// `p*_ik` the first-order mirror problem (the particle's own state, no extrapolation), the
+/// case's `scheme.wall_pressure` choice. NaN where `Γ` is zero. What an inlet reads at the end
+/// of every step (`crate::population::Inlet`): no neighbour search of its own, so it costs a
+/// pass over the wall pairs. Sums run in particle order on one thread, so the result does not
+/// depend on the thread count.
+pub fn element_pressures_from_pairs<const D: usize>(
+    sim: &Simulation<D>,
+    wl: &WallList<D>,
+    walls: &Walls<D>,
+    vol: &[f64],
+    rho: &[f64],
+    vel: &[Vector<D>],
+    elements: &[usize],
+) -> Vec<(f64, f64)> {
+    let (s, h, eos) = (sim.params.scheme, sim.params.h, &sim.params.eos);
+    let ld = LowDissipationPvrs {
+        eta: s.eta,
+        beta_min: s.beta_min,
+    };
+    let w = s.wall_pressure;
+    let args = (wl, walls, vol, rho, vel, elements);
+    match (s.kernel, s.riemann) {
+        (KernelChoice::WendlandC6, RiemannChoice::Pvrs) => {
+            from_pairs(&WendlandC6::<D>::new(h), &Pvrs, w, eos, args)
+        }
+        (KernelChoice::WendlandC6, RiemannChoice::LowDissipation) => {
+            from_pairs(&WendlandC6::<D>::new(h), &ld, w, eos, args)
+        }
+        (KernelChoice::WendlandC2, RiemannChoice::Pvrs) => {
+            from_pairs(&WendlandC2::<D>::new(h), &Pvrs, w, eos, args)
+        }
+        (KernelChoice::WendlandC2, RiemannChoice::LowDissipation) => {
+            from_pairs(&WendlandC2::<D>::new(h), &ld, w, eos, args)
+        }
+    }
+}
+
+/// The pair list, walls, volumes, densities, velocities and elements of
+/// [`element_pressures_from_pairs`].
+type PairArgs<'a, const D: usize> = (
+    &'a WallList<D>,
+    &'a Walls<D>,
+    &'a [f64],
+    &'a [f64],
+    &'a [Vector<D>],
+    &'a [usize],
+);
+
+fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
+    kernel: &K,
+    riemann: &R,
+    choice: crate::fluxes::WallPressure,
+    eos: &crate::eos::Tait,
+    (wl, walls, vol, rho, vel, elements): PairArgs<D>,
+) -> Vec<(f64, f64)> {
+    let mut slot = vec![usize::MAX; walls.len()];
+    for (s, &k) in elements.iter().enumerate() {
+        slot[k] = s;
+    }
+    let (mut num, mut gamma) = (vec![0.0; elements.len()], vec![0.0; elements.len()]);
+    let rows = wl.start.len().saturating_sub(1).min(vol.len());
+    for i in 0..rows {
+        for e in wl.start[i]..wl.start[i + 1] {
+            let k = wl.k[e] as usize;
+            let s = slot[k];
+            if s == usize::MAX {
+                continue;
+            }
+            let w = vol[i] * kernel.w(wl.r[e]);
+            if w <= 0.0 {
+                continue;
+            }
+            let p = crate::fluxes::wall_interface_pressure(
+                riemann,
+                &FirstOrder,
+                choice,
+                eos,
+                rho[i],
+                Vector::ZERO,
+                vel[i],
+                &Matrix::ZERO,
+                walls.normal[k],
+                walls.vel[k],
+                0.0,
+            );
+            num[s] += w * p;
+            gamma[s] += w;
+        }
+    }
+    num.iter()
+        .zip(&gamma)
+        .map(|(&a, &g)| if g > 0.0 { (a / g, g) } else { (f64::NAN, g) })
+        .collect()
+}

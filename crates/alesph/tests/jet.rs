@@ -66,12 +66,13 @@ fn coarse_jet_reaches_the_plate_and_pushes_it_with_its_momentum_flux() {
     );
     assert!(s.particles > 500, "{} particles", s.particles);
     // Plate pressure, the wall's own p* kernel-averaged (`probes.method = "wall"`), averaged
-    // over tU/H ∈ [5, 10]. Measured at this resolution: stagnation Cp 0.977 (Taylor: 1),
-    // cp_rmse 0.0102 over the 13 plate probes (Shepard 0.021, MLS 0.034); at H/Δ = 20 1.002
-    // and 0.0058. The instantaneous stagnation Cp swings by ±0.5 here (acoustic waves of the
+    // over tU/H ∈ [5, 10]. Measured at this resolution: stagnation Cp 0.989 (Taylor: 1),
+    // cp_rmse 0.0167 over the 13 plate probes; at H/Δ = 20 1.024 and 0.0120 (with the fixed
+    // inlet face before the piston: 0.977 and 0.0102, Shepard 0.021, MLS 0.034; at H/Δ = 20
+    // 1.002 and 0.0058). The instantaneous stagnation Cp swings by ±0.5 here (acoustic waves of the
     // coarse impact), so its five-H/U average carries a few % of noise: the test asks for the
     // stagnation Cp within 10 % of Taylor's 1, and an RMSE below 0.03 — under the paper's
-    // 0.0368 at twice this resolution, three times what this run measures, so that a wrong
+    // 0.0368 at twice this resolution, twice what this run measures, so that a wrong
     // sign, scale, ambient pressure or probe position (Taylor's Cp at x/H = ±1/3 is 0.93, at
     // 2/3 0.73) fails it.
     let stagnation = m(Metric::StagnationCp);

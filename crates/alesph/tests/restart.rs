@@ -377,8 +377,8 @@ fn outflow_restarts_bit_for_bit() {
     );
 }
 
-/// A jet fed by an inlet and leaving through the box's open faces: the emitters' reservoirs,
-/// the removals and the ids continue exactly across a restart.
+/// A jet fed by an inlet and leaving through the box's open faces: the emitters' lags (the
+/// piston faces' positions), the removals and the ids continue exactly across a restart.
 #[test]
 fn jet_with_inlet_and_outflow_restarts_bit_for_bit() {
     assert_restart_is_exact(
@@ -388,6 +388,23 @@ fn jet_with_inlet_and_outflow_restarts_bit_for_bit() {
             "t_end=0.0012",
             "checkpoint.interval=0.0003",
             "output_interval=0.0004",
+        ],
+        400,
+    );
+}
+
+/// The same jet with the faces' density from their partial Riemann problem: the densities
+/// read at the end of each step are saved with the lags.
+#[test]
+fn jet_with_riemann_inlet_density_restarts_bit_for_bit() {
+    assert_restart_is_exact(
+        "jet-riemann",
+        "cases/jet2d.toml",
+        &[
+            "t_end=0.0012",
+            "checkpoint.interval=0.0003",
+            "output_interval=0.0004",
+            r#"inlets=[{ name = "nozzle", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = "riemann" }]"#,
         ],
         400,
     );

@@ -1,8 +1,9 @@
 //! A jet: an open domain, empty at the start, fed through `[[inlets]]` (nozzle faces) onto the
 //! `[[walls]]` (a plate, a bucket); what leaves goes through `domain.outflow` or `[[outlets]]`.
-//! Each inlet is two things: a wall group of its face elements whose velocity is the inflow
-//! ([`Motion::Inflow`], the wall terms' view of the fluid behind the face) and an emitter
-//! ([`Inlet`], which turns the mass flowing in into particles). Metrics: the force on every
+//! Each inlet is two things: a wall group of its face elements, a piston that moves with the
+//! inflow ([`Motion::Inflow`], the wall terms' view of the fluid behind the face), and an
+//! emitter ([`Inlet`], which turns the fluid that has entered into particles and steps the
+//! piston back). Metrics: the force on every
 //! wall group; the driver adds the mass account.
 
 use super::setup::params_of;
@@ -163,7 +164,7 @@ impl<const D: usize> JetCase<D> {
                     area: e.area,
                 })
                 .collect();
-            walls.add_group(
+            let group = walls.add_group(
                 WallGroup {
                     name: i.name.clone(),
                     motion: Motion::Inflow {
@@ -175,15 +176,13 @@ impl<const D: usize> JetCase<D> {
                 },
                 &elements,
             );
-            inlets.push(Inlet::new(
-                &i.name,
-                faces,
-                direction,
-                i.speed,
-                i.ramp,
-                params.eos.density(i.pressure),
-                spec.dx,
-            ));
+            inlets.push(
+                Inlet::new(
+                    &i.name, group, faces, direction, i.speed, i.ramp, params.eos, i.pressure,
+                    spec.dx,
+                )
+                .with_density(i.density),
+            );
         }
         let parts = match &spec.initial.fill {
             None => Particles::new(Vec::new(), Vec::new(), &[], &[]),

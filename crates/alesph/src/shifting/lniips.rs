@@ -393,10 +393,12 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
 }
 
 /// True when particle `i`'s kernel support reaches an element of an inlet face
-/// ([`Motion::Inflow`]). The emitter places each new particle at the face when its reservoir
-/// fills, so the rows next to the face trail it by a gap that grows from 0.5Δ to 1.5Δ between
-/// emissions, while the face's boundary integral closes the support as if fluid filled it:
-/// `∇C` there measures the emission's sawtooth, not a disorder of the flow. Shifting those
+/// ([`Motion::Inflow`]). The emitter turns the fluid behind the face into a particle each
+/// time it fills a slab, so next to the face the rows are a sawtooth in time (with a face
+/// that stayed where it was, a gap under the rows that grew from 0.5Δ to 1.5Δ between
+/// emissions, which the face's boundary integral closed as if fluid filled it; the face is a
+/// piston now, but a new row still appears at once): `∇C` there measures the emission, not a
+/// disorder of the flow. Shifting those
 /// particles into the gap, step after step, squeezed them against the face — the coarse jet's
 /// top row lost 1.6 % of its volume per step to the ACS and the run failed at tU/H ≈ 3.5
 /// (docs/validation.md). So they are held like free-surface particles: no shift, and their

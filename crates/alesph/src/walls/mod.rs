@@ -13,7 +13,7 @@ mod geometry;
 mod motion;
 
 pub use geometry::{box_2d, box_3d, disc_3d, planar_polygon, polyline_2d, slot_2d, Element};
-pub use motion::{inflow_speed, Law, Motion, MotionError};
+pub use motion::{inflow_distance, inflow_speed, Law, Motion, MotionError};
 
 use crate::math::Vector;
 
@@ -55,6 +55,10 @@ pub struct Walls<const D: usize> {
     pub groups: Vec<WallGroup<D>>,
     ref_pos: Vec<Vector<D>>,
     ref_normal: Vec<Vector<D>>,
+    /// How far each element of an inlet face ([`Motion::Inflow`]) trails the inflow
+    /// distance: the length of fluid its emitter has turned into particles (see
+    /// [`Self::set_lags`]); zero elsewhere.
+    lag: Vec<f64>,
 }
 
 impl<const D: usize> Walls<D> {
@@ -79,6 +83,7 @@ impl<const D: usize> Walls<D> {
             self.area.push(e.area);
             self.vel.push(Vector::ZERO);
             self.group.push(g);
+            self.lag.push(0.0);
         }
         self.groups.push(group);
         self.set_time(0.0);
@@ -89,11 +94,35 @@ impl<const D: usize> Walls<D> {
     pub fn set_time(&mut self, t: f64) {
         for k in 0..self.pos.len() {
             let m = &self.groups[self.group[k] as usize].motion;
-            let (x, n, v) = m.place(t, self.ref_pos[k], self.ref_normal[k]);
+            let (mut x, n, v) = m.place(t, self.ref_pos[k], self.ref_normal[k]);
+            if let Motion::Inflow { direction, .. } = m {
+                x -= *direction * self.lag[k];
+            }
             self.pos[k] = x;
             self.normal[k] = n;
             self.vel[k] = v;
         }
+    }
+
+    /// Sets the lags of the elements of `group`, in their order: an inlet face's element then
+    /// sits at `r₀ + d (X(t) − lag)` ([`inflow_distance`] `X`), at the front of the fluid that
+    /// has entered through it and is not yet a particle. Takes effect at the next
+    /// [`Self::set_time`].
+    pub fn set_lags(&mut self, group: u16, lags: &[f64]) {
+        let mut it = lags.iter();
+        for k in 0..self.len() {
+            if self.group[k] == group {
+                self.lag[k] = *it.next().expect("one lag per element of the group");
+            }
+        }
+        assert!(it.next().is_none(), "one lag per element of the group");
+    }
+
+    /// The elements of `group`, in their order.
+    pub fn elements_of(&self, group: u16) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&k| self.group[k] == group)
+            .collect()
     }
 
     /// Scales every element's area by `factor[k]`, removing those with a factor of zero (a
@@ -112,6 +141,7 @@ impl<const D: usize> Walls<D> {
             self.group[at] = self.group[k];
             self.ref_pos[at] = self.ref_pos[k];
             self.ref_normal[at] = self.ref_normal[k];
+            self.lag[at] = self.lag[k];
             at += 1;
         }
         self.pos.truncate(at);
@@ -121,6 +151,7 @@ impl<const D: usize> Walls<D> {
         self.group.truncate(at);
         self.ref_pos.truncate(at);
         self.ref_normal.truncate(at);
+        self.lag.truncate(at);
     }
 
     /// Heap bytes held.
@@ -128,7 +159,7 @@ impl<const D: usize> Walls<D> {
         let v = std::mem::size_of::<Vector<D>>();
         (self.pos.capacity() + self.normal.capacity() + self.vel.capacity()) * v
             + (self.ref_pos.capacity() + self.ref_normal.capacity()) * v
-            + self.area.capacity() * 8
+            + (self.area.capacity() + self.lag.capacity()) * 8
             + self.group.capacity() * 2
     }
 

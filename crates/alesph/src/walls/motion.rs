@@ -47,10 +47,13 @@ pub enum Motion<const D: usize> {
         /// Speed and displacement over time.
         law: Law,
     },
-    /// The face of an inlet: the elements stay where they are and carry the inflow velocity
-    /// `direction · inflow_speed(speed, ramp, t)`, so that the wall terms see the fluid behind
-    /// the face move in at that speed (a piston that does not advance: what enters is emitted
-    /// as new particles by the inlet's population action).
+    /// The face of an inlet: a piston that carries the inflow velocity
+    /// `direction · inflow_speed(speed, ramp, t)` and advances with it, from its reference
+    /// position by the inflow distance [`inflow_distance`] less the element's lag
+    /// ([`crate::walls::Walls::set_lags`]): the inlet's emitter, which turns each slab of
+    /// fluid that has entered into a particle, moves the element back by the slab, so that
+    /// the face stays at the front of the fluid not yet emitted and the first particles keep
+    /// their support closed by it at all times.
     Inflow {
         /// Unit direction of the inflow, into the fluid.
         direction: Vector<D>,
@@ -212,6 +215,19 @@ pub fn inflow_speed(speed: f64, ramp: f64, t: f64) -> f64 {
     }
 }
 
+/// Inflow distance at time `t`, `∫₀ᵗ inflow_speed dt'`: `speed (t/2 − ramp/(2π) sin(π t/ramp))`
+/// during the ramp, `speed (t − ramp/2)` after.
+pub fn inflow_distance(speed: f64, ramp: f64, t: f64) -> f64 {
+    if t <= 0.0 {
+        0.0
+    } else if t >= ramp {
+        speed * (t - 0.5 * ramp)
+    } else {
+        let pi = std::f64::consts::PI;
+        speed * (0.5 * t - ramp / (2.0 * pi) * (pi * t / ramp).sin())
+    }
+}
+
 impl<const D: usize> Motion<D> {
     /// Position, normal and velocity at time `t` of an element at `x0` with normal `n0` at
     /// time 0.
@@ -222,7 +238,11 @@ impl<const D: usize> Motion<D> {
                 direction,
                 speed,
                 ramp,
-            } => (x0, n0, *direction * inflow_speed(*speed, *ramp, t)),
+            } => (
+                x0 + *direction * inflow_distance(*speed, *ramp, t),
+                n0,
+                *direction * inflow_speed(*speed, *ramp, t),
+            ),
             Motion::Translation { direction, law } => {
                 let (x, u) = law.at(t);
                 (x0 + *direction * x, n0, *direction * u)
@@ -245,6 +265,30 @@ impl<const D: usize> Motion<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The inlet face's distance is the integral of its speed: central differences of
+    /// `inflow_distance` give `inflow_speed` through the ramp and after it, and it is
+    /// continuous at the ramp's end.
+    #[test]
+    fn inflow_distance_integrates_the_inflow_speed() {
+        let (u, ramp) = (3.0, 0.5);
+        let h = 1e-6;
+        for t in [0.01, 0.1, 0.25, 0.4, 0.499, 0.7, 2.0] {
+            let fd =
+                (inflow_distance(u, ramp, t + h) - inflow_distance(u, ramp, t - h)) / (2.0 * h);
+            assert!(
+                (fd - inflow_speed(u, ramp, t)).abs() < 1e-8,
+                "t = {t}: {fd}"
+            );
+        }
+        let (a, b) = (
+            inflow_distance(u, ramp, ramp * (1.0 - 1e-12)),
+            inflow_distance(u, ramp, ramp),
+        );
+        assert!((a - b).abs() < 1e-11 && (b - 0.5 * u * ramp).abs() < 1e-15);
+        assert_eq!(inflow_distance(u, ramp, 0.0), 0.0);
+        assert_eq!(inflow_distance(u, 0.0, 2.0), 6.0);
+    }
 
     /// One Rodrigues formula for both dimensions: a 2D rotation is the 3D rotation about `z`
     /// of the vector embedded in the plane, and a quarter turn takes `e_x` to `e_y`.
