@@ -2,7 +2,7 @@
 //! the ghost refresh against a naive construction; a lattice at rest next to a plane (∇C = 0,
 //! not surface, no shift, no motion) where the same lattice without the plane is all three;
 //! L-NIIPS with the ACS on a perturbed lattice, half domain with the plane against the full
-//! domain; the coarse 2D jet, half against full; the case-file errors.
+//! domain; the coarse 2D jet and the 3D round jet, half against full; the case-file errors.
 
 mod support;
 
@@ -583,18 +583,25 @@ fn jet_case(symmetric: bool, shifting: bool) -> Case {
     c
 }
 
-struct JetRun {
-    full: Simulation<2>,
-    half: Simulation<2>,
+struct JetRun<const D: usize> {
+    full: Simulation<D>,
+    half: Simulation<D>,
     /// Largest `|F_half − F_full/2|` of the plate force over the steps, over `|F_full|/2`.
     force_error: f64,
     /// Largest plate force of the full domain over the run.
     force_max: f64,
+    /// Lattice spacing and jet speed (the scales of the comparison).
+    dx: f64,
+    speed: f64,
 }
 
-fn jet_pair(steps: usize, shifting: bool) -> JetRun {
-    let (mut full, _) = alesph::cases::build::<2>(&jet_case(false, shifting), "full").unwrap();
-    let (mut half, _) = alesph::cases::build::<2>(&jet_case(true, shifting), "half").unwrap();
+fn jet_pair<const D: usize>(full: &Case, half: &Case, steps: usize) -> JetRun<D>
+where
+    alesph::dim::Dim<D>: alesph::dim::Dimension<D>,
+{
+    let (mut full_sim, _) = alesph::cases::build::<D>(full, "full").unwrap();
+    let (mut half_sim, _) = alesph::cases::build::<D>(half, "half").unwrap();
+    let (full, half) = (&mut full_sim, &mut half_sim);
     let plate = full
         .walls
         .groups
@@ -602,15 +609,16 @@ fn jet_pair(steps: usize, shifting: bool) -> JetRun {
         .position(|g| g.name == "plate")
         .unwrap();
     assert_eq!(half.walls.groups[plate].name, "plate");
-    // Half the plate's elements (45 of 90 in the full box's plate of 40 elements each side).
-    let count = |s: &Simulation<2>| {
+    // Half the plate's elements (in 2D 45 of 90 in the full box's plate of 40 elements each
+    // side).
+    let count = |s: &Simulation<D>| {
         s.walls
             .group
             .iter()
             .filter(|&&g| g as usize == plate)
             .count()
     };
-    assert_eq!(2 * count(&half), count(&full));
+    assert_eq!(2 * count(half), count(full));
     let (mut force_error, mut force_max) = (0.0f64, 0.0f64);
     for _ in 0..steps {
         // One step for both (the half domain's CFL step is the full one's up to round-off).
@@ -620,28 +628,30 @@ fn jet_pair(steps: usize, shifting: bool) -> JetRun {
         let f = full.wall_forces[plate].pressure;
         let g = half.wall_forces[plate].pressure;
         force_max = force_max.max(f.norm());
-        force_error = force_error.max((g.0[1] - 0.5 * f.0[1]).abs());
+        force_error = force_error.max((g.0[D - 1] - 0.5 * f.0[D - 1]).abs());
     }
     JetRun {
-        full,
-        half,
         force_error: force_error / (0.5 * force_max).max(1e-300),
         force_max,
+        dx: full.params.h / full.params.h_over_dx,
+        speed: full.params.eos.c0 / 10.0,
+        full: full_sim,
+        half: half_sim,
     }
 }
 
-fn compare_jet(r: &JetRun, tol: f64) {
+fn compare_jet<const D: usize>(r: &JetRun<D>, tol: f64) {
     let (full, half) = (&r.full, &r.half);
-    let dx = 0.004;
+    let (dx, u) = (r.dx, r.speed);
     let right: Vec<usize> = (0..full.particles.len())
         .filter(|&i| full.particles.pos[i].0[0] > 0.0)
         .collect();
-    let fpos: Vec<Vector<2>> = right.iter().map(|&i| full.particles.pos[i]).collect();
+    let fpos: Vec<Vector<D>> = right.iter().map(|&i| full.particles.pos[i]).collect();
     assert_eq!(half.particles.len(), fpos.len(), "particle counts");
     let m = matches(&half.particles.pos, &fpos);
-    let (fr, fv, fp) = full.primitives();
+    let (_, fv, fp) = full.primitives();
     let (_, hv, hp) = half.primitives();
-    let p_scale = 1000.0 * 100.0 * 100.0; // ρU²
+    let p_scale = 1000.0 * u * u; // ρU²
     let (mut dpos, mut dvel, mut dp) = (0.0f64, 0.0f64, 0.0f64);
     let mut used = vec![false; fpos.len()];
     for (i, &(j, d)) in m.iter().enumerate() {
@@ -649,12 +659,11 @@ fn compare_jet(r: &JetRun, tol: f64) {
         used[j] = true;
         let k = right[j];
         dpos = dpos.max(d / dx);
-        dvel = dvel.max((hv[i] - fv[k]).norm() / 100.0);
+        dvel = dvel.max((hv[i] - fv[k]).norm() / u);
         dp = dp.max((hp[i] - fp[k]).abs() / p_scale);
     }
-    let _ = fr;
     eprintln!(
-        "jet half vs full: {} particles, positions {dpos:.2e} Δ, velocities {dvel:.2e} U, pressures {dp:.2e} ρU², plate force {:.2e} of F/2 (|F| up to {:.1} N/m)",
+        "{D}D jet half vs full: {} particles, positions {dpos:.2e} Δ, velocities {dvel:.2e} U, pressures {dp:.2e} ρU², plate force {:.2e} of F/2 (|F| up to {:.1} N/m)",
         half.particles.len(),
         r.force_error,
         r.force_max
@@ -679,16 +688,62 @@ fn compare_jet(r: &JetRun, tol: f64) {
     assert!((b.mass_in - 0.5 * fb.mass_in).abs() <= 1e-12 * fb.mass_in);
 }
 
+/// `cases/jet3d.toml` made shorter: the plate 1D below the disc face (a column D/2 long under
+/// the face full at rest) and 2D wide each side, the box ±5D/2 wide; with `symmetric`, the
+/// plane x = 0 through the jet's axis.
+fn round_jet_case(symmetric: bool) -> Case {
+    let text = std::fs::read_to_string(repo().join("cases/jet3d.toml")).unwrap();
+    let text = text
+        .replace("lo = [-0.15, -0.15, -0.03]", "lo = [-0.075, -0.075, 0.015]")
+        .replace("hi = [0.15, 0.15, 0.09]", "hi = [0.075, 0.075, 0.09]")
+        .replace(
+            "vertices = [[-0.135, -0.135, 0.0], [0.135, -0.135, 0.0], [0.135, 0.135, 0.0], [-0.135, 0.135, 0.0]]",
+            "vertices = [[-0.06, -0.06, 0.03], [0.06, -0.06, 0.03], [0.06, 0.06, 0.03], [-0.06, 0.06, 0.03]]",
+        )
+        .replace(
+            "fill = { lo = [-0.015, -0.015, 0.03], hi = [0.015, 0.015, 0.06] }",
+            "fill = { lo = [-0.015, -0.015, 0.045], hi = [0.015, 0.015, 0.06] }",
+        );
+    assert!(text.contains("[-0.06, 0.06, 0.03]]") && text.contains("0.045], hi"));
+    let mut c = Case::parse(&text, "jet3d (symmetry test)", &[]).unwrap();
+    // Probes are the driver's, not the simulation's.
+    c.probes = None;
+    if symmetric {
+        c.symmetry.push(SymmetrySpec {
+            point: vec![0.0, 0.0, 0.0],
+            normal: vec![1.0, 0.0, 0.0],
+        });
+    }
+    c
+}
+
 #[test]
 fn half_jet_with_a_plane_equals_the_full_jet() {
     // 500 steps (tU/H ≈ 1.8): the column has hit the plate and spreads along it.
-    let r = jet_pair(500, false);
+    let r = jet_pair::<2>(&jet_case(false, false), &jet_case(true, false), 500);
     assert!(
         r.force_max > 1e3,
         "the jet has not reached the plate: {}",
         r.force_max
     );
     compare_jet(&r, 1e-8);
+}
+
+#[test]
+fn half_round_jet_with_a_plane_equals_the_full_jet() {
+    // The disc face cut into whole elements by the plane through its axis (sector edges on
+    // it); 200 steps (tU/H ≈ 1.3): the column has hit the plate 1D below the face. In this
+    // 3D column round-off grows by about 6 % a step whatever the plane (measured: 1e-13 U
+    // after one step, 2e-12 Δ after 30, 2.6e-10 Δ after 100, 6e-9 Δ and 7e-8 ρU² after 200),
+    // so the tolerance is 1e-6: a mirror defect (a missing ghost, a wrongly cut element)
+    // moves the state by orders more.
+    let r = jet_pair::<3>(&round_jet_case(false), &round_jet_case(true), 200);
+    assert!(
+        r.force_max > 100.0,
+        "the jet has not reached the plate: {}",
+        r.force_max
+    );
+    compare_jet(&r, 1e-6);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -777,7 +832,7 @@ fn half_jet_with_shifting_equals_the_full_jet() {
     // merely stored in the reverse order departs from itself by 8.6e-7 m at step 86 (and the
     // half domain from the full one by 9.4e-7 m), so a longer comparison would test the
     // solver's round-off sensitivity, not the mirror (measured; docs/architecture.md).
-    let r = jet_pair(80, true);
+    let r = jet_pair::<2>(&jet_case(false, true), &jet_case(true, true), 80);
     assert!(r.full.newton_iterations > 0);
     assert_eq!(r.full.newton_iterations, r.half.newton_iterations);
     compare_jet(&r, 1e-10);

@@ -194,7 +194,10 @@ pub fn slot_2d(centre: Vector<2>, direction: Vector<2>, width: f64, dx: f64) -> 
 /// that points into the fluid (normal out of the fluid: `−direction`): rings of width at most
 /// Δ, each cut into equal sectors no longer than Δ along the ring's mid-circle, one element at
 /// each sector's mid-radius and mid-angle with the sector's exact area (so `Σ s` is the disc's
-/// area to rounding).
+/// area to rounding). Each ring has a multiple of 4 sectors, so that sector edges lie on the
+/// two planes through the disc's axis along its in-plane basis (for an axis along a
+/// coordinate axis, the coordinate planes): a symmetry plane there cuts the disc into whole
+/// elements, half (or a quarter) of its area exactly.
 pub fn disc_3d(centre: Vector<3>, direction: Vector<3>, diameter: f64, dx: f64) -> Vec<Element<3>> {
     let d = direction;
     // Any unit vector not parallel to d gives the disc's in-plane basis.
@@ -215,7 +218,7 @@ pub fn disc_3d(centre: Vector<3>, direction: Vector<3>, diameter: f64, dx: f64) 
     for k in 0..rings {
         let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
         let rm = 0.5 * (r0 + r1);
-        let n = pieces(2.0 * std::f64::consts::PI * rm, dx);
+        let n = pieces(2.0 * std::f64::consts::PI * rm, dx).div_ceil(4) * 4;
         let area = std::f64::consts::PI * (r1 * r1 - r0 * r0) / n as f64;
         for j in 0..n {
             let th = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / n as f64;
@@ -255,6 +258,14 @@ mod tests {
             let r = ((e.pos.0[0] - 0.1).powi(2) + (e.pos.0[1] - 0.2).powi(2)).sqrt();
             assert!(r < 0.015);
         }
+        // Sector edges on the planes x = 0.1 and y = 0.2 through the axis: no element
+        // centre on them, and each side holds half the area.
+        let right: f64 = c.iter().filter(|e| e.pos.0[0] > 0.1).map(|e| e.area).sum();
+        let front: f64 = c.iter().filter(|e| e.pos.0[1] > 0.2).map(|e| e.area).sum();
+        assert!(c
+            .iter()
+            .all(|e| (e.pos.0[0] - 0.1).abs() > 1e-6 && (e.pos.0[1] - 0.2).abs() > 1e-6));
+        assert!((right - 0.5 * area).abs() < 1e-15 && (front - 0.5 * area).abs() < 1e-15);
         // Elements no larger than about Δ²: sectors of width ≤ Δ and arc ≤ Δ.
         assert!(
             c.iter().all(|e| e.area <= 0.003 * 0.003 * 1.6),
