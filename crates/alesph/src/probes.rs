@@ -271,14 +271,19 @@ pub fn sample<const D: usize>(
     at: &[Vector<D>],
     how: &Interpolation,
 ) -> Result<Vec<Reading<D>>, neighbors::Error> {
-    let (_, vel, p) = sim.primitives();
-    let pos = &sim.particles.pos;
-    let grid = CellGrid::build(&sim.domain, pos, sim.support())?;
+    // With symmetry planes, the mirror ghosts within a support of a plane count.
+    let view = sim.sampling_view(sim.support());
+    let p: Vec<f64> = view
+        .rho
+        .iter()
+        .map(|&r| sim.params.eos.pressure(r))
+        .collect();
+    let grid = CellGrid::build(&sim.domain, &view.pos, sim.support())?;
     let f = Fields {
-        pos,
-        vol: &sim.particles.vol,
+        pos: &view.pos,
+        vol: &view.vol,
         p: &p,
-        vel: &vel,
+        vel: &view.vel,
     };
     let h = sim.params.h;
     let mut r = match sim.params.scheme.kernel {

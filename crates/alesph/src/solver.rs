@@ -240,6 +240,22 @@ struct Workspace<const D: usize> {
     disp: Vec<Vector<D>>,
 }
 
+/// What [`Simulation::sampling_view`] returns: `[owned | ghost]` particle arrays and the walls
+/// with their mirror images (the first `walls.len()` of the simulation's own walls first, in
+/// their order).
+pub struct SamplingView<const D: usize> {
+    /// Positions.
+    pub pos: Vec<Vector<D>>,
+    /// Volumes.
+    pub vol: Vec<f64>,
+    /// Densities.
+    pub rho: Vec<f64>,
+    /// Velocities.
+    pub vel: Vec<Vector<D>>,
+    /// Walls, then their mirror images.
+    pub walls: Walls<D>,
+}
+
 /// The `[owned | ghost]` arrays of the symmetry planes' mirror ghosts (`crate::symmetry`):
 /// positions and volumes, and the walls with their mirror images. Rebuilt from the owned
 /// particles by [`Simulation::refresh_halo`] before every phase that reads neighbours; never
@@ -738,6 +754,40 @@ impl<const D: usize> Simulation<D> {
             self.walls.set_time(t);
         }
         Ok(())
+    }
+
+    /// The particles as a diagnostic sees them (probes, wall pressure): positions, volumes,
+    /// densities and velocities of the owned particles, then, with symmetry planes, those of
+    /// their mirror ghosts within `layer` of a plane, built here from the current state (the
+    /// solver's own halo is of its last stage), with the walls and their mirror images. A
+    /// probe on or near a plane then reads a whole support, as the fluxes do.
+    pub fn sampling_view(&self, layer: f64) -> SamplingView<D> {
+        let p = &self.particles;
+        let (rho, vel, _) = self.primitives();
+        let Some(sym) = &self.symmetry else {
+            return SamplingView {
+                pos: p.pos.clone(),
+                vol: p.vol.clone(),
+                rho,
+                vel,
+                walls: self.walls.clone(),
+            };
+        };
+        let mut sym = sym.clone();
+        sym.select(&p.pos, layer);
+        let mut pos = Vec::new();
+        sym.extend_positions(&p.pos, &mut pos);
+        let (mut vol, mut rho, mut vel) = (p.vol.clone(), rho, vel);
+        sym.push_scalars(&mut vol);
+        sym.push_scalars(&mut rho);
+        sym.push_vectors(&mut vel);
+        SamplingView {
+            pos,
+            vol,
+            rho,
+            vel,
+            walls: sym.mirror_walls(&self.walls),
+        }
     }
 
     /// The particle with the largest speed (the one that sets the CFL step), a non-finite

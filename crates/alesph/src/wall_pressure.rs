@@ -135,12 +135,13 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     points: &[(Vector<D>, usize)],
     min_fraction: f64,
 ) -> Result<Vec<(f64, f64)>, neighbors::Error> {
-    let (domain, walls) = (&sim.domain, &sim.walls);
-    let pos = &sim.particles.pos;
-    let vol = &sim.particles.vol;
-    let (rho, vel, _) = sim.primitives();
-    let n = pos.len();
+    // With symmetry planes the mirror ghosts count, two supports deep, so that the ghosts
+    // within a support of a probe have whole supports for their gradients.
     let support = sim.support();
+    let view = sim.sampling_view(2.0 * support);
+    let (domain, walls) = (&sim.domain, &view.walls);
+    let (pos, vol, rho, vel) = (&view.pos, &view.vol, &view.rho, &view.vel);
+    let n = pos.len();
     let grid = CellGrid::build(domain, pos, support)?;
     // The gradients of the solver's MUSCL step (with the hydrostatic reference, of the
     // density's departure from it), with its no-slip wall velocities.

@@ -727,6 +727,43 @@ fn half_jet_with_a_plane_equals_the_full_jet() {
         r.force_max
     );
     compare_jet(&r, 1e-8);
+    // The probes see the ghosts: on the plane (the stagnation point, a point of the column)
+    // and within a support of it, on the plate and in the fluid, every method reads on the
+    // half domain what it reads on the full one.
+    let at = [
+        v2(0.0, 0.04),
+        v2(0.004, 0.04),
+        v2(0.012, 0.04),
+        v2(0.0, 0.06),
+        v2(0.006, 0.07),
+    ];
+    let q = 1000.0 * 100.0 * 100.0;
+    for method in [
+        alesph::probes::Method::Shepard,
+        alesph::probes::Method::Mls,
+        alesph::probes::Method::Wall,
+    ] {
+        let how = alesph::probes::Interpolation {
+            method,
+            ..Default::default()
+        };
+        let full = alesph::probes::sample(&r.full, &at, &how).unwrap();
+        let half = alesph::probes::sample(&r.half, &at, &how).unwrap();
+        for (k, (f, h)) in full.iter().zip(&half).enumerate() {
+            assert!(
+                f.p.is_finite() && f.fraction > 0.1,
+                "{method:?} at {:?}: {f:?}",
+                at[k]
+            );
+            assert!(
+                (f.p - h.p).abs() < 1e-9 * q
+                    && (f.vel - h.vel).norm() < 1e-9 * 100.0
+                    && (f.fraction - h.fraction).abs() < 1e-9,
+                "{method:?} at {:?}: full {f:?}, half {h:?}",
+                at[k]
+            );
+        }
+    }
 }
 
 #[test]
