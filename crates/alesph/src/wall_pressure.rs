@@ -177,7 +177,7 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
             kernel,
             vol,
             &slope,
-            &vel,
+            vel,
             &mut grad_rho,
             &mut grad_vel,
         );
