@@ -35,7 +35,10 @@ pub fn info_cmd(a: Args) -> Result<(), CliError> {
         {
             let sim = build::<D>(self.case, self.file)
                 .map_err(|e| CliError::Run(format!("{}: {e}", self.file)))?;
-            sample(sim, self.case, self.steps, self.file)
+            let walls = wall_groups(&sim, self.case, self.file)?;
+            let mut v = sample(sim, self.case, self.steps, self.file)?;
+            v["walls"] = walls;
+            Ok(v)
         }
     }
     let info = Info {
@@ -106,6 +109,39 @@ fn sample<const D: usize>(
         "seconds_per_step": per_step,
         "estimated_run_seconds": steps_to_end * per_step,
     }))
+}
+
+/// Per wall group: elements, `Σ s`, `|Σ s n|`, the enclosed volume where closed, and for
+/// STL groups the mesh as read (facets, vertices, shells, facets turned, elements on sheets
+/// thinner than the kernel support).
+fn wall_groups<const D: usize>(
+    sim: &Simulation<D>,
+    case: &Case,
+    file: &str,
+) -> Result<serde_json::Value, CliError> {
+    let stl = alesph::cases::stl_reports(case, file).map_err(|e| CliError::Run(e.to_string()))?;
+    let mut out = Vec::new();
+    for (g, group) in sim.walls.groups.iter().enumerate() {
+        let s = sim.walls.summary(g as u16);
+        let mut v = serde_json::json!({
+            "name": group.name,
+            "elements": s.elements,
+            "area": s.area,
+            "closure": s.closure,
+            "volume": s.volume,
+        });
+        if let Some((_, mesh, thin)) = stl.iter().find(|(n, _, _)| *n == group.name) {
+            v["stl"] = serde_json::json!({
+                "facets": mesh.facets,
+                "vertices": mesh.vertices,
+                "shells": mesh.shells,
+                "flipped": mesh.flipped,
+                "thin_elements": thin,
+            });
+        }
+        out.push(v);
+    }
+    Ok(out.into())
 }
 
 fn mb(b: f64) -> String {
@@ -195,5 +231,26 @@ fn print_table(v: &serde_json::Value) {
     ];
     for (k, val) in rows {
         println!("{k:<15} {val}");
+    }
+    for w in v["walls"].as_array().into_iter().flatten() {
+        let g = |k: &str| w[k].as_f64().unwrap_or(f64::NAN);
+        let closed = match w["volume"].as_f64() {
+            Some(vol) => format!("closed, encloses {vol:.6e}"),
+            None => "open".into(),
+        };
+        println!(
+            "{:<15} {}: {} elements, Σs = {:.6e}, |Σsn| = {:.3e} ({closed})",
+            "wall group",
+            w["name"].as_str().unwrap_or(""),
+            w["elements"],
+            g("area"),
+            g("closure")
+        );
+        if let Some(m) = w.get("stl") {
+            println!(
+                "{:<15} STL: {} facets, {} vertices, {} shell(s), {} facet(s) turned to face outward, {} elements on sheets thinner than the kernel support",
+                "", m["facets"], m["vertices"], m["shells"], m["flipped"], m["thin_elements"]
+            );
+        }
     }
 }

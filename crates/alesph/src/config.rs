@@ -152,6 +152,55 @@ pub enum WallShape {
     Polyline,
     /// 3D planar polygon, vertices counter-clockwise seen from the fluid.
     Polygon,
+    /// 3D closed surface from an STL file (`file`, `units`, `fluid`; optional `scale`,
+    /// `rotate`, `translate`, `sharp_angle`, `edge_refine`, `thin`).
+    Stl,
+}
+
+/// Length unit of an STL file (key `walls.units`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Units {
+    /// Metres.
+    M,
+    /// Centimetres.
+    Cm,
+    /// Millimetres.
+    Mm,
+    /// Inches.
+    In,
+}
+
+impl Units {
+    /// Metres per unit.
+    pub fn metres(self) -> f64 {
+        match self {
+            Units::M => 1.0,
+            Units::Cm => 0.01,
+            Units::Mm => 0.001,
+            Units::In => 0.0254,
+        }
+    }
+}
+
+/// What to do with a solid sheet thinner than the kernel support (key `walls.thin`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThinSheets {
+    /// Refuse the case, naming the place (default).
+    Error,
+    /// Accept it (the run reports how many elements lie on such sheets).
+    Allow,
+}
+
+/// A rotation of an STL surface (array of tables `[[walls.rotate]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotateSpec {
+    /// Axis through the origin (3 numbers, not all zero).
+    pub axis: Vec<f64>,
+    /// Angle in degrees, right-handed about the axis.
+    pub degrees: f64,
 }
 
 /// Which side of a box holds the fluid (key `walls.fluid`).
@@ -234,6 +283,31 @@ pub struct WallSpec {
     /// Close the polyline.
     #[serde(default)]
     pub closed: bool,
+    /// STL file (relative paths are relative to the case file).
+    #[serde(default)]
+    pub file: Option<String>,
+    /// STL length unit: `"m"`, `"cm"`, `"mm"` or `"in"`.
+    #[serde(default)]
+    pub units: Option<Units>,
+    /// STL: extra scale factor after the units (default 1).
+    #[serde(default)]
+    pub scale: Option<f64>,
+    /// STL: rotations about the origin after scaling, in order.
+    #[serde(default)]
+    pub rotate: Option<Vec<RotateSpec>>,
+    /// STL: translation after the rotations (metres).
+    #[serde(default)]
+    pub translate: Option<Vec<f64>>,
+    /// STL: pieces facing more than this many degrees apart within Δ/2 get finer elements
+    /// (default 30).
+    #[serde(default)]
+    pub sharp_angle: Option<f64>,
+    /// STL: element size at sharp places over Δ, in (0, 1] (default 0.5).
+    #[serde(default)]
+    pub edge_refine: Option<f64>,
+    /// STL: `"error"` (default) or `"allow"` for sheets thinner than the kernel support.
+    #[serde(default)]
+    pub thin: Option<ThinSheets>,
     /// `"no_slip"` (default) or `"free_slip"`.
     #[serde(default = "default_slip")]
     pub slip: crate::walls::Slip,
@@ -1552,6 +1626,63 @@ impl Case {
                         return Err(needs(key("fluid"), "shape \"box\" needs `fluid` = \"inside\" (a tank) or \"outside\" (an obstacle)"));
                     }
                 }
+                WallShape::Stl => {
+                    if d != 3 {
+                        return Err(bad(key("shape"), "\"stl\"", "is for dimension 3"));
+                    }
+                    if w.file.as_deref().is_none_or(str::is_empty) {
+                        return Err(needs(
+                            key("file"),
+                            "shape \"stl\" needs `file`, the STL file (relative to the case file)",
+                        ));
+                    }
+                    if w.units.is_none() {
+                        return Err(needs(key("units"), "shape \"stl\" needs `units`, the file's length unit: \"m\", \"cm\", \"mm\" or \"in\""));
+                    }
+                    if w.fluid.is_none() {
+                        return Err(needs(key("fluid"), "shape \"stl\" needs `fluid` = \"outside\" (a body in the flow) or \"inside\" (a tank)"));
+                    }
+                    if let Some(x) = w.scale {
+                        if !(x.is_finite() && x > 0.0) {
+                            return Err(bad(key("scale"), x, "must be a finite number > 0"));
+                        }
+                    }
+                    for (r, rot) in w.rotate.iter().flatten().enumerate() {
+                        let ok = rot.axis.len() == 3
+                            && rot.axis.iter().all(|x| x.is_finite())
+                            && rot.axis.iter().any(|x| *x != 0.0);
+                        if !ok {
+                            return Err(needs(
+                                key(&format!("rotate[{r}].axis")),
+                                "needs 3 finite numbers, not all zero",
+                            ));
+                        }
+                        if !rot.degrees.is_finite() {
+                            return Err(bad(
+                                key(&format!("rotate[{r}].degrees")),
+                                rot.degrees,
+                                "must be a finite number",
+                            ));
+                        }
+                    }
+                    if w.translate.is_some() && !vec_ok(&w.translate) {
+                        return Err(needs(key("translate"), "needs 3 finite numbers (metres)"));
+                    }
+                    if let Some(a) = w.sharp_angle {
+                        if !(a > 0.0 && a < 180.0) {
+                            return Err(bad(key("sharp_angle"), a, "must be in (0, 180) degrees"));
+                        }
+                    }
+                    if let Some(r) = w.edge_refine {
+                        if !(r > 0.0 && r <= 1.0) {
+                            return Err(bad(
+                                key("edge_refine"),
+                                r,
+                                "must be in (0, 1] (element size at sharp places over Δ)",
+                            ));
+                        }
+                    }
+                }
                 WallShape::Polyline | WallShape::Polygon => {
                     let want = if w.shape == WallShape::Polyline { 2 } else { 3 };
                     if d != want {
@@ -1714,6 +1845,7 @@ impl Case {
         let encloses = self.walls.iter().any(|w| match w.shape {
             WallShape::Polyline => w.closed,
             WallShape::Polygon => true,
+            WallShape::Stl => w.fluid == Some(FluidSide::Inside),
             WallShape::Box => false,
         });
         (0..d).any(|a| {

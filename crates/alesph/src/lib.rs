@@ -38,6 +38,7 @@ pub mod riemann;
 pub mod run;
 pub mod shifting;
 pub mod solver;
+pub mod stl;
 pub mod symmetry;
 pub mod wall_pressure;
 pub mod walls;

@@ -6,7 +6,7 @@ use super::drag::{load_history, save_history, Drag};
 use super::setup::{fluid_in_walls, Base};
 use super::{still_water, wall_forces, Built, Case as CaseTrait, SetupError};
 use crate::checkpoint::{SectionReader, SectionWriter};
-use crate::config::{Case, FluidSide, GravityForm, MotionKind, WallShape};
+use crate::config::{Case, FluidSide, GravityForm, MotionKind, ThinSheets, WallShape, WallSpec};
 use crate::dim::{Dim, Dimension};
 use crate::domain::Domain;
 use crate::hydrostatic::Hydrostatic;
@@ -14,6 +14,7 @@ use crate::math::Vector;
 use crate::metrics::{Metric, Metrics};
 use crate::particles::Particles;
 use crate::solver::{FlowParams, Simulation};
+use crate::stl;
 use crate::walls::{Element, Law, Motion, WallGroup, Walls};
 use std::path::Path;
 
@@ -35,6 +36,8 @@ enum Solid<const D: usize> {
     InsideBox(Vector<D>, Vector<D>),
     /// A closed 2D polygon; fluid inside when counter-clockwise.
     Polygon(Vec<Vector<D>>, bool),
+    /// A closed 3D mesh; fluid inside it when `true`.
+    Mesh(Box<stl::Inside>, bool),
     /// An open surface: removes nothing.
     None,
 }
@@ -71,9 +74,97 @@ impl<const D: usize> Solid<D> {
             Solid::OutsideBox(lo, hi) => inside_box(x, lo, hi),
             Solid::InsideBox(lo, hi) => !inside_box(x, lo, hi),
             Solid::Polygon(v, ccw) => inside_polygon(x, v) == *ccw,
+            Solid::Mesh(m, inside) => {
+                let mut p = [0.0; 3];
+                p[..D].copy_from_slice(&x.0);
+                m.contains(p) == *inside
+            }
             Solid::None => true,
         }
     }
+}
+
+/// The mesh of an STL wall group in case coordinates (`file` relative to `base`).
+fn stl_mesh(spec: &WallSpec, base: &Path) -> Result<(stl::Mesh, stl::MeshInfo), stl::Error> {
+    let transform = stl::Transform {
+        scale: spec.units.map_or(1.0, |u| u.metres()) * spec.scale.unwrap_or(1.0),
+        rotations: spec
+            .rotate
+            .iter()
+            .flatten()
+            .map(|r| stl::Rotation {
+                axis: [r.axis[0], r.axis[1], r.axis[2]],
+                degrees: r.degrees,
+            })
+            .collect(),
+        translate: spec
+            .translate
+            .as_ref()
+            .map_or([0.0; 3], |t| [t[0], t[1], t[2]]),
+    };
+    stl::load(
+        &base.join(spec.file.as_deref().unwrap_or_default()),
+        &transform,
+    )
+}
+
+/// The element options of an STL group: the case's Δ, the group's keys over the defaults.
+fn element_params(case: &Case, spec: &WallSpec, fluid_outside: bool) -> stl::ElementParams {
+    let d = stl::ElementParams::new(case.dx, fluid_outside);
+    stl::ElementParams {
+        sharp_angle: spec.sharp_angle.unwrap_or(d.sharp_angle),
+        edge_refine: spec.edge_refine.unwrap_or(d.edge_refine),
+        ..d
+    }
+}
+
+/// The wall elements of an STL group, refused where the solid is thinner than the kernel
+/// support (both Wendland kernels reach `2h`) unless the group allows it.
+fn stl_elements(
+    case: &Case,
+    spec: &WallSpec,
+    mesh: &stl::Mesh,
+    fluid_outside: bool,
+) -> Result<Vec<Element<3>>, stl::Error> {
+    let el = stl::elements(mesh, &element_params(case, spec, fluid_outside));
+    if spec.thin != Some(ThinSheets::Allow) {
+        let support = 2.0 * case.h_over_dx * case.dx;
+        if let Some(t) = stl::thinnest(mesh, &el, support) {
+            return Err(stl::Error {
+                file: spec.file.clone().unwrap_or_default(),
+                problem: stl::Problem::Thin {
+                    facet: t.facet,
+                    at: el[t.element].pos.0,
+                    thickness: t.thickness,
+                    support,
+                    count: t.count,
+                },
+            });
+        }
+    }
+    Ok(el)
+}
+
+/// What each STL wall group of a case is made of: its name, the mesh as built, and, at the
+/// case's Δ, its wall elements and how many lie on sheets thinner than the kernel support.
+pub fn stl_reports(
+    case: &Case,
+    case_file: &str,
+) -> Result<Vec<(String, stl::MeshInfo, usize)>, TankError> {
+    let base = Path::new(case_file).parent().unwrap_or(Path::new("."));
+    let mut out = Vec::new();
+    for spec in case.walls.iter().filter(|w| w.shape == WallShape::Stl) {
+        let err = |e: stl::Error| TankError {
+            file: case_file.to_string(),
+            message: format!("walls \"{}\": {e}", spec.name),
+        };
+        let (mesh, info) = stl_mesh(spec, base).map_err(err)?;
+        let outside = spec.fluid == Some(FluidSide::Outside);
+        let el = stl::elements(&mesh, &element_params(case, spec, outside));
+        let thin = stl::thinnest(&mesh, &el, 2.0 * case.h_over_dx * case.dx).map_or(0, |t| t.count);
+        out.push((spec.name.clone(), info, thin));
+    }
+    Ok(out)
 }
 
 /// The wall elements of every `[[walls]]` group and a test of whether a point lies in the
@@ -145,6 +236,21 @@ where
                     .map_err(|e| err(format!("{key}: {e}")))?
                     .ok_or_else(|| err(format!("{key}: the polygon's vertices span no area")))?;
                 (el, Solid::None)
+            }
+            WallShape::Stl => {
+                let (mesh, _) = stl_mesh(spec, base).map_err(|e| err(format!("{key}: {e}")))?;
+                let outside = spec.fluid == Some(FluidSide::Outside);
+                let el = stl_elements(case, spec, &mesh, outside)
+                    .map_err(|e| err(format!("{key}: {e}")))?;
+                let el = el
+                    .iter()
+                    .map(|e| Element {
+                        pos: vector::<D>(&e.pos.0),
+                        normal: vector::<D>(&e.normal.0),
+                        area: e.area,
+                    })
+                    .collect();
+                (el, Solid::Mesh(Box::new(stl::Inside::new(&mesh)), !outside))
             }
         };
         let motion = match &spec.motion {

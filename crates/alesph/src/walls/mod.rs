@@ -178,4 +178,41 @@ impl<const D: usize> Walls<D> {
         }
         s
     }
+
+    /// A group's element count, area `Σ s`, closure `|Σ s n|` and, when the surface closes
+    /// (`|Σ s n| ≤ 1e-9 Σ s`), the volume it encloses by the divergence theorem,
+    /// `|(1/D) Σ s (r − c)·n|` (`c` the elements' centroid, for rounding).
+    pub fn summary(&self, group: u16) -> GroupSummary {
+        let ks = self.elements_of(group);
+        let area: f64 = ks.iter().map(|&k| self.area[k]).sum();
+        let closure = self.closure(group).norm();
+        let mut c = Vector::<D>::ZERO;
+        for &k in &ks {
+            c += self.pos[k] * (self.area[k] / area);
+        }
+        let v: f64 = ks
+            .iter()
+            .map(|&k| self.area[k] * (self.pos[k] - c).dot(&self.normal[k]))
+            .sum::<f64>()
+            / D as f64;
+        GroupSummary {
+            elements: ks.len(),
+            area,
+            closure,
+            volume: (closure <= 1e-9 * area).then_some(v.abs()),
+        }
+    }
+}
+
+/// See [`Walls::summary`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct GroupSummary {
+    /// Elements.
+    pub elements: usize,
+    /// `Σ s` (length in 2D).
+    pub area: f64,
+    /// `|Σ s n|`.
+    pub closure: f64,
+    /// Enclosed volume (area in 2D) where the surface closes.
+    pub volume: Option<f64>,
 }
