@@ -118,6 +118,11 @@ metrics! {
     /// Jets: [`Metric::PlateForceRatioInstant`] averaged over the averaging window (the
     /// step forces weighted by their step lengths).
     PlateForceRatio => "plate_force_ratio",
+    /// Jets on a body: force on the wall group `bucket` along the jet over the jet's momentum
+    /// flux `ρQU` (about 2 for a jet turned back), now.
+    ForceRatioInstant => "force_ratio_instant",
+    /// Jets on a body: [`Metric::ForceRatioInstant`] averaged over the averaging window.
+    ForceRatio => "force_ratio",
     /// Jets: time-averaged plate pressure coefficient `Cp = (p − p_∞)/(½ρU²)` at the probe
     /// `stagnation` (over `probes.average`).
     StagnationCp => "stagnation_cp",

@@ -20,12 +20,14 @@ use crate::probes::ProbeMean;
 use crate::solver::Simulation;
 use crate::walls::{Motion, Slip, WallGroup};
 
-/// The jet case: with a wall group named `plate`, its force along the first inlet's
+/// The jet case: with a wall group named `plate` (without one, `bucket`), its force along the first inlet's
 /// direction over that jet's momentum flux `ρ U² A` (A = H per unit depth in 2D, πD²/4 in
 /// 3D): 1 for a jet turned through 90° on a plate.
 pub struct JetCase<const D: usize> {
     /// The plate's group, the jet's direction and `1/(ρ U² A)`.
     plate: Option<(usize, Vector<D>, f64)>,
+    /// True when the force group is `bucket` (metrics `force_ratio…`), not `plate`.
+    bucket: bool,
     /// Averaging window `[t0, t1]` of the plate force.
     window: [f64; 2],
     /// `(Σ ratio·dt, Σ dt, time of the last step)` over the window.
@@ -215,10 +217,12 @@ impl<const D: usize> JetCase<D> {
                 Particles::new(pos, vec![vol; n], &vec![rho; n], &vec![Vector::ZERO; n])
             }
         };
+        // The force group: a plate, else a body such as a Pelton bucket.
+        let bucket = !walls.groups.iter().any(|g| g.name == "plate");
         let plate = walls
             .groups
             .iter()
-            .position(|g| g.name == "plate")
+            .position(|g| g.name == if bucket { "bucket" } else { "plate" })
             .map(|g| {
                 let i = &spec.inlets[0];
                 let d = vector::<D>(&i.direction);
@@ -253,6 +257,7 @@ impl<const D: usize> JetCase<D> {
             sim,
             Box::new(JetCase {
                 plate,
+                bucket,
                 window,
                 average: (0.0, 0.0, 0.0),
                 cp,
@@ -265,7 +270,12 @@ impl<const D: usize> Case<D> for JetCase<D> {
     fn metrics(&self, sim: &Simulation<D>) -> Metrics {
         let mut m = wall_forces(sim);
         if let Some(r) = self.ratio(sim) {
-            m.push((Metric::PlateForceRatioInstant, r));
+            let metric = if self.bucket {
+                Metric::ForceRatioInstant
+            } else {
+                Metric::PlateForceRatioInstant
+            };
+            m.push((metric, r));
         }
         m
     }
@@ -287,7 +297,12 @@ impl<const D: usize> Case<D> for JetCase<D> {
     fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
         let (sum, weight, _) = self.average;
         if self.plate.is_some() && weight > 0.0 {
-            vec![(Metric::PlateForceRatio, sum / weight)]
+            let metric = if self.bucket {
+                Metric::ForceRatio
+            } else {
+                Metric::PlateForceRatio
+            };
+            vec![(metric, sum / weight)]
         } else {
             Vec::new()
         }
