@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 type MeanProbe = (String, Vec<f64>, f64);
 
 /// The rows of a `probes_mean.csv` (`name`, the `dim` coordinates, `p`, …).
-fn read_means(path: &Path, dim: usize) -> Result<Vec<MeanProbe>, Error> {
+pub(crate) fn read_means(path: &Path, dim: usize) -> Result<Vec<MeanProbe>, Error> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::Failed(format!("{}: {e}", path.display())))?;
     Ok(text
@@ -34,12 +34,12 @@ fn read_means(path: &Path, dim: usize) -> Result<Vec<MeanProbe>, Error> {
 }
 
 /// One run of a jet study.
-struct JetRun {
-    label: String,
-    case: Case,
-    summary: Summary,
-    dir: PathBuf,
-    sets: Vec<String>,
+pub(crate) struct JetRun {
+    pub(crate) label: String,
+    pub(crate) case: Case,
+    pub(crate) summary: Summary,
+    pub(crate) dir: PathBuf,
+    pub(crate) sets: Vec<String>,
 }
 
 impl JetRun {
@@ -51,7 +51,7 @@ impl JetRun {
         (0.5 * rho * i.speed * i.speed, i.pressure)
     }
 
-    fn cp(&self, p: f64) -> f64 {
+    pub(crate) fn cp(&self, p: f64) -> f64 {
         let (q, p0) = self.scales();
         (p - p0) / q
     }
@@ -93,7 +93,7 @@ impl JetRun {
     }
 }
 
-fn go(
+pub(crate) fn go(
     dest: &Dest,
     study: &str,
     case_file: &str,
@@ -131,10 +131,10 @@ fn plan_sets(a: &Options, dx: f64, t_end: f64, window: [f64; 2]) -> Vec<String> 
     s
 }
 
-fn header(o: &mut String, name: &str, a: &Options, what: &str) {
+pub(crate) fn header(o: &mut String, name: &str, a: &Options, what: &str) {
     let _ = writeln!(
         o,
-        "Written by `alesph validate {name}{}{}` on {} ({}; machine: 2-core Intel Xeon, contended: other builds share the cores, so wall times are upper bounds). {what}\n",
+        "Written by `alesph validate {name}{}{}` on {} ({}; 2 cores: where builds or other runs shared them, wall times are upper bounds). {what}\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() { String::new() } else { format!(" {}", set_flags(&a.sets)) },
         cpu_name(),
@@ -308,7 +308,7 @@ fn stagnation_plot(title: &str, runs: &[JetRun]) -> Result<(Plot, String), Error
     Ok((stag, csv))
 }
 
-fn commands(case_file: &str, runs: &[JetRun]) -> String {
+pub(crate) fn commands(case_file: &str, runs: &[JetRun]) -> String {
     runs.iter()
         .map(|r| format!("`alesph run {case_file} {}`", set_flags(&r.sets)))
         .collect::<Vec<_>>()

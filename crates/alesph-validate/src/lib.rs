@@ -6,13 +6,14 @@
 //! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
 //! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
 //! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
-//! cube), [`still_water`] and [`jet`] (the jets), each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
+//! cube), [`still_water`], [`jet`] (the jets) and [`pelton`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]
 
 pub mod core_tgv;
 pub mod jet;
 pub mod map;
 pub mod paper;
+pub mod pelton;
 pub mod plot;
 pub mod still_water;
 pub mod study;
@@ -76,6 +77,11 @@ pub const STUDIES: &[Study] = &[
         name: "jet3d",
         about: "3D round jet on a plate: Cp along y/H = 0, 0.27, 0.53, stagnation Cp, plate force against ρU²πD²/4 (paper §8.1, Fig. 21)",
         run: jet::validate_jet3d,
+    },
+    Study {
+        name: "pelton",
+        about: "Static Pelton bucket (STL): force against ρQU, probe-line Cp smoothness with and without shifting, CPU ratio, cost at D/Δ = 60 (paper §8.2, Fig. 25, 27)",
+        run: pelton::validate_pelton,
     },
     Study {
         name: "cube",

@@ -92,6 +92,23 @@ impl Jet {
     }
 }
 
+/// `data/pelton.toml` (paper §8.2).
+#[derive(Debug, Deserialize)]
+pub struct Pelton {
+    /// The paper's resolution H/Δ.
+    pub h_over_dx: f64,
+    /// Wall particles on its bucket.
+    pub wall_particles: f64,
+    /// Fluid particles at the converged state.
+    pub fluid_particles: f64,
+    /// The converged state's tU/H (Fig. 25–26).
+    pub converged_tu_over_h: f64,
+    /// CPU time with L-NIIPS + ACS over without (Fig. 27).
+    pub cpu_ratio: f64,
+    /// The goal for that ratio.
+    pub cpu_ratio_goal: f64,
+}
+
 fn parse<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> T {
     // The files are compiled in and checked by the tests below: an error is a bug here.
     toml::from_str(text).unwrap_or_else(|e| panic!("crates/alesph-validate/data/{file}: {e}"))
@@ -113,6 +130,11 @@ pub fn moving_square() -> MovingSquare {
 /// The numbers of `alesph validate cube`.
 pub fn cube() -> Cube {
     parse("cube.toml", include_str!("../data/cube.toml"))
+}
+
+/// The numbers of `alesph validate pelton`.
+pub fn pelton() -> Pelton {
+    parse("pelton.toml", include_str!("../data/pelton.toml"))
 }
 
 /// The numbers of `alesph validate jet2d` and `jet3d`.
@@ -142,5 +164,7 @@ mod tests {
         assert_eq!(j.rmse_at(20.0), Some(0.0368));
         assert_eq!(j.rmse_at(80.0), Some(0.0116));
         assert_eq!(j.rmse_at(10.0), None);
+        let p = pelton();
+        assert_eq!((p.h_over_dx, p.cpu_ratio, p.converged_tu_over_h), (60.0, 1.52, 13.05));
     }
 }
