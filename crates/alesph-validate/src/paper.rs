@@ -165,6 +165,9 @@ mod tests {
         assert_eq!(j.rmse_at(80.0), Some(0.0116));
         assert_eq!(j.rmse_at(10.0), None);
         let p = pelton();
-        assert_eq!((p.h_over_dx, p.cpu_ratio, p.converged_tu_over_h), (60.0, 1.52, 13.05));
+        assert_eq!(
+            (p.h_over_dx, p.cpu_ratio, p.converged_tu_over_h),
+            (60.0, 1.52, 13.05)
+        );
     }
 }
