@@ -111,9 +111,9 @@ fn sample<const D: usize>(
     }))
 }
 
-/// Per wall group: elements, `Σ s`, `|Σ s n|`, the enclosed volume where closed, and for
-/// STL groups the mesh as read (facets, vertices, shells, facets turned, elements on sheets
-/// thinner than the kernel support).
+/// Per wall group: elements, `Σ s`, `|Σ s n|`, the enclosed volume where closed (after any
+/// symmetry cut), and for STL groups the whole mesh (facets, vertices, shells, facets turned,
+/// area, enclosed volume, elements and those on sheets thinner than the kernel support).
 fn wall_groups<const D: usize>(
     sim: &Simulation<D>,
     case: &Case,
@@ -130,14 +130,8 @@ fn wall_groups<const D: usize>(
             "closure": s.closure,
             "volume": s.volume,
         });
-        if let Some((_, mesh, thin)) = stl.iter().find(|(n, _, _)| *n == group.name) {
-            v["stl"] = serde_json::json!({
-                "facets": mesh.facets,
-                "vertices": mesh.vertices,
-                "shells": mesh.shells,
-                "flipped": mesh.flipped,
-                "thin_elements": thin,
-            });
+        if let Some(r) = stl.iter().find(|r| r.name == group.name) {
+            v["stl"] = serde_json::to_value(r).expect("the report serialises");
         }
         out.push(v);
     }
@@ -246,10 +240,19 @@ fn print_table(v: &serde_json::Value) {
             g("area"),
             g("closure")
         );
-        if let Some(m) = w.get("stl") {
+        if let Some(r) = w.get("stl") {
+            let m = &r["mesh"];
             println!(
-                "{:<15} STL: {} facets, {} vertices, {} shell(s), {} facet(s) turned to face outward, {} elements on sheets thinner than the kernel support",
-                "", m["facets"], m["vertices"], m["shells"], m["flipped"], m["thin_elements"]
+                "{:<15} STL: {} facets, {} vertices, {} shell(s), {} facet(s) turned to face outward; closed, area {:.6e}, encloses {:.6e}; {} elements, {} on sheets thinner than the kernel support (the whole mesh, before any symmetry cut)",
+                "",
+                m["facets"],
+                m["vertices"],
+                m["shells"],
+                m["flipped"],
+                r["area"].as_f64().unwrap_or(f64::NAN),
+                r["volume"].as_f64().unwrap_or(f64::NAN),
+                r["elements"],
+                r["thin_elements"]
             );
         }
     }

@@ -485,6 +485,61 @@ fn info_reports_the_cost_of_a_case() {
     );
 }
 
+/// The JSON an `alesph` command prints, the command having succeeded.
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let st = alesph().args(args).output().unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    serde_json::from_slice(&st.stdout).unwrap()
+}
+
+/// Issue "STL and Pelton": `info` reports each wall group's elements, `Σ s`, `|Σ s n|` and the
+/// enclosed volume where it closes, and for an STL group the whole mesh before the symmetry
+/// plane cuts it.
+#[test]
+fn info_reports_the_wall_groups_and_the_stl_mesh() {
+    let v = json_of(&["info", "cases/pelton.toml", "--steps", "1", "--json"]);
+    let walls = v["walls"].as_array().unwrap();
+    let bucket = walls.iter().find(|w| w["name"] == "bucket").unwrap();
+    // The half kept by the plane x = 0 is open; the STL itself is closed: its area and volume
+    // are the facets' (0.038695 m², 1.28532e-4 m³ after the scale 2.69), and its elements
+    // (5019 at Δ = 5 mm) carry Σ s within 0.2 % of that area.
+    assert!(bucket["volume"].is_null());
+    assert!(bucket["elements"].as_u64().unwrap() > 2000);
+    let r = &bucket["stl"];
+    assert_eq!(r["mesh"]["facets"], 11990);
+    assert_eq!(r["mesh"]["flipped"], 0);
+    let area = r["area"].as_f64().unwrap();
+    assert!((area - 0.038695).abs() < 1e-5, "{area}");
+    assert!((r["volume"].as_f64().unwrap() - 1.28532e-4).abs() < 1e-8);
+    assert_eq!(r["elements"], 5019);
+    let half: f64 = bucket["area"].as_f64().unwrap();
+    assert!((2.0 * half / area - 1.0).abs() < 0.01, "{half} {area}");
+    // A closed box reports its volume.
+    let v = json_of(&[
+        "info",
+        "cases/tank_hydrostatic.toml",
+        "--set",
+        "dx=0.05",
+        "--steps",
+        "1",
+        "--json",
+    ]);
+    let tank = &v["walls"][0];
+    assert!(
+        (tank["area"].as_f64().unwrap() - 4.0).abs() < 1e-12,
+        "{tank}"
+    );
+    assert!(
+        (tank["volume"].as_f64().unwrap() - 1.0).abs() < 1e-12,
+        "{tank}"
+    );
+    assert!(tank["closure"].as_f64().unwrap() < 1e-12);
+}
+
 #[test]
 fn validate_names_its_studies() {
     fails_with(&["validate", "nope"], &["nope", "core", "tgv", "--all"]);

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Studies rerun by default, the cheapest (about 85 s together on 2 cores). `moving-square`
-/// (about 50 s) is stored too and checked with `ALESPH_REFERENCE_ALL=1`.
+/// and `pelton` (about 50 s each) are stored too and checked with `ALESPH_REFERENCE_ALL=1`.
 const STUDIES: [&str; 7] = [
     "core",
     "tgv",
@@ -20,7 +20,7 @@ const STUDIES: [&str; 7] = [
     "still-water",
     "jet2d",
 ];
-const SLOW: [&str; 1] = ["moving-square"];
+const SLOW: [&str; 2] = ["moving-square", "pelton"];
 
 /// Relative tolerance written into new files (each file's `rel_tol` is what is checked): runs are bit-identical on any thread count and machine with the same
 /// build, so only the last printed digit may differ (the tables print 4–9 significant digits).

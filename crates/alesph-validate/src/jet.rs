@@ -6,7 +6,7 @@
 
 use crate::paper;
 use crate::plot::{Curve, Plot};
-use crate::study::{cpu_name, m as metric, read_columns, set_flags, threads_label};
+use crate::study::{cpu_name, m as metric, read_columns, reused, set_flags, threads_label};
 use crate::study::{Dest, Error, Options};
 use alesph::cases::TaylorJet;
 use alesph::config::Case;
@@ -99,14 +99,24 @@ pub(crate) fn go(
     case_file: &str,
     label: &str,
     sets: Vec<String>,
+    reuse: bool,
 ) -> Result<JetRun, Error> {
     let case = Case::load(Path::new(case_file), &sets).map_err(|e| Error::Failed(e.to_string()))?;
     let dir = dest.runs.join(format!("validate-{study}")).join(label);
-    eprintln!("validate {study}: {label} [{}]", sets.join(" "));
-    let mut opts = RunOptions::new(dir.clone());
-    opts.frames = false;
-    let summary = run(&case, case_file, &opts, &mut |_| {})
-        .map_err(|e| Error::Failed(format!("{case_file}: {e}")))?;
+    let old = if reuse { reused(&dir, &case) } else { None };
+    let summary = match old {
+        Some(s) => {
+            eprintln!("validate {study}: {label}: reused {}", dir.display());
+            s
+        }
+        None => {
+            eprintln!("validate {study}: {label} [{}]", sets.join(" "));
+            let mut opts = RunOptions::new(dir.clone());
+            opts.frames = false;
+            run(&case, case_file, &opts, &mut |_| {})
+                .map_err(|e| Error::Failed(format!("{case_file}: {e}")))?
+        }
+    };
     Ok(JetRun {
         label: label.into(),
         case,
@@ -162,6 +172,7 @@ pub fn validate_jet2d(a: &Options, dest: &Dest) -> Result<(), Error> {
             case_file,
             label,
             plan_sets(a, dx, t_end, w),
+            a.reuse,
         )?);
     }
     let paper = paper::jet();
@@ -332,6 +343,7 @@ pub fn validate_jet3d(a: &Options, dest: &Dest) -> Result<(), Error> {
             case_file,
             label,
             plan_sets(a, dx, t_end, w),
+            a.reuse,
         )?);
     }
     let goal = paper::jet().force_ratio_goal_pct;

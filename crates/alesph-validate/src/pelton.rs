@@ -75,9 +75,11 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
     let full: &Plan = &[("d6", 6.0, 0.005), ("d10", 10.0, 0.003)];
     let quick: &Plan = &[("d6", 6.0, 0.005)];
     let plan = if a.quick { quick } else { full };
+    // A run that fails (the unshifted jet can go unstable at impact) is reported, not fatal.
     let mut runs: Vec<JetRun> = Vec::new();
     // (D/Δ, shifting) of each run, in the order of `runs`: lniips then none per resolution.
     let mut meta: Vec<(f64, &str)> = Vec::new();
+    let mut failed: Vec<(f64, &str, String)> = Vec::new();
     for &(label, dd, dx) in plan {
         for method in ["lniips", "none"] {
             let mut sets = vec![
@@ -88,8 +90,13 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
             ];
             sets.extend(a.sets.iter().cloned());
             let name = format!("{label}_{method}");
-            runs.push(go(dest, "pelton", case_file, &name, sets)?);
-            meta.push((dd, method));
+            match go(dest, "pelton", case_file, &name, sets, a.reuse) {
+                Ok(r) => {
+                    runs.push(r);
+                    meta.push((dd, method));
+                }
+                Err(e) => failed.push((dd, method, e.to_string())),
+            }
         }
     }
     let du = 0.03 / 19.61;
@@ -128,19 +135,38 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
             r.label, s.particles, s.steps, s.wall_seconds
         );
     }
+    for (dd, method, e) in &failed {
+        let _ = writeln!(
+            o,
+            "| d{dd}_{method} | {dd} | {method} | failed: {} | | | | |",
+            e.replace('|', "/").replace('\n', " ")
+        );
+    }
     // CPU ratio and the cost extrapolated to the paper's resolution.
     let _ = writeln!(
         o,
         "\n| D/Δ | CPU ratio with shifting over without (paper {}, goal ≤ {}) | extrapolated wall time at D/Δ = {} with shifting, 2 cores |\n|---|---|---|",
         pp.cpu_ratio, pp.cpu_ratio_goal, pp.h_over_dx
     );
-    for (pair, (dd, _)) in runs.chunks(2).zip(meta.iter().step_by(2)) {
-        let [s, n] = pair else {
+    for (k, &(dd, method)) in meta.iter().enumerate() {
+        if method != "lniips" {
+            continue;
+        }
+        let s = &runs[k];
+        // Particles grow as (D/Δ)³ and steps as D/Δ (CFL): the cost as (D/Δ)⁴.
+        let hours = s.summary.wall_seconds * (pp.h_over_dx / dd).powi(4) / 3600.0;
+        let Some(n) = meta
+            .iter()
+            .position(|&(d, m)| d == dd && m == "none")
+            .map(|j| &runs[j])
+        else {
+            let _ = writeln!(
+                o,
+                "| {dd} | — (the run without shifting failed) | {hours:.0} h (× (60/{dd})⁴ from this run) |"
+            );
             continue;
         };
         let ratio = s.summary.wall_seconds / n.summary.wall_seconds;
-        // Particles grow as (D/Δ)³ and steps as D/Δ (CFL): the cost as (D/Δ)⁴.
-        let hours = s.summary.wall_seconds * (pp.h_over_dx / dd).powi(4) / 3600.0;
         let _ = writeln!(
             o,
             "| {dd} | {ratio:.2} ({}) | {hours:.0} h (× (60/{dd})⁴ from this run) |",
@@ -179,27 +205,30 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
         let _ = writeln!(o, "{row}");
         lines.push(per);
     }
-    if runs.len() == 4 {
-        let _ = writeln!(
-            o,
-            "\nRMS change of the line Cp from D/Δ = {} to {} (same shifting): {}.\n",
-            meta[0].0,
-            meta[2].0,
-            ["lniips", "none"]
-                .iter()
-                .enumerate()
-                .map(|(k, m)| {
-                    let d: Vec<String> = (0..LINES.len())
-                        .map(|l| format!("{:.3}", rms_difference(&lines[k][l], &lines[k + 2][l])))
-                        .collect();
-                    format!("{m} {}", d.join(" / "))
-                })
-                .collect::<Vec<_>>()
-                .join("; ")
-        );
+    let find = |dd: f64, m: &str| meta.iter().position(|&(d, mm)| d == dd && mm == m);
+    let resolutions: Vec<f64> = plan.iter().map(|p| p.1).collect();
+    if resolutions.len() == 2 {
+        let (r0, r1) = (resolutions[0], resolutions[1]);
+        let parts: Vec<String> = ["lniips", "none"]
+            .iter()
+            .filter_map(|m| {
+                let (i, j) = (find(r0, m)?, find(r1, m)?);
+                let d: Vec<String> = (0..LINES.len())
+                    .map(|l| format!("{:.3}", rms_difference(&lines[i][l], &lines[j][l])))
+                    .collect();
+                Some(format!("{m} {}", d.join(" / ")))
+            })
+            .collect();
+        if !parts.is_empty() {
+            let _ = writeln!(
+                o,
+                "\nRMS change of the line Cp from D/Δ = {r0} to {r1} (same shifting; lines in the order of the table): {}.\n",
+                parts.join("; ")
+            );
+        }
     }
     let _ = writeln!(o, "\nCommands: {}.\n", commands(case_file, &runs));
-    for (k, (dd, _)) in meta.iter().enumerate().step_by(2) {
+    for &dd in &resolutions {
         for (family, range, axis) in [("across", 0..3, "x (m)"), ("along", 3..6, "y (m)")] {
             let mut plot = Plot {
                 title: format!("Pelton bucket, D/dx = {dd}: Cp along the lines {family} the cups"),
@@ -208,7 +237,10 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
                 log_y: false,
                 curves: Vec::new(),
             };
-            for (j, method) in [(k, "lniips"), (k + 1, "none")] {
+            for method in ["lniips", "none"] {
+                let Some(j) = find(dd, method) else {
+                    continue;
+                };
                 for l in range.clone() {
                     let v = &lines[j][l];
                     plot.curves.push(Curve {
@@ -219,15 +251,18 @@ pub fn validate_pelton(a: &Options, dest: &Dest) -> Result<(), Error> {
                     });
                 }
             }
+            if plot.curves.is_empty() {
+                continue;
+            }
             let file = format!("pelton_cp_{family}_d{dd}.png");
             dest.plot(&file, &plot)?;
             let _ = writeln!(o, "![Cp {family}, D/Δ = {dd}](results/{file})\n");
         }
     }
     let mut force = Plot {
-        title: "Pelton bucket: force along the jet over ρQU".into(),
+        title: "Pelton bucket: force along the jet over rho Q U".into(),
         xlabel: "t U/D".into(),
-        ylabel: "F / ρQU".into(),
+        ylabel: "F / (rho Q U)".into(),
         log_y: false,
         curves: Vec::new(),
     };

@@ -183,6 +183,14 @@ pub fn cpu_name() -> String {
         .unwrap_or_else(|| "unknown CPU".into())
 }
 
+/// The summary of an earlier run in `out` if it ran the same resolved case to its end
+/// (`--reuse`).
+pub fn reused(out: &Path, case: &alesph::config::Case) -> Option<Summary> {
+    let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
+    let s: Summary = serde_json::from_str(&text).ok()?;
+    (s.resolved_case == *case && s.t_end >= case.t_end * (1.0 - 1e-9)).then_some(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,7 +4,7 @@
 
 use crate::paper;
 use crate::plot::{Curve, Plot};
-use crate::study::{cpu_name, m, read_columns, set_flags, Dest, Error, Options, QUICK};
+use crate::study::{cpu_name, m, read_columns, reused, set_flags, Dest, Error, Options, QUICK};
 use alesph::config::Case;
 use alesph::metrics::Metric;
 use alesph::run::{run, Error as RunError, RunOptions, Summary};
@@ -112,13 +112,6 @@ pub fn tgv_baseline(
         }),
         Err(e) => Err(Error::Failed(format!("{label}: {e}"))),
     }
-}
-
-/// The summary of an earlier run in `out` if it ran the same resolved case to its end.
-fn reused(out: &Path, case: &Case) -> Option<Summary> {
-    let text = std::fs::read_to_string(out.join("summary.json")).ok()?;
-    let s: Summary = serde_json::from_str(&text).ok()?;
-    (s.resolved_case == *case && s.t_end >= case.t_end * (1.0 - 1e-9)).then_some(s)
 }
 
 fn sets_of(v: &[&str]) -> Vec<String> {

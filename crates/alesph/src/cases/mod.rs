@@ -22,7 +22,7 @@ pub use lattice::{lattice, LatticeError};
 pub use mls::mls_quadratic;
 pub use perturbed_lattice::PerturbedLatticeCase;
 pub use still_water::{still_water, StillWater};
-pub use tank::{build_walls, read_table, stl_reports, TankCase, TankError};
+pub use tank::{build_walls, read_table, stl_reports, StlReport, TankCase, TankError};
 pub use taylor_green::{TaylorGreen, TaylorGreenCase};
 pub use taylor_jet::TaylorJet;
 pub use uniform::{Uniform, UniformCase};

@@ -145,12 +145,25 @@ fn stl_elements(
     Ok(el)
 }
 
-/// What each STL wall group of a case is made of: its name, the mesh as built, and, at the
-/// case's Δ, its wall elements and how many lie on sheets thinner than the kernel support.
-pub fn stl_reports(
-    case: &Case,
-    case_file: &str,
-) -> Result<Vec<(String, stl::MeshInfo, usize)>, TankError> {
+/// What an STL wall group of a case is made of, before any symmetry plane cuts it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct StlReport {
+    /// The group's name.
+    pub name: String,
+    /// The mesh as read and repaired.
+    pub mesh: stl::MeshInfo,
+    /// The closed mesh's area (m²).
+    pub area: f64,
+    /// The volume it encloses (m³).
+    pub volume: f64,
+    /// Its wall elements at the case's Δ.
+    pub elements: usize,
+    /// How many of them lie on sheets thinner than the kernel support.
+    pub thin_elements: usize,
+}
+
+/// The [`StlReport`] of each STL wall group of a case.
+pub fn stl_reports(case: &Case, case_file: &str) -> Result<Vec<StlReport>, TankError> {
     let base = Path::new(case_file).parent().unwrap_or(Path::new("."));
     let mut out = Vec::new();
     for spec in case.walls.iter().filter(|w| w.shape == WallShape::Stl) {
@@ -162,7 +175,14 @@ pub fn stl_reports(
         let outside = spec.fluid == Some(FluidSide::Outside);
         let el = stl::elements(&mesh, &element_params(case, spec, outside));
         let thin = stl::thinnest(&mesh, &el, 2.0 * case.h_over_dx * case.dx).map_or(0, |t| t.count);
-        out.push((spec.name.clone(), info, thin));
+        out.push(StlReport {
+            name: spec.name.clone(),
+            mesh: info,
+            area: mesh.area(),
+            volume: mesh.volume(),
+            elements: el.len(),
+            thin_elements: thin,
+        });
     }
     Ok(out)
 }
