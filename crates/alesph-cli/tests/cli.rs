@@ -506,7 +506,7 @@ fn info_reports_the_wall_groups_and_the_stl_mesh() {
     let bucket = walls.iter().find(|w| w["name"] == "bucket").unwrap();
     // The half kept by the plane x = 0 is open; the STL itself is closed: its area and volume
     // are the facets' (0.038695 m², 1.28532e-4 m³ after the scale 2.69), and its elements
-    // (5019 at Δ = 5 mm) carry Σ s within 0.2 % of that area.
+    // (5746 at Δ = 5 mm) carry Σ s within 0.2 % of that area.
     assert!(bucket["volume"].is_null());
     assert!(bucket["elements"].as_u64().unwrap() > 2000);
     let r = &bucket["stl"];
@@ -515,7 +515,7 @@ fn info_reports_the_wall_groups_and_the_stl_mesh() {
     let area = r["area"].as_f64().unwrap();
     assert!((area - 0.038695).abs() < 1e-5, "{area}");
     assert!((r["volume"].as_f64().unwrap() - 1.28532e-4).abs() < 1e-8);
-    assert_eq!(r["elements"], 5019);
+    assert_eq!(r["elements"], 5746);
     let half: f64 = bucket["area"].as_f64().unwrap();
     assert!((2.0 * half / area - 1.0).abs() < 0.01, "{half} {area}");
     // A closed box reports its volume.

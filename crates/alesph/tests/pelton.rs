@@ -49,7 +49,7 @@ fn a_coarse_jet_on_the_bucket_is_turned_back() {
     eprintln!("force over ρQU over [3, 5] ms: {mean}");
     assert!(mean > 0.5 && mean < 3.0, "{mean}");
     // Water turned back: outside the incoming column, the particles' momentum points
-    // against the jet (+z), and they outweigh those still moving with it (measured 2.2×).
+    // against the jet (+z), and they outweigh those still moving with it (measured 2.1×).
     let p = &sim.particles;
     let (mut up, mut down) = (0.0, 0.0);
     for i in 0..p.len() {

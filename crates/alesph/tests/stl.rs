@@ -339,6 +339,35 @@ fn a_tank_from_stl_is_filled_from_the_geometry() {
 }
 
 #[test]
+fn still_water_in_a_tank_from_stl_stays_at_rest() {
+    // The cube STL tank of 1 m under gravity, hydrostatic start, L-NIIPS + ACS, Δ = 0.1: its
+    // faces are cut by the grid into the box wall's elements (the edges finer), so the
+    // well-balanced state holds as in the box tank (max speed about 1e-13 m/s there). Facets
+    // split into congruent pieces instead, merged by centroid (elements 0.71–1.43 Δ², their
+    // centres off the cell centres by up to 0.1 Δ), set this water moving at 2.6e-3 m/s by
+    // step 21 and 1e-2 m/s by t = 1 s.
+    let text = std::fs::read_to_string(repo().join("cases/tank_hydrostatic3d.toml")).unwrap();
+    let i = text.find("[[walls]]").unwrap();
+    let text = format!(
+        "{}[[walls]]\nname = \"tank\"\nshape = \"stl\"\nfile = \"cube.stl\"\nunits = \"m\"\nfluid = \"inside\"\n",
+        &text[..i]
+    )
+    .replace("dx = 0.05", "dx = 0.1");
+    let (case, file) = case_file(&text, "still_tank.toml");
+    let mut sim = alesph::run::build::<3>(&case, &file).unwrap();
+    for _ in 0..40 {
+        let dt = sim.time_step();
+        sim.advance(dt).unwrap();
+    }
+    let p = &sim.particles;
+    let vmax = (0..p.len())
+        .map(|i| p.mom[i].norm() / p.mass[i])
+        .fold(0.0, f64::max);
+    // √(gH) = 3.13 m/s.
+    assert!(vmax < 1e-10 * 3.13, "max speed {vmax} m/s after 40 steps");
+}
+
+#[test]
 fn stl_keys_are_checked_and_thin_solids_refused() {
     let e = Case::parse(&TANK.replace("units = \"m\"\n", ""), "t.toml", &[]).unwrap_err();
     assert_eq!(e.problem.key(), Some("walls[0].units (group \"tank\")"));

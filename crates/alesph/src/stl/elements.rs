@@ -1,13 +1,18 @@
 //! Wall elements of about Δ from a mesh whose facets are of any size.
 //!
-//! Every facet is cut into `n²` congruent pieces no larger than `edge_refine · Δ` (the finest
-//! size wanted anywhere), each with its centroid, normal and exact area. The pieces are then
-//! gathered on a grid of cell Δ: where every piece of a cell faces within `sharp_angle / 2` of
-//! the cell's mean, they make one element; elsewhere (a sharp edge, a tight fillet, the two
-//! sides of a thin sheet) the cell is gathered on a grid of cell `edge_refine · Δ` instead,
-//! and there into groups whose normals lie within `sharp_angle` of the group's first. So a
-//! mesh much finer than Δ (slivers included) gives elements of about Δ, a coarse one is split
-//! to Δ, and edges get the finer elements the paper shows on the bucket's rims (Fig. 23).
+//! Every facet is cut exactly by a grid of cell `edge_refine · Δ` anchored at the origin (the
+//! finest size wanted anywhere; clipped, not subdivided, so that each piece is the facet's part
+//! in one cell, with its exact area and centroid). A piece is *sharp* when another piece within
+//! Δ/2 faces more than `sharp_angle` away from it (an edge, a tight fillet, the two sides of a
+//! thin sheet). The pieces are then gathered on the grid of cell Δ: a cell without a sharp piece
+//! makes one element per group of pieces facing within `sharp_angle / 2` of the group's first;
+//! a cell with one is gathered the same way on the fine grid instead. So a mesh much finer than
+//! Δ (slivers included) gives elements of about Δ, a coarse one is cut to Δ, edges get the
+//! finer elements the paper shows on the bucket's rims (Fig. 23), and a flat face aligned with
+//! the grid gets exactly the elements of a box wall (`walls::box_3d`): its cell faces, centred.
+//! With `edge_refine = 1/n` the fine grid nests in the coarse one, so a coarse element is the
+//! facet's exact part in its cell; otherwise fine pieces are given to the coarse cell of their
+//! centroid.
 //!
 //! An element made of pieces with areas `s_i` and unit normals `n_i` carries `S = Σ s_i n_i`:
 //! its normal is `S / |S|` and its area `|S|`, so `Σ_k s_k n_k` over the elements equals the
@@ -56,38 +61,76 @@ struct Piece {
     sharp: bool,
 }
 
-fn pieces(len: f64, size: f64) -> usize {
-    ((len / size) * (1.0 - 1e-9)).ceil().max(1.0) as usize
+/// The part of the convex planar polygon `poly` with `lo ≤ x_axis ≤ hi` (Sutherland–Hodgman).
+fn clip_slab(poly: &[P3], axis: usize, lo: f64, hi: f64) -> Vec<P3> {
+    let half = |poly: &[P3], keep: &dyn Fn(f64) -> bool, at: f64| -> Vec<P3> {
+        let mut out = Vec::with_capacity(poly.len() + 2);
+        for k in 0..poly.len() {
+            let (p, q) = (poly[k], poly[(k + 1) % poly.len()]);
+            let (ip, iq) = (keep(p[axis]), keep(q[axis]));
+            if ip {
+                out.push(p);
+            }
+            if ip != iq {
+                let t = (at - p[axis]) / (q[axis] - p[axis]);
+                let mut x = [0, 1, 2].map(|c| p[c] + t * (q[c] - p[c]));
+                x[axis] = at;
+                out.push(x);
+            }
+        }
+        out
+    };
+    let below = half(poly, &|x| x <= hi, hi);
+    half(&below, &|x| x >= lo, lo)
 }
 
-/// The facet `c` cut into congruent triangles of edge at most `size`.
+/// Area and centroid of a convex planar polygon (fanned from its first vertex).
+fn area_centroid(poly: &[P3]) -> (f64, P3) {
+    let (mut a, mut c) = (0.0, [0.0; 3]);
+    for k in 1..poly.len().saturating_sub(1) {
+        let t = 0.5 * norm(cross(sub(poly[k], poly[0]), sub(poly[k + 1], poly[0])));
+        for d in 0..3 {
+            c[d] += t * (poly[0][d] + poly[k][d] + poly[k + 1][d]) / 3.0;
+        }
+        a += t;
+    }
+    (a, if a > 0.0 { c.map(|x| x / a) } else { poly[0] })
+}
+
+/// The facet `c` cut exactly by the grid of cell `size` (anchored at the origin): one piece
+/// per cell it crosses, with the exact area and centroid of the facet's part in that cell. A
+/// facet lying in a grid plane is not cut across it (it belongs to the cell above).
 fn split(c: [P3; 3], normal: P3, size: f64, out: &mut Vec<Piece>) {
-    let longest = (0..3)
-        .map(|k| norm(sub(c[(k + 1) % 3], c[k])))
-        .fold(0.0, f64::max);
-    let n = pieces(longest, size);
-    let area = 0.5 * norm(cross(sub(c[1], c[0]), sub(c[2], c[0]))) / (n * n) as f64;
-    let u = sub(c[1], c[0]).map(|x| x / n as f64);
-    let v = sub(c[2], c[0]).map(|x| x / n as f64);
-    let p = |i: f64, j: f64| [0, 1, 2].map(|k| c[0][k] + u[k] * i + v[k] * j);
-    for i in 0..n {
-        for j in 0..n - i {
-            let (i, j) = (i as f64, j as f64);
-            // The up triangle (i, j), (i+1, j), (i, j+1): centroid at (i + 1/3, j + 1/3).
+    let mut polys = vec![c.to_vec()];
+    for axis in 0..3 {
+        let mut next = Vec::new();
+        for p in polys {
+            let (mn, mx) = p.iter().fold((f64::MAX, f64::MIN), |m, v| {
+                (m.0.min(v[axis]), m.1.max(v[axis]))
+            });
+            let (k0, k1) = ((mn / size).floor() as i64, (mx / size).floor() as i64);
+            if k0 == k1 || mn == mx {
+                next.push(p);
+                continue;
+            }
+            for k in k0..=k1 {
+                let q = clip_slab(&p, axis, k as f64 * size, (k + 1) as f64 * size);
+                if q.len() >= 3 {
+                    next.push(q);
+                }
+            }
+        }
+        polys = next;
+    }
+    for p in polys {
+        let (area, pos) = area_centroid(&p);
+        if area > 0.0 {
             out.push(Piece {
-                pos: p(i + 1.0 / 3.0, j + 1.0 / 3.0),
+                pos,
                 normal,
                 area,
                 sharp: false,
             });
-            if i + j + 2.0 <= n as f64 {
-                out.push(Piece {
-                    pos: p(i + 2.0 / 3.0, j + 2.0 / 3.0),
-                    normal,
-                    area,
-                    sharp: false,
-                });
-            }
         }
     }
 }
@@ -215,9 +258,8 @@ mod tests {
             let c = el.pos.0.map(|x| x - 0.5);
             assert!(dot(c, el.normal.0) < 0.0);
         }
-        // Interior of each face: 8 × 8 elements of about Δ² (cells of Δ = 0.1 on
-        // [0.1, 0.9]; the pieces, assigned to cells by centroid, do not tile them exactly);
-        // the cells along the cube's edges, within Δ/2 of another face, are cut in four.
+        // Interior of each face: 8 × 8 elements of Δ² (cells of Δ = 0.1 on [0.1, 0.9]); the
+        // cells along the cube's edges, within Δ/2 of another face, are cut in four.
         let near_edge = |e: &Element<3>| {
             e.pos
                 .0
@@ -233,12 +275,35 @@ mod tests {
                 .map(|e| e.area / a)
                 .fold((f64::MAX, 0.0f64), |m, x| (m.0.min(x), m.1.max(x)))
         };
-        // Sizes within the granularity of the pieces (about 17 to a cell): 0.71–1.43.
+        // The facets' exact parts in each cell: the box wall's elements.
         assert_eq!(inner.len(), 6 * 64);
         let (lo, hi) = spread(&inner, 0.01);
-        assert!(lo > 0.6 && hi < 1.5, "{lo} {hi}");
+        assert!(
+            (lo - 1.0).abs() < 1e-9 && (hi - 1.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
         assert_eq!(edge.len(), 6 * 36 * 4);
         let (lo, hi) = spread(&edge, 0.0025);
-        assert!(lo > 0.6 && hi < 1.5, "{lo} {hi}");
+        assert!(
+            (lo - 1.0).abs() < 1e-9 && (hi - 1.0).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        // Without refinement, exactly `walls::box_3d` (as a set: the order differs).
+        let coarse = ElementParams {
+            edge_refine: 1.0,
+            ..ElementParams::new(0.1, false)
+        };
+        let key = |e: &Element<3>| {
+            let r = |x: f64| (x * 1e9).round() as i64;
+            (e.pos.0.map(r), e.normal.0.map(r), r(e.area))
+        };
+        let mut a: Vec<_> = elements(&m, &coarse).iter().map(key).collect();
+        let mut b: Vec<_> = crate::walls::box_3d(Vector([0.0; 3]), Vector([1.0; 3]), true, 0.1)
+            .iter()
+            .map(key)
+            .collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
     }
 }
