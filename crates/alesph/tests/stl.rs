@@ -146,6 +146,8 @@ fn cube_and_sphere_elements_give_the_area_and_the_enclosed_volume() {
     let (m, _) = Mesh::from_soup(&sphere(r, [0.0; 3], 4)).unwrap();
     let w = walls_of(&stl::elements(&m, &ElementParams::new(0.05, true)));
     let s = w.summary(0);
+    // `--nocapture` shows the figures docs/validation.md quotes.
+    eprintln!("sphere R = 0.5, Δ = 0.05: {s:?}");
     let pi = std::f64::consts::PI;
     assert!((s.area / (4.0 * pi * r * r) - 1.0).abs() < 0.01, "{s:?}");
     assert!(

@@ -118,8 +118,13 @@ fn element_params(case: &Case, spec: &WallSpec, fluid_outside: bool) -> stl::Ele
     }
 }
 
+/// The kernel support of the case: both Wendland kernels reach `2h`.
+fn support(case: &Case) -> f64 {
+    2.0 * case.h_over_dx * case.dx
+}
+
 /// The wall elements of an STL group, refused where the solid is thinner than the kernel
-/// support (both Wendland kernels reach `2h`) unless the group allows it.
+/// support unless the group allows it.
 fn stl_elements(
     case: &Case,
     spec: &WallSpec,
@@ -128,7 +133,7 @@ fn stl_elements(
 ) -> Result<Vec<Element<3>>, stl::Error> {
     let el = stl::elements(mesh, &element_params(case, spec, fluid_outside));
     if spec.thin != Some(ThinSheets::Allow) {
-        let support = 2.0 * case.h_over_dx * case.dx;
+        let support = support(case);
         if let Some(t) = stl::thinnest(mesh, &el, support) {
             return Err(stl::Error {
                 file: spec.file.clone().unwrap_or_default(),
@@ -174,7 +179,7 @@ pub fn stl_reports(case: &Case, case_file: &str) -> Result<Vec<StlReport>, TankE
         let (mesh, info) = stl_mesh(spec, base).map_err(err)?;
         let outside = spec.fluid == Some(FluidSide::Outside);
         let el = stl::elements(&mesh, &element_params(case, spec, outside));
-        let thin = stl::thinnest(&mesh, &el, 2.0 * case.h_over_dx * case.dx).map_or(0, |t| t.count);
+        let thin = stl::thinnest(&mesh, &el, support(case)).map_or(0, |t| t.count);
         out.push(StlReport {
             name: spec.name.clone(),
             mesh: info,
