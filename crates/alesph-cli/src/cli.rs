@@ -171,5 +171,16 @@ fn run_cmd(a: Args) -> Result<(), CliError> {
     for (k, v) in &summary.metrics {
         println!("  {k} = {v:.6e}");
     }
+    if let Some(c) = alesph_validate::beside::beside(&case, &summary.metrics) {
+        let note = if c.same_conditions {
+            ""
+        } else {
+            " (not this run's resolution or end time)"
+        };
+        println!("beside the paper, {}{note}:", c.source);
+        for r in &c.rows {
+            println!("  {} = {:.4e}   paper {}", r.metric, r.ours, r.paper);
+        }
+    }
     Ok(())
 }

@@ -9,6 +9,7 @@
 //! cube), [`still_water`], [`jet`] (the jets) and [`pelton`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]
 
+pub mod beside;
 pub mod core_tgv;
 pub mod jet;
 pub mod map;
