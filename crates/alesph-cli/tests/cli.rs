@@ -35,29 +35,46 @@ fn run_ok(args: &[&str], out: &Path) -> serde_json::Value {
     json(&out.join("summary.json"))
 }
 
-/// Coarse Taylor–Green vortex, Δ/L = 0.05 to tU/L = 0.2, default scheme, no shifting.
+/// Coarse Taylor–Green vortex, Δ/L = 0.05 to tU/L = 0.2, the default case as it stands
+/// (L-NIIPS + ACS with the accurate TGV scheme of `cases/tgv2d.toml`).
 ///
-/// Tolerance on L2(u): at this resolution the support (4Δ = 0.2) is a fifth of the box and
-/// the pressure mode cos(4πx) has k·h = 1.26, so the run is under-resolved; without
-/// shifting the dominant error is the drift of the total volume (Eq. 25 error ≈ 3 % at
-/// t = 0.2, docs/validation.md), which the stiff equation of state turns into a mean
-/// pressure error. With this commit L2(u) = 0.24 (and 0.21 at Δ/L = 0.025): the bound 0.30
-/// guards against regressions; it will tighten when shifting keeps the volume.
-/// The kinetic energy must decay (no spurious energy production) and mass be conserved.
+/// Tolerances from the shifted run (2026-12-20): L2(u) 0.0219, L2(p) 0.0778, p(½,½) 7.3 %,
+/// volume error 5e-13 % (the closure). The bounds 0.03 and 0.10 sit 35 % and 30 % above them
+/// and below every weaker variant at the same Δ and t: the case's old scheme with shifting
+/// (minmod, no correction, no closure: L2(u) 0.046, L2(p) 0.159), the paper preset (0.104,
+/// 0.191) and no shifting (0.24, 7.0). At this resolution the support (4Δ = 0.2) is a fifth
+/// of the box, so the figures are far from the paper's Δ/L = 0.01 ones; the run prints them
+/// beside Table 1 Case 1 and says so. The kinetic energy must decay (no spurious energy
+/// production) and mass be conserved.
 #[test]
 fn coarse_taylor_green_meets_its_tolerance() {
     let out = scratch("tgv");
-    let s = run_ok(
-        &[
+    let st = alesph()
+        .args([
             "run",
             "cases/tgv2d.toml",
             "--set",
             "dx=0.05",
             "--set",
             "t_end=0.2",
-        ],
-        &out,
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
     );
+    let stdout = String::from_utf8_lossy(&st.stdout);
+    assert!(
+        stdout.contains("beside the paper, Table 1 Case 1")
+            && stdout.contains("not this run's resolution")
+            && stdout.contains("paper 0.0037"),
+        "{stdout}"
+    );
+    let s = json(&out.join("summary.json"));
     for k in ["particles", "steps", "t_end", "wall_seconds", "metrics"] {
         assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }
@@ -67,8 +84,12 @@ fn coarse_taylor_green_meets_its_tolerance() {
     for k in ["l2_u", "l2_p", "p_mid_error_pct", "volume_error_pct"] {
         assert!(m[k].as_f64().unwrap().is_finite(), "metric {k}");
     }
+    let l2p = m["l2_p"].as_f64().unwrap();
+    assert!(l2p < 0.10, "L2(p) = {l2p}");
+    let vol = m["volume_error_pct"].as_f64().unwrap();
+    assert!(vol.abs() < 1e-9, "volume error {vol} %");
     let l2u = m["l2_u"].as_f64().unwrap();
-    assert!(l2u < 0.30, "L2(u) = {l2u}");
+    assert!(l2u < 0.03, "L2(u) = {l2u}");
     let ke = m["kinetic_energy_ratio"].as_f64().unwrap();
     assert!(ke < 1.0 && ke > 0.5, "kinetic energy ratio {ke}");
     let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
@@ -566,13 +587,14 @@ fn shifted_taylor_green_stays_regular() {
         args.extend_from_slice(extra);
         run_ok(&args, dir)
     };
-    let s = run(&["--set", "shifting.method=lniips"], &out);
+    // The case file shifts; the unshifted run says so.
+    let s = run(&[], &out);
     let m = &s["metrics"];
     let linf = m["linf_gradc"].as_f64().unwrap();
     assert!(linf < 3.0 * 0.004, "L∞(∇C) = {linf}");
     assert!(m["newton_iterations"].as_f64().unwrap() > 0.0);
     assert!(m["shifting_seconds"].as_f64().unwrap() > 0.0);
-    let none = run(&[], &out.join("none"));
+    let none = run(&["--set", "shifting.method=none"], &out.join("none"));
     let linf_none = none["metrics"]["linf_gradc"].as_f64().unwrap();
     assert!(
         linf_none > 3.0 * linf,

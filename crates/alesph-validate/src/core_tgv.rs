@@ -10,6 +10,20 @@ use alesph::run::{run, RunOptions, Summary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+/// The core scheme of this study on top of `cases/tgv2d.toml` (whose own scheme is the shifted
+/// accurate one): the library's scheme (`scheme.preset=alesph` from the command line replaces
+/// the case file's scheme keys) without shifting; each row's keys come after these.
+pub const CORE_TGV: [&str; 2] = ["scheme.preset=alesph", "shifting.method=none"];
+
+/// The keys of a row's run: [`CORE_TGV`], then the row's own.
+fn all_sets(row: &Row) -> Vec<String> {
+    CORE_TGV
+        .iter()
+        .map(|s| s.to_string())
+        .chain(row.sets.iter().cloned())
+        .collect()
+}
+
 struct Row {
     group: &'static str,
     label: &'static str,
@@ -36,7 +50,7 @@ fn rows(quick: bool) -> Vec<Row> {
             &["scheme.riemann=pvrs", "scheme.limiter=van_albada"],
         ),
         (
-            "low-dissipation PVRS + minmod (default)",
+            "low-dissipation PVRS + minmod",
             &["scheme.riemann=low_dissipation"],
         ),
         (
@@ -75,11 +89,11 @@ fn rows(quick: bool) -> Vec<Row> {
         for (label, scheme) in [
             ("paper (PVRS + minmod)", &paper[..]),
             (
-                "default (low-dissipation PVRS + minmod)",
+                "low-dissipation PVRS + minmod",
                 &["scheme.riemann=low_dissipation"][..],
             ),
             (
-                "default + renormalised volume",
+                "low-dissipation + renormalised volume",
                 &[
                     "scheme.riemann=low_dissipation",
                     "scheme.volume=renormalised",
@@ -99,18 +113,18 @@ fn rows(quick: bool) -> Vec<Row> {
     for (label, scheme) in [
         ("paper (PVRS + minmod)", &paper[..]),
         (
-            "default (low-dissipation PVRS + minmod)",
+            "low-dissipation PVRS + minmod",
             &["scheme.riemann=low_dissipation"][..],
         ),
         (
-            "default + renormalised volume",
+            "low-dissipation + renormalised volume",
             &[
                 "scheme.riemann=low_dissipation",
                 "scheme.volume=renormalised",
             ][..],
         ),
         (
-            "default + L-NIIPS + ACS (paper Case 1 parameters)",
+            "low-dissipation + L-NIIPS + ACS (paper Case 1 parameters)",
             &["scheme.riemann=low_dissipation", "shifting.method=lniips"][..],
         ),
     ] {
@@ -131,7 +145,7 @@ pub fn validate_core(a: &Options, dest: &Dest) -> Result<(), Error> {
     let case_file = "cases/tgv2d.toml";
     let mut results: Vec<(Row, Result<Summary, String>)> = Vec::new();
     for row in rows(quick) {
-        let case = Case::load(Path::new(case_file), &row.sets)
+        let case = Case::load(Path::new(case_file), &all_sets(&row))
             .map_err(|e| Error::Failed(e.to_string()))?;
         let out = core_run_dir(dest, &row);
         eprintln!("validate core: {} [{}]", row.label, row.sets.join(" "));
@@ -198,7 +212,7 @@ fn core_run_dir(dest: &Dest, row: &Row) -> PathBuf {
 }
 
 fn command(row: &Row) -> String {
-    let sets: Vec<String> = row.sets.iter().map(|s| format!("--set {s}")).collect();
+    let sets: Vec<String> = all_sets(row).iter().map(|s| format!("--set {s}")).collect();
     format!("alesph run cases/tgv2d.toml {}", sets.join(" "))
 }
 

@@ -272,16 +272,22 @@ pub fn validate_tgv_volume(a: &Options, dest: &Dest) -> Result<(), Error> {
         None => 0.01,
     };
     let t_end = if quick { 0.2 } else { 1.0 };
+    // Without closure: the case file's closure is switched off by name.
     let accurate: Vec<&str> = ACCURATE_TGV
         .iter()
-        .copied()
-        .filter(|s| !s.starts_with("scheme.volume_closure"))
+        .map(|&s| {
+            if s.starts_with("scheme.volume_closure") {
+                "scheme.volume_closure=false"
+            } else {
+                s
+            }
+        })
         .collect();
     let variants: [(&str, &str, Vec<&str>); 2] = [
         (
             "default",
-            "alesph default (low-dissipation PVRS + minmod, paper ACS)",
-            vec![],
+            "the library's scheme (low-dissipation PVRS + minmod, paper ACS)",
+            vec!["scheme.preset=alesph"],
         ),
         ("accurate", "accurate scheme without closure", accurate),
     ];
@@ -382,7 +388,10 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
     base.extend(a.sets.iter().cloned());
     let dx = base[0]["dx=".len()..].to_string();
     let t_end = base[1]["t_end=".len()..].to_string();
-    let none = tgv_baseline(dest, "validate-tgv", "no-shifting", &base)?;
+    // The case file shifts: the baseline says that it does not.
+    let mut none_sets = base.clone();
+    none_sets.push("shifting.method=none".into());
+    let none = tgv_baseline(dest, "validate-tgv", "no-shifting", &none_sets)?;
     let paper = paper::tgv();
     let mut rows = Vec::new();
     for (k, row) in paper.table1.iter().enumerate() {
@@ -488,7 +497,7 @@ pub fn validate_tgv(a: &Options, dest: &Dest) -> Result<(), Error> {
             ratio
         );
     }
-    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", set_flags(&base));
+    let _ = writeln!(o, "\nCommands: `alesph run {case_file} {}` (no shifting) and, for case k, the same with `--set shifting.method=lniips --set shifting.threshold=THR --set shifting.max_shift=LIMIT`.", set_flags(&none_sets));
     if let Some(stop) = &none.stop {
         let _ = writeln!(
             o,

@@ -6,6 +6,7 @@
 
 use crate::fluxes::WallPressure;
 use crate::kernel::KernelChoice;
+pub use crate::preset::Preset;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
 use crate::shifting::{self, AcsVolume, AcsWalls, MatrixChoice};
@@ -477,6 +478,10 @@ impl Default for FluidSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SchemeSpec {
+    /// `"alesph"` (default: the library's defaults, the best measured) or `"paper"` (the
+    /// paper's scheme as printed; see `preset.rs` for the keys it sets).
+    #[serde(default)]
+    pub preset: Preset,
     /// `"low_dissipation"` (default) or `"pvrs"` (the paper as printed).
     #[serde(default = "default_riemann")]
     pub riemann: RiemannChoice,
@@ -533,6 +538,7 @@ impl Default for SchemeSpec {
     fn default() -> Self {
         let s = Scheme::default();
         Self {
+            preset: Preset::Alesph,
             riemann: s.riemann,
             eta: s.eta,
             beta_min: s.beta_min,
@@ -570,7 +576,7 @@ pub enum Limit {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShiftingSpec {
-    /// `"none"` (default) or `"lniips"`.
+    /// `"lniips"` (default) or `"none"`.
     #[serde(default = "default_shifting")]
     pub method: ShiftingMethod,
     /// Threshold on `h|∇C|` (0.004).
@@ -632,7 +638,7 @@ impl FreeSurfaceMode {
 impl Default for ShiftingSpec {
     fn default() -> Self {
         Self {
-            method: ShiftingMethod::None,
+            method: default_shifting(),
             threshold: default_threshold(),
             max_shift: default_max_shift(),
             max_newton: default_max_newton(),
@@ -1012,7 +1018,9 @@ fn default_correction() -> GradientCorrection {
     Scheme::default().correction
 }
 fn default_shifting() -> ShiftingMethod {
-    ShiftingMethod::None
+    // The paper's method by default: L-NIIPS + ACS beat the unshifted scheme on every closed
+    // case measured (docs/validation.md); an open-jet case file can still say "none".
+    ShiftingMethod::Lniips
 }
 
 impl Case {
@@ -1033,7 +1041,8 @@ impl Case {
             problem,
         };
         let toml_err = |e: &dyn std::fmt::Display| err(Problem::Toml(e.to_string()));
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_err(&e))?;
+        let file_table: toml::Table = text.parse().map_err(|e: toml::de::Error| toml_err(&e))?;
+        let mut table = file_table.clone();
         for o in overrides {
             apply_override(&mut table, o).map_err(|message| {
                 err(Problem::Override {
@@ -1042,9 +1051,27 @@ impl Case {
                 })
             })?;
         }
+        let named: Vec<&str> = overrides
+            .iter()
+            .filter_map(|o| o.split_once('=').map(|(k, _)| k.trim()))
+            .collect();
+        let preset_changed =
+            crate::preset::apply(&mut table, &file_table, &named).map_err(|c| match c {
+                crate::preset::Clash::Key(key) => err(Problem::Keys {
+                    keys: vec!["scheme.preset".into(), key],
+                    allowed: "the paper preset sets this key itself: remove one of the two \
+                              from the case file, or give the key with --set"
+                        .into(),
+                }),
+                crate::preset::Clash::Path(message) => err(Problem::Value {
+                    key: "scheme.preset".into(),
+                    value: Some("\"paper\"".into()),
+                    allowed: message,
+                }),
+            })?;
         // Deserialise from text so that errors quote the offending line and key; with
-        // overrides, the text is the case re-written with them applied.
-        let case: Case = if overrides.is_empty() {
+        // overrides or a preset, the text is the case re-written with them applied.
+        let case: Case = if overrides.is_empty() && !preset_changed {
             toml::from_str(text).map_err(|e: toml::de::Error| toml_err(&e))?
         } else {
             let merged = toml::to_string(&table).map_err(|e| toml_err(&e))?;
@@ -2002,6 +2029,46 @@ periodic = [true, true]
         assert_eq!(c.scheme.limiter, LimiterChoice::VanAlbada);
     }
 
+    #[test]
+    fn the_alesph_preset_lists_the_readers_own_defaults() {
+        let plain = Case::parse(TGV, "tgv.toml", &[]).unwrap();
+        let sets: Vec<String> = crate::preset::ALESPH
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        let written = Case::parse(TGV, "tgv.toml", &sets).unwrap();
+        assert_eq!(plain, written);
+    }
+
+    #[test]
+    fn the_paper_preset_is_one_key_away_and_a_set_key_wins() {
+        let c = Case::parse(
+            TGV,
+            "tgv.toml",
+            &["scheme.preset=paper".into(), "shifting.method=none".into()],
+        )
+        .unwrap();
+        assert_eq!(c.scheme.preset, Preset::Paper);
+        assert_eq!(c.scheme.riemann, RiemannChoice::Pvrs);
+        assert_eq!(c.scheme.limiter, LimiterChoice::Minmod);
+        assert_eq!(c.scheme.correction, GradientCorrection::None);
+        assert_eq!(c.scheme.gravity, GravityForm::Plain);
+        assert_eq!(c.shifting.acs_volume, AcsVolume::Paper);
+        assert_eq!(c.acs.walls, AcsWalls::Paper);
+        assert_eq!(c.shifting.method, ShiftingMethod::None);
+        let d = Case::parse(TGV, "tgv.toml", &[]).unwrap();
+        assert_eq!(d.scheme.preset, Preset::Alesph);
+        assert_eq!(d.scheme.riemann, RiemannChoice::LowDissipation);
+        let text = format!("{TGV}\n[scheme]\npreset = \"paper\"\nlimiter = \"none\"\n");
+        let e = Case::parse(&text, "tgv.toml", &[]).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("tgv.toml") && m.contains("scheme.preset") && m.contains("scheme.limiter"),
+            "{m}"
+        );
+        let e = Case::parse(TGV, "tgv.toml", &["scheme.preset=papers".into()]).unwrap_err();
+        assert!(e.to_string().contains("alesph"), "{e}");
+    }
     #[test]
     fn errors_name_file_key_and_allowed_values() {
         let e = Case::parse(TGV, "tgv.toml", &["cfl=3".into()]).unwrap_err();

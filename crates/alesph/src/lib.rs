@@ -32,6 +32,7 @@ pub mod neighbors;
 pub mod parallel;
 pub mod particles;
 pub mod population;
+pub mod preset;
 pub mod probes;
 pub mod reconstruct;
 pub mod riemann;
