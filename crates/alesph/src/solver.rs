@@ -1523,6 +1523,7 @@ impl<const D: usize> Simulation<D> {
                 &mut ws.grad_rho[..n],
                 &mut ws.grad_vel[..n],
                 corrected.then_some(&mut ws.l_inv[..n]),
+                (!ws.wl.is_empty()).then_some(&ws.wl),
             );
             if let Some(g) = sym {
                 g.fill_vectors(&mut ws.grad_rho);

@@ -71,6 +71,7 @@ fn volume_rates(corrected: bool) -> (Vec<f64>, f64) {
         &mut grad_rho,
         &mut grad_vel,
         Some(&mut l_inv),
+        None,
     );
     let fields = FluxFields {
         vol: &vols,
@@ -167,4 +168,49 @@ fn symmetric_correction_conserves_and_closure_keeps_the_volume() {
     let (_, _, ev_open) = drift(taylor_green(0.05, open), 100);
     eprintln!("no closure: volume {ev_open:.2e}");
     assert!(ev_open > 1e-9, "volume without closure {ev_open:.3e}");
+}
+
+/// The correction where a wall cuts the support: a closed tank at a uniform pressure of 2 ρU²
+/// (`cases/tank_hydrostatic.toml` without gravity, Δ = 0.05 m, no shifting, to t = 0.1 s, 157
+/// steps) must stay as still with `scheme.correction = "symmetric"` as without. With `L_i⁻¹`
+/// of the truncated support next to the walls the box's volume changed by 1.85 % and the
+/// largest speed was 2.8e-2 m/s (2026-12-20); with the identity there, 1.9e-3 % and 1.15e-2,
+/// the uncorrected run's 2.0e-3 % and 1.2e-2 (the lattice's relaxation to the walls moves it
+/// a little). Bounds: a volume error below 0.01 % and a largest speed within 10 % of the
+/// uncorrected run's.
+#[test]
+fn correction_next_to_walls_keeps_a_tank_at_uniform_pressure_still() {
+    use alesph::metrics::Metric;
+    use alesph::run::{run, RunOptions};
+    let go = |correction: &str| {
+        let sets = [
+            "dx=0.05",
+            "gravity=[0.0, 0.0]",
+            "initial.pressure=19600",
+            "t_end=0.1",
+            "shifting.method=none",
+            &format!("scheme.correction={correction}"),
+        ];
+        let case = support::load_case("cases/tank_hydrostatic.toml", &sets);
+        let out = support::scratch(&format!("correction-tank-{correction}"));
+        let mut o = RunOptions::new(out.clone());
+        o.frames = false;
+        let file = support::repo().join("cases/tank_hydrostatic.toml");
+        let s = run(&case, &file.display().to_string(), &o, &mut |_| {}).unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        (
+            s.metric(&Metric::VolumeErrorPct).unwrap(),
+            s.metric(&Metric::MaxSpeed).unwrap(),
+        )
+    };
+    let (vol_c, speed_c) = go("symmetric");
+    let (vol_n, speed_n) = go("none");
+    eprintln!(
+        "corrected: volume {vol_c:.3e} %, speed {speed_c:.3e}; plain: {vol_n:.3e} %, {speed_n:.3e}"
+    );
+    assert!(vol_c.abs() < 0.01, "volume error {vol_c} %");
+    assert!(
+        speed_c < 1.1 * speed_n,
+        "largest speed {speed_c} against {speed_n}"
+    );
 }

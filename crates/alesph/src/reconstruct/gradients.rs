@@ -32,12 +32,18 @@ pub fn renormalised_gradients<const D: usize, K: Kernel<D>>(
     grad_vel: &mut [Matrix<D>],
 ) {
     renormalised_gradients_and_matrices(
-        nl, no_slip, kernel, vol, rho, vel, grad_rho, grad_vel, None,
+        nl, no_slip, kernel, vol, rho, vel, grad_rho, grad_vel, None, None,
     );
 }
 
-/// [`renormalised_gradients`], also writing `L_i⁻¹` (the identity where `L_i` is singular) into
-/// `l_inv` when given: the kernel-gradient correction of `Scheme::correction`.
+/// [`renormalised_gradients`], also writing `L_i⁻¹` into `l_inv` when given: the kernel-gradient
+/// correction of `Scheme::correction`. The correction is the identity where `L_i` is singular and
+/// where a wall cuts the support (`walls`, the fluid–wall pairs): there the fluid sum is
+/// completed by the boundary integral, which balances the plain `Σ_j ω_j ∇W_ij` (a uniform
+/// pressure exerts no force), and `L_i⁻¹` of the truncated support would scale the fluid half
+/// of that balance only. Measured: a closed box at a uniform pressure of 2 ρU² changed its
+/// volume by 1.7 % in tU/L = 0.3 with `L_i⁻¹` there, 0.0015 % with the identity
+/// (docs/validation.md, "Defaults").
 #[allow(clippy::too_many_arguments)]
 pub fn renormalised_gradients_and_matrices<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
@@ -49,8 +55,13 @@ pub fn renormalised_gradients_and_matrices<const D: usize, K: Kernel<D>>(
     grad_rho: &mut [Vector<D>],
     grad_vel: &mut [Matrix<D>],
     l_inv: Option<&mut [Matrix<D>]>,
+    walls: Option<&WallList<D>>,
 ) {
-    let at = |i: usize| gradients_at(i, nl, no_slip, kernel, vol, rho, vel);
+    let at = |i: usize| {
+        let (gr, gv, li) = gradients_at(i, nl, no_slip, kernel, vol, rho, vel);
+        let cut = walls.is_some_and(|wl| !wl.range(i).is_empty());
+        (gr, gv, if cut { Matrix::identity() } else { li })
+    };
     let rows = grad_rho
         .par_iter_mut()
         .zip(grad_vel.par_iter_mut())
