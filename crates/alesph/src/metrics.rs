@@ -98,6 +98,14 @@ metrics! {
     CdReference => "cd_reference",
     /// RMS of the drag coefficient against the reference over `t ≥ drag.rms_from`.
     CdRmsError => "cd_rms_error",
+    /// Largest drag coefficient of the run.
+    CdPeak => "cd_peak",
+    /// Its time (the step's mid-point).
+    CdPeakTime => "cd_peak_time",
+    /// Largest coefficient of the reference up to the run's end.
+    CdReferencePeak => "cd_reference_peak",
+    /// Its time.
+    CdReferencePeakTime => "cd_reference_peak_time",
     /// Relaxation before t = 0: L∞(∇C) before.
     RelaxLinfGradcBefore => "relax_linf_gradc_before",
     /// Relaxation before t = 0: L∞(∇C) after.

@@ -63,6 +63,31 @@ impl Drag {
         self.history.push((t, cp, cv));
     }
 
+    /// The largest coefficient of the run and its time (the step's mid-point, where its
+    /// RK3-weighted force is centred); `None` before the first step.
+    pub fn peak(&self) -> Option<(f64, f64)> {
+        let mut prev_t = 0.0;
+        let mut best: Option<(f64, f64)> = None;
+        for &(t, cp, cv) in &self.history {
+            let tm = 0.5 * (t + prev_t);
+            prev_t = t;
+            if best.is_none_or(|(c, _)| cp + cv > c) {
+                best = Some((cp + cv, tm));
+            }
+        }
+        best
+    }
+
+    /// The reference's largest coefficient and its time, over the rows up to `t_end`.
+    pub fn reference_peak(&self, t_end: f64) -> Option<(f64, f64)> {
+        self.reference
+            .as_ref()?
+            .iter()
+            .filter(|row| row[0] <= t_end)
+            .map(|row| (row[1] + row[2], row[0]))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     /// RMS difference from the reference over `t ≥ rms_from` (`None` without overlap).
     pub fn rms_error(&self) -> Option<f64> {
         // The step's force is its RK3-weighted mean, centred at mid-step.
@@ -107,5 +132,35 @@ pub fn load_history(drag: Option<&mut Drag>, r: &mut SectionReader) -> Result<()
         }
         None if flat.is_empty() => Ok(()),
         None => Err("a drag history, but this case has no [drag]".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_is_the_largest_coefficient_at_its_step_mid_point() {
+        let d = Drag {
+            group: 0,
+            axis: 0,
+            scale: 1.0,
+            reference: Some(vec![
+                vec![0.0, 0.0, 0.0],
+                vec![0.5, 7.0, 1.5],
+                vec![1.0, 2.0, 0.5],
+                vec![2.0, 9.0, 1.0],
+            ]),
+            rms_from: 1.0,
+            history: vec![(0.1, 1.0, 0.5), (0.3, 6.0, 1.0), (0.4, 5.0, 1.0)],
+        };
+        assert_eq!(d.peak(), Some((7.0, 0.2)));
+        assert_eq!(d.reference_peak(1.5), Some((8.5, 0.5)));
+        assert_eq!(d.reference_peak(3.0), Some((10.0, 2.0)));
+        let empty = Drag {
+            history: Vec::new(),
+            ..d
+        };
+        assert_eq!(empty.peak(), None);
     }
 }

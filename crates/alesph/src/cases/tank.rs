@@ -565,10 +565,20 @@ impl<const D: usize> CaseTrait<D> for TankCase {
         load_history(self.drag.as_mut(), r)
     }
 
-    fn final_metrics(&self, _sim: &Simulation<D>) -> Metrics {
+    fn final_metrics(&self, sim: &Simulation<D>) -> Metrics {
         let mut out = self.relax.clone();
-        if let Some(e) = self.drag.as_ref().and_then(Drag::rms_error) {
-            out.push((Metric::CdRmsError, e));
+        if let Some(dr) = &self.drag {
+            if let Some(e) = dr.rms_error() {
+                out.push((Metric::CdRmsError, e));
+            }
+            if let Some((c, t)) = dr.peak() {
+                out.push((Metric::CdPeak, c));
+                out.push((Metric::CdPeakTime, t));
+            }
+            if let Some((c, t)) = dr.reference_peak(sim.t) {
+                out.push((Metric::CdReferencePeak, c));
+                out.push((Metric::CdReferencePeakTime, t));
+            }
         }
         out
     }
