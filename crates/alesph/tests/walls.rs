@@ -527,9 +527,11 @@ fn coarse_moving_square_drag_follows_the_reference() {
     // SPHERIC Test 06 at Δ/L = 0.1 (10 particles across the square) to tU/L = 1.5, with the
     // case file's settings (low-dissipation solver on the walls' mirror problem). The shape must
     // be right: the drag peak of the acceleration phase at the reference's time (±0.1), at most
-    // 40 % high, and from tU/L = 1.2 the drag within 50 % of the reference. Measured: peak 11.3
-    // at 0.62 against 8.9 at 0.56, late error 0.33, cd_rms_error 0.66 (with the PVRS wall
-    // pressure: peak 14.0, late error 0.68, RMS 1.44, since its acoustic penalty grows with c0).
+    // 40 % high, and from tU/L = 1.2 the drag within 50 % of the reference. Measured: peak 10.9
+    // at 0.63 against 8.9 at 0.56, late error 0.30, cd_rms_error 0.54 (2026-12-20, the case
+    // file's corrected scheme with closure; 11.3 at 0.62, 0.33, 0.66 before it; with the PVRS
+    // wall pressure: peak 14.0, late error 0.68, RMS 1.44, since its acoustic penalty grows
+    // with c0).
     let out = std::env::temp_dir().join("alesph-test-ms01");
     let s = run_case(
         "moving_square.toml",
@@ -630,4 +632,41 @@ fn motion_laws_are_consistent() {
         (((a - b) * (0.5 / eps)) - v).norm() < 1e-6 * v.norm(),
         "{v:?}"
     );
+}
+
+/// SPHERIC Test 06 with the square held at rest (issue "defaults and fidelity": a square at
+/// rest in the box must stay at rest). `cases/moving_square.toml` with its own scheme and
+/// shifting, the square's motion removed, Δ/L = 0.1, 300 steps: the fluid starts at rest at
+/// p = 0 on the lattice relaxed to the walls, so whatever moves it is the scheme's own
+/// (shifting, ACS, wall terms). Measured 2026-12-20: speed and force exactly 0 (the relaxed
+/// arrangement is below the shifting threshold, so nothing shifts and p stays 0); the bounds
+/// of 1e-10 leave room for rounding only.
+#[test]
+fn square_at_rest_in_the_box_stays_at_rest() {
+    let walls = "walls=[{ name = \"tank\", shape = \"box\", lo = [0.0, 0.0], hi = [10.0, 5.0], \
+                 fluid = \"inside\" }, { name = \"square\", shape = \"box\", lo = [1.0, 2.0], \
+                 hi = [2.0, 3.0], fluid = \"outside\" }]";
+    let sets = ["dx=0.1", "t_end=100", walls];
+    let case = load_case("cases/moving_square.toml", &sets);
+    let path = repo()
+        .join("cases/moving_square.toml")
+        .display()
+        .to_string();
+    let mut sim = alesph::run::build::<2>(&case, &path).unwrap();
+    let (mut speed, mut force) = (0.0f64, 0.0f64);
+    for _ in 0..300 {
+        let dt = sim.time_step();
+        sim.advance(dt).unwrap();
+        speed = speed.max(sim.diagnostics().max_speed);
+        let f = sim.wall_forces[1];
+        force = force.max(f.pressure.norm().max((f.pressure + f.viscous).norm()));
+    }
+    // ½ρU²L = 0.5 for the drag coefficient.
+    eprintln!(
+        "square at rest, 300 steps to t = {:.3}: largest speed {speed:.3e} U, largest force {force:.3e} (C = {:.3e})",
+        sim.t,
+        force / 0.5
+    );
+    assert!(speed < 1e-10, "the fluid moves: {speed:e} U");
+    assert!(force < 1e-10, "force on the square at rest: {force:e}");
 }
