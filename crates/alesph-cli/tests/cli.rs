@@ -26,13 +26,21 @@ fn json(path: &Path) -> serde_json::Value {
 
 /// Runs `alesph ARGS --out OUT`, asserts success and returns the parsed `summary.json`.
 fn run_ok(args: &[&str], out: &Path) -> serde_json::Value {
+    run_ok_printing(args, out).0
+}
+
+/// [`run_ok`] with what the run printed on stdout.
+fn run_ok_printing(args: &[&str], out: &Path) -> (serde_json::Value, String) {
     let st = alesph().args(args).arg("--out").arg(out).output().unwrap();
     assert!(
         st.status.success(),
         "{}",
         String::from_utf8_lossy(&st.stderr)
     );
-    json(&out.join("summary.json"))
+    (
+        json(&out.join("summary.json")),
+        String::from_utf8_lossy(&st.stdout).into_owned(),
+    )
 }
 
 /// Coarse Taylor–Green vortex, Δ/L = 0.05 to tU/L = 0.2, the default case as it stands
@@ -49,32 +57,23 @@ fn run_ok(args: &[&str], out: &Path) -> serde_json::Value {
 #[test]
 fn coarse_taylor_green_meets_its_tolerance() {
     let out = scratch("tgv");
-    let st = alesph()
-        .args([
+    let (s, stdout) = run_ok_printing(
+        &[
             "run",
             "cases/tgv2d.toml",
             "--set",
             "dx=0.05",
             "--set",
             "t_end=0.2",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
+        ],
+        &out,
     );
-    let stdout = String::from_utf8_lossy(&st.stdout);
     assert!(
         stdout.contains("beside the paper, Table 1 Case 1")
             && stdout.contains("not this run's resolution")
             && stdout.contains("paper 0.0037"),
         "{stdout}"
     );
-    let s = json(&out.join("summary.json"));
     for k in ["particles", "steps", "t_end", "wall_seconds", "metrics"] {
         assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }

@@ -171,16 +171,23 @@ mod tests {
         s.parse().unwrap()
     }
 
+    /// The case file `file` and its table with the override `key = value` applied.
+    fn overridden(file: &str, key: &str, value: &str) -> (toml::Table, toml::Table) {
+        let file = table(file);
+        let mut t = file.clone();
+        set(&mut t, key, toml::Value::String(value.into())).unwrap();
+        (file, t)
+    }
+
     #[test]
     fn the_paper_preset_sets_its_keys_and_an_override_wins() {
-        let file = table("[scheme]\npreset = \"paper\"\n");
-        let mut t = file.clone();
-        set(
-            &mut t,
+        let (file, mut t) = overridden(
+            "[scheme]
+preset = \"paper\"
+",
             "shifting.method",
-            toml::Value::String("none".into()),
-        )
-        .unwrap();
+            "none",
+        );
         assert!(apply(&mut t, &file, &["shifting.method"]).unwrap());
         assert_eq!(get(&t, "scheme.riemann").unwrap().as_str(), Some("pvrs"));
         assert_eq!(get(&t, "acs.walls").unwrap().as_str(), Some("paper"));
@@ -201,14 +208,15 @@ mod tests {
 
     #[test]
     fn the_alesph_preset_from_the_command_line_restores_the_library_scheme() {
-        let file = table("[scheme]\nlimiter = \"none\"\n[shifting]\nmethod = \"none\"\n");
-        let mut t = file.clone();
-        set(
-            &mut t,
+        let (file, mut t) = overridden(
+            "[scheme]
+limiter = \"none\"
+[shifting]
+method = \"none\"
+",
             "scheme.preset",
-            toml::Value::String("alesph".into()),
-        )
-        .unwrap();
+            "alesph",
+        );
         assert!(apply(&mut t, &file, &["scheme.preset"]).unwrap());
         assert_eq!(get(&t, "scheme.limiter").unwrap().as_str(), Some("minmod"));
         assert_eq!(get(&t, "shifting.method").unwrap().as_str(), Some("lniips"));
@@ -233,9 +241,7 @@ mod tests {
 
     #[test]
     fn the_preset_from_the_command_line_replaces_the_case_files_keys() {
-        let file = table("[scheme]\nlimiter = \"none\"\n");
-        let mut t = file.clone();
-        set(&mut t, "scheme.preset", toml::Value::String("paper".into())).unwrap();
+        let (file, mut t) = overridden("[scheme]\nlimiter = \"none\"\n", "scheme.preset", "paper");
         assert!(apply(&mut t, &file, &["scheme.preset"]).unwrap());
         assert_eq!(get(&t, "scheme.limiter").unwrap().as_str(), Some("minmod"));
     }

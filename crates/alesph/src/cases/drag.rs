@@ -63,16 +63,23 @@ impl Drag {
         self.history.push((t, cp, cv));
     }
 
-    /// The largest coefficient of the run and its time (the step's mid-point, where its
-    /// RK3-weighted force is centred); `None` before the first step.
+    /// `(t, C)` of every step: the step's RK3-weighted force is its mean, centred at the
+    /// step's mid-point `t`.
+    fn samples(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let starts = std::iter::once(0.0).chain(self.history.iter().map(|h| h.0));
+        self.history
+            .iter()
+            .zip(starts)
+            .map(|(&(t, cp, cv), t0)| (0.5 * (t + t0), cp + cv))
+    }
+
+    /// The largest coefficient of the run and its time (the step's mid-point); `None` before
+    /// the first step.
     pub fn peak(&self) -> Option<(f64, f64)> {
-        let mut prev_t = 0.0;
         let mut best: Option<(f64, f64)> = None;
-        for &(t, cp, cv) in &self.history {
-            let tm = 0.5 * (t + prev_t);
-            prev_t = t;
-            if best.is_none_or(|(c, _)| cp + cv > c) {
-                best = Some((cp + cv, tm));
+        for (t, c) in self.samples() {
+            if best.is_none_or(|(b, _)| c > b) {
+                best = Some((c, t));
             }
         }
         best
@@ -90,17 +97,13 @@ impl Drag {
 
     /// RMS difference from the reference over `t ≥ rms_from` (`None` without overlap).
     pub fn rms_error(&self) -> Option<f64> {
-        // The step's force is its RK3-weighted mean, centred at mid-step.
-        let mut prev_t = 0.0;
         let (mut s, mut n) = (0.0, 0usize);
-        for &(t, cp, cv) in &self.history {
-            let tm = 0.5 * (t + prev_t);
-            prev_t = t;
+        for (tm, c) in self.samples() {
             if tm < self.rms_from {
                 continue;
             }
             if let Some(r) = self.reference_at(tm) {
-                s += (cp + cv - r).powi(2);
+                s += (c - r).powi(2);
                 n += 1;
             }
         }
