@@ -406,6 +406,7 @@ impl Outputs {
     ) -> Result<(), Error> {
         let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
+        row.extend_from_slice(&d.momentum.0);
         row.extend(m.iter().map(|(_, v)| *v));
         if self.shifting {
             let i = sim.last_shift.clone().unwrap_or_default();
@@ -493,6 +494,13 @@ fn drive<const D: usize>(
         .iter()
         .map(|s| s.to_string())
         .collect();
+    // The fluid's momentum Σ m_i v_i: in a closed box it is the kinematic −ρ0 A_body v_body of
+    // an incompressible fluid plus the acoustic sloshing a weakly compressible one adds.
+    columns.extend(
+        ["momentum_x", "momentum_y", "momentum_z"][..D]
+            .iter()
+            .map(|s| s.to_string()),
+    );
     columns.extend(m0.iter().map(|(k, _)| k.name().into_owned()));
     let shifting = sim.params.shifting.is_some();
     if shifting {

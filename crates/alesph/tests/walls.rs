@@ -531,11 +531,13 @@ fn coarse_moving_square_drag_follows_the_reference() {
     // at 0.63 against 8.9 at 0.56, late error 0.30, cd_rms_error 0.54 (2026-12-20, the case
     // file's corrected scheme with closure; 11.3 at 0.62, 0.33, 0.66 before it; with the PVRS
     // wall pressure: peak 14.0, late error 0.68, RMS 1.44, since its acoustic penalty grows
-    // with c0).
+    // with c0). At the paper's c0 = 10 U: the case file's 40 U, which lowers the RMS error at
+    // Δ/L = 0.05 (0.92 to 0.53), adds wall-pressure noise at this resolution (the part of the
+    // error above 5 Hz: 0.12 at 10 U, 1.10 at 40 U; 0.32 at 40 U and Δ/L = 0.05).
     let out = std::env::temp_dir().join("alesph-test-ms01");
     let s = run_case(
         "moving_square.toml",
-        &["dx=0.1", "t_end=1.5", "series_every=1"],
+        &["dx=0.1", "t_end=1.5", "series_every=1", "fluid.c0=10"],
         "alesph-test-ms01",
     );
     let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
@@ -573,6 +575,51 @@ fn coarse_moving_square_drag_follows_the_reference() {
         "peak {p_sim} vs {p_ref}"
     );
     assert!(worst_late < 0.8, "late drag error {worst_late}");
+}
+
+/// The fluid's x-momentum in the closed box, `Σ m_i v_i` from `series.csv`, against the
+/// kinematic `−ρ0 L² U` of an incompressible fluid (the square displaces its area at the speed
+/// U, so the fluid's centroid moves back): the largest departure over tU/L ∈ [1, 2] at Δ/L = 0.1.
+fn momentum_slosh(c0: &str, out: &str) -> f64 {
+    let c0 = format!("fluid.c0={c0}");
+    run_case(
+        "moving_square.toml",
+        &["dx=0.1", "t_end=2", "series_every=1", &c0],
+        out,
+    );
+    let text = std::fs::read_to_string(std::env::temp_dir().join(out).join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ct, cm) = (col("t"), col("momentum_x"));
+    lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .filter(|r| r[ct] >= 1.0)
+        .map(|r| (r[cm] + 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_box_sloshes_less_as_the_sound_speed_grows() {
+    // The hypothesis that the low-frequency drag swings of the moving square are the weakly
+    // compressible fluid's sound, trapped by the closed box: if so, the fluid's momentum departs
+    // from the incompressible −ρ0 L² U less as c0 grows (a smooth start excites the box's modes
+    // less when its crossing time is short against the acceleration). Measured 2026-12-20:
+    // 1.70 at c0 = 10 U (between about +0.4 and −2.7, period 2 s = 2 × 10/c0), 0.41 at 40 U.
+    let slow = momentum_slosh("10", "alesph-test-slosh10");
+    let fast = momentum_slosh("40", "alesph-test-slosh40");
+    eprintln!(
+        "momentum departure from −ρ0 L² U over tU/L ∈ [1, 2]: c0 = 10 U {slow:.3}, 40 U {fast:.3}"
+    );
+    assert!(slow > 1.0, "c0 = 10 U: {slow}");
+    assert!(
+        fast < 0.6 && slow > 2.5 * fast,
+        "c0 = 40 U: {fast}, 10 U: {slow}"
+    );
 }
 
 #[test]
