@@ -407,6 +407,7 @@ impl Outputs {
         let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
         row.extend_from_slice(&d.momentum.0);
+        row.extend([d.volume_min, d.volume_max]);
         row.extend(m.iter().map(|(_, v)| *v));
         if self.shifting {
             let i = sim.last_shift.clone().unwrap_or_default();
@@ -501,6 +502,7 @@ fn drive<const D: usize>(
             .iter()
             .map(|s| s.to_string()),
     );
+    columns.extend(["volume_min", "volume_max"].map(String::from));
     columns.extend(m0.iter().map(|(k, _)| k.name().into_owned()));
     let shifting = sim.params.shifting.is_some();
     if shifting {

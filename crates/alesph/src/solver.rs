@@ -184,6 +184,11 @@ pub struct Diagnostics<const D: usize> {
     pub momentum_scale: f64,
     /// Largest speed.
     pub max_speed: f64,
+    /// Smallest and largest particle volume: ALE fluxes and the ACS let particle volumes (and
+    /// masses) part from the spacing, so their spread shows where the resolution thins.
+    pub volume_min: f64,
+    /// See `volume_min`.
+    pub volume_max: f64,
 }
 
 /// Wall seconds spent in each phase since the simulation started.
@@ -921,7 +926,11 @@ impl<const D: usize> Simulation<D> {
     /// Whole-domain sums, in a fixed order so that they do not depend on the thread count.
     pub fn diagnostics(&self) -> Diagnostics<D> {
         let p = &self.particles;
-        let mut d = Diagnostics::<D>::default();
+        let mut d = Diagnostics::<D> {
+            volume_min: f64::INFINITY,
+            volume_max: f64::NEG_INFINITY,
+            ..Default::default()
+        };
         for i in 0..p.len() {
             let v = p.vel(i);
             d.mass += p.mass[i];
@@ -930,6 +939,8 @@ impl<const D: usize> Simulation<D> {
             d.momentum += p.mom[i];
             d.momentum_scale += p.mom[i].norm();
             d.max_speed = d.max_speed.max(v.norm());
+            d.volume_min = d.volume_min.min(p.vol[i]);
+            d.volume_max = d.volume_max.max(p.vol[i]);
         }
         let mut v = vec![d.mass, d.volume, d.kinetic_energy, d.momentum_scale];
         v.extend_from_slice(&d.momentum.0);
@@ -940,6 +951,8 @@ impl<const D: usize> Simulation<D> {
         d.momentum_scale = v[3];
         d.momentum.0.copy_from_slice(&v[4..4 + D]);
         d.max_speed = self.comm.all_reduce_max(d.max_speed);
+        d.volume_min = self.comm.all_reduce_min(d.volume_min);
+        d.volume_max = self.comm.all_reduce_max(d.volume_max);
         d
     }
 
