@@ -531,9 +531,9 @@ fn coarse_moving_square_drag_follows_the_reference() {
     // at 0.63 against 8.9 at 0.56, late error 0.30, cd_rms_error 0.54 (2026-12-20, the case
     // file's corrected scheme with closure; 11.3 at 0.62, 0.33, 0.66 before it; with the PVRS
     // wall pressure: peak 14.0, late error 0.68, RMS 1.44, since its acoustic penalty grows
-    // with c0). At the paper's c0 = 10 U: the case file's 40 U, which lowers the RMS error at
-    // Δ/L = 0.05 (0.92 to 0.53), adds wall-pressure noise at this resolution (the part of the
-    // error above 5 Hz: 0.12 at 10 U, 1.10 at 40 U; 0.32 at 40 U and Δ/L = 0.05).
+    // with c0). At c0 = 10 U, said here since 40 U, which lowers the RMS error at Δ/L = 0.05
+    // (0.92 to 0.53), adds wall-pressure noise at this resolution (the fast part of the error:
+    // 0.12 at 10 U, 1.1–2.5 at 40 U; 0.33 at 40 U and Δ/L = 0.05).
     let out = std::env::temp_dir().join("alesph-test-ms01");
     let s = run_case(
         "moving_square.toml",
