@@ -497,11 +497,7 @@ fn drive<const D: usize>(
         .collect();
     // The fluid's momentum Σ m_i v_i: in a closed box it is the kinematic −ρ0 A_body v_body of
     // an incompressible fluid plus the acoustic sloshing a weakly compressible one adds.
-    columns.extend(
-        ["momentum_x", "momentum_y", "momentum_z"][..D]
-            .iter()
-            .map(|s| s.to_string()),
-    );
+    columns.extend(["x", "y", "z"][..D].iter().map(|a| format!("momentum_{a}")));
     columns.extend(["volume_min", "volume_max"].map(String::from));
     columns.extend(m0.iter().map(|(k, _)| k.name().into_owned()));
     let shifting = sim.params.shifting.is_some();

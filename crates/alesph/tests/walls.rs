@@ -534,20 +534,13 @@ fn coarse_moving_square_drag_follows_the_reference() {
     // with c0). At c0 = 10 U, said here since 40 U, which lowers the RMS error at Δ/L = 0.05
     // (0.92 to 0.53), adds wall-pressure noise at this resolution (the fast part of the error:
     // 0.12 at 10 U, 1.1–2.5 at 40 U; 0.33 at 40 U and Δ/L = 0.05).
-    let out = std::env::temp_dir().join("alesph-test-ms01");
     let s = run_case(
         "moving_square.toml",
         &["dx=0.1", "t_end=1.5", "series_every=1", "fluid.c0=10"],
         "alesph-test-ms01",
     );
-    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (col, rows) = series("alesph-test-ms01");
     let (ct, cd, cr) = (col("t"), col("cd"), col("cd_reference"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
     let peak = |c: usize| {
         rows.iter()
             .filter(|r| r[c].is_finite())
@@ -577,6 +570,22 @@ fn coarse_moving_square_drag_follows_the_reference() {
     assert!(worst_late < 0.8, "late drag error {worst_late}");
 }
 
+/// The `series.csv` of the run written to `out` under the temporary folder: the column index
+/// of a name, and the rows.
+fn series(out: &str) -> (impl Fn(&str) -> usize, Vec<Vec<f64>>) {
+    let path = std::env::temp_dir().join(out).join("series.csv");
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (
+        move |n: &str| head.iter().position(|h| h == n).unwrap(),
+        rows,
+    )
+}
+
 /// The fluid's x-momentum in the closed box, `Σ m_i v_i` from `series.csv`, against the
 /// kinematic `−ρ0 L² U` of an incompressible fluid (the square displaces its area at the speed
 /// U, so the fluid's centroid moves back): the largest departure over tU/L ∈ [1, 2] at Δ/L = 0.1.
@@ -587,17 +596,9 @@ fn momentum_slosh(c0: &str, out: &str) -> f64 {
         &["dx=0.1", "t_end=2", "series_every=1", &c0],
         out,
     );
-    let text = std::fs::read_to_string(std::env::temp_dir().join(out).join("series.csv")).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (col, rows) = series(out);
     let (ct, cm) = (col("t"), col("momentum_x"));
-    lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse::<f64>().unwrap())
-                .collect::<Vec<_>>()
-        })
+    rows.iter()
         .filter(|r| r[ct] >= 1.0)
         .map(|r| (r[cm] + 1.0).abs())
         .fold(0.0, f64::max)

@@ -76,13 +76,9 @@ impl Drag {
     /// The largest coefficient of the run and its time (the step's mid-point); `None` before
     /// the first step.
     pub fn peak(&self) -> Option<(f64, f64)> {
-        let mut best: Option<(f64, f64)> = None;
-        for (t, c) in self.samples() {
-            if best.is_none_or(|(b, _)| c > b) {
-                best = Some((c, t));
-            }
-        }
-        best
+        self.samples()
+            .map(|(t, c)| (c, t))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
     }
 
     /// The reference's largest coefficient and its time, over the rows up to `t_end`.
