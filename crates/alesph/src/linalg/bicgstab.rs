@@ -11,10 +11,14 @@
 //!   `maxIter + 1`), and breakdowns and non-finite values are reported, not hidden.
 //!
 //! Distributed form as in Algorithm 1: `x`, `b` and every work vector hold this rank's rows
-//! only; every dot product is summed over ranks with [`Communicator::all_reduce_sum`] (the two
-//! of `ω` in one call), and before each product the local vector is gathered into the global
-//! one with [`Communicator::all_gather`]. Local dot products are summed in chunks of fixed
-//! size, in a fixed order, so the result does not depend on the number of threads.
+//! only; every dot product is summed over ranks with [`Communicator::all_reduce_sum`], and
+//! before each product [`LinOp::gather`] builds the vector the product reads (the whole vector
+//! for Algorithm 1's `AllGather`, the local part and its halo for [`super::HaloCsr`]).
+//! Reductions are fused where the algorithm allows: the two of `ω` in one call, and `‖r‖`
+//! with the next pass's `ρ = r̂ᵀr` (both read the same `r`; the first `ρ = bᵀb` is `‖b‖²`):
+//! four per pass instead of Algorithm 1's six, with the same values bit for bit. Local dot
+//! products are summed in chunks of fixed size, in a fixed order, so the result does not
+//! depend on the number of threads.
 
 use rayon::prelude::*;
 
@@ -108,19 +112,20 @@ fn dot_local(a: &[f64], b: &[f64]) -> f64 {
     partial.iter().sum()
 }
 
-/// Local `(tᵀs, tᵀt)` in one pass, in the same fixed order as [`dot_local`].
-fn dot2_local(t: &[f64], s: &[f64]) -> [f64; 2] {
-    let partial: Vec<[f64; 2]> = t
+/// Local `(aᵀb, aᵀc)` in one pass, each in the same fixed order as [`dot_local`].
+fn dot2_local(a: &[f64], b: &[f64], c: &[f64]) -> [f64; 2] {
+    let partial: Vec<[f64; 2]> = a
         .par_chunks(CHUNK)
-        .zip(s.par_chunks(CHUNK))
-        .map(|(t, s)| {
-            let mut ts = 0.0;
-            let mut tt = 0.0;
-            for (x, y) in t.iter().zip(s) {
-                ts += x * y;
-                tt += x * x;
+        .zip(b.par_chunks(CHUNK))
+        .zip(c.par_chunks(CHUNK))
+        .map(|((a, b), c)| {
+            let mut ab = 0.0;
+            let mut ac = 0.0;
+            for ((x, y), z) in a.iter().zip(b).zip(c) {
+                ab += x * y;
+                ac += x * z;
             }
-            [ts, tt]
+            [ab, ac]
         })
         .collect();
     partial
@@ -147,9 +152,8 @@ fn zip3(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64, f64) -> f64 
 /// Solves `A x = b` with BiCGSTAB (paper Algorithm 1, van der Vorst 1992), starting from
 /// `x₀ = 0` (whatever `x` holds on entry is overwritten).
 ///
-/// `op` holds this rank's rows; `b` and `x` have `op.nrows()` entries; the global vector that
-/// `op.apply` reads (`op.ncols()` entries) is gathered with `comm.all_gather` before each
-/// product. Convergence is relative, `‖s‖ ≤ tol·‖b‖` or `‖r‖ ≤ tol·‖b‖` (see the module
+/// `op` holds this rank's rows; `b` and `x` have `op.nrows()` entries; the vector that
+/// `op.apply` reads (`op.ncols()` entries) is built by `op.gather` before each product. Convergence is relative, `‖s‖ ≤ tol·‖b‖` or `‖r‖ ≤ tol·‖b‖` (see the module
 /// docs for why). `b = 0` returns `x = 0` after 0 iterations.
 ///
 /// Every rank takes the same branches, because every decision is made on reduced values.
@@ -181,7 +185,8 @@ pub fn bicgstab(
         initial_residual: 0.0,
         matvecs: 0,
     };
-    let bnorm = dot(comm, b, b).sqrt();
+    let bb = dot(comm, b, b);
+    let bnorm = bb.sqrt();
     info.initial_residual = bnorm;
     if !bnorm.is_finite() {
         return Err(Error::NonFinite { iteration: 0, info });
@@ -200,9 +205,11 @@ pub fn bicgstab(
     let mut t = vec![0.0; n];
     let mut global = Vec::with_capacity(op.ncols());
     let (mut rho_old, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
+    // Line 6's ρ = r̂ᵀr of the first pass: r̂ = r = b.
+    let mut rho = bb;
 
     let mut gather_apply = |local: &[f64], out: &mut [f64], info: &mut Info| {
-        comm.all_gather(local, &mut global);
+        op.gather(comm, local, &mut global);
         assert_eq!(
             global.len(),
             op.ncols(),
@@ -214,8 +221,7 @@ pub fn bicgstab(
 
     for i in 0..params.max_iter {
         let iteration = i + 1;
-        // Line 6.
-        let rho = dot(comm, &rhat, &r);
+        // Line 6 (ρ reduced with ‖r‖ at the end of the previous pass).
         if !rho.is_finite() {
             return Err(Error::NonFinite { iteration, info });
         }
@@ -261,7 +267,7 @@ pub fn bicgstab(
         }
         // Lines 19–21; the two reductions of ω in one call.
         gather_apply(&s, &mut t, &mut info);
-        let mut ts_tt = dot2_local(&t, &s);
+        let mut ts_tt = dot2_local(&t, &s, &t);
         comm.all_reduce_sum(&mut ts_tt);
         let [ts, tt] = ts_tt;
         if !ts.is_finite() || !tt.is_finite() {
@@ -288,7 +294,10 @@ pub fn bicgstab(
         // Lines 22–26.
         zip3(x, &p, &s, |x, p, s| x + alpha * p + omega * s);
         zip3(&mut r, &s, &t, |_, s, t| s - omega * t);
-        let rnorm = dot(comm, &r, &r).sqrt();
+        // ‖r‖ and the next pass's ρ = r̂ᵀr in one reduction.
+        let mut rr_rhat_r = dot2_local(&r, &r, &rhat);
+        comm.all_reduce_sum(&mut rr_rhat_r);
+        let rnorm = rr_rhat_r[0].sqrt();
         if !rnorm.is_finite() {
             return Err(Error::NonFinite { iteration, info });
         }
@@ -298,6 +307,7 @@ pub fn bicgstab(
         }
         // Line 27.
         rho_old = rho;
+        rho = rr_rhat_r[1];
     }
     Err(Error::NoConvergence { info })
 }
@@ -306,9 +316,21 @@ pub fn bicgstab(
 mod tests {
     use super::*;
     use crate::linalg::test_util::{dense_solve, norm, random_matrix, random_vec};
-    use crate::linalg::BlockCsr;
-    use crate::parallel::{with_threads, SerialComm};
-    use std::sync::{Arc, Barrier, Mutex};
+    use crate::linalg::{BlockCsr, HaloCsr};
+    use crate::parallel::{on_thread_ranks, with_threads, Communicator, SerialComm};
+
+    /// Block rows `lo..hi` of `a`, columns kept global (a rank's part of Algorithm 1's matrix).
+    fn rows_of<const D: usize>(a: &BlockCsr<D>, lo: usize, hi: usize) -> BlockCsr<D> {
+        let rs = a.row_start();
+        let (k0, k1) = (rs[lo], rs[hi]);
+        BlockCsr::<D>::from_parts(
+            rs[lo..=hi].iter().map(|k| k - k0).collect(),
+            a.cols()[k0..k1].to_vec(),
+            a.blocks()[k0..k1].to_vec(),
+            a.nblock_cols(),
+        )
+        .unwrap()
+    }
 
     fn rel_err(x: &[f64], y: &[f64]) -> f64 {
         let d: Vec<f64> = x.iter().zip(y).map(|(a, b)| a - b).collect();
@@ -537,58 +559,6 @@ mod tests {
         assert!(i1.iterations > 2);
     }
 
-    /// A communicator for ranks run as threads of one process: every collective meets at a
-    /// barrier and combines the ranks' contributions in rank order.
-    struct ThreadComm {
-        rank: usize,
-        size: usize,
-        barrier: Arc<Barrier>,
-        slots: Arc<Mutex<Vec<Vec<f64>>>>,
-    }
-
-    impl ThreadComm {
-        fn exchange(&self, local: &[f64]) -> Vec<Vec<f64>> {
-            self.slots.lock().unwrap()[self.rank] = local.to_vec();
-            self.barrier.wait();
-            let all = self.slots.lock().unwrap().clone();
-            self.barrier.wait();
-            all
-        }
-    }
-
-    impl Communicator for ThreadComm {
-        fn rank(&self) -> usize {
-            self.rank
-        }
-        fn size(&self) -> usize {
-            self.size
-        }
-        fn all_reduce_sum(&self, x: &mut [f64]) {
-            let all = self.exchange(x);
-            for (k, v) in x.iter_mut().enumerate() {
-                *v = all.iter().map(|r| r[k]).sum();
-            }
-        }
-        fn all_reduce_min(&self, x: f64) -> f64 {
-            self.exchange(&[x])
-                .iter()
-                .map(|r| r[0])
-                .fold(f64::INFINITY, f64::min)
-        }
-        fn all_reduce_max(&self, x: f64) -> f64 {
-            self.exchange(&[x])
-                .iter()
-                .map(|r| r[0])
-                .fold(f64::NEG_INFINITY, f64::max)
-        }
-        fn all_gather(&self, local: &[f64], global: &mut Vec<f64>) {
-            global.clear();
-            for r in self.exchange(local) {
-                global.extend_from_slice(&r);
-            }
-        }
-    }
-
     /// Rows split over three "ranks" (threads): each holds its rows and reads the gathered
     /// vector. Same iterations as the serial solve and the same solution up to rounding.
     #[test]
@@ -604,37 +574,12 @@ mod tests {
         let serial = bicgstab(&a, &b, &mut xs, &params, &SerialComm).unwrap();
 
         let splits = [0usize, 7, 19, 30];
-        let size = splits.len() - 1;
-        let barrier = Arc::new(Barrier::new(size));
-        let slots = Arc::new(Mutex::new(vec![Vec::new(); size]));
-        let results: Vec<(Vec<f64>, Info)> = std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..size)
-                .map(|rank| {
-                    let (lo, hi) = (splits[rank], splits[rank + 1]);
-                    let rs = a.row_start();
-                    let (k0, k1) = (rs[lo], rs[hi]);
-                    let local = BlockCsr::<D>::from_parts(
-                        rs[lo..=hi].iter().map(|k| k - k0).collect(),
-                        a.cols()[k0..k1].to_vec(),
-                        a.blocks()[k0..k1].to_vec(),
-                        a.nblock_cols(),
-                    )
-                    .unwrap();
-                    let comm = ThreadComm {
-                        rank,
-                        size,
-                        barrier: barrier.clone(),
-                        slots: slots.clone(),
-                    };
-                    let bl = b[lo * D..hi * D].to_vec();
-                    scope.spawn(move || {
-                        let mut x = vec![0.0; bl.len()];
-                        let info = bicgstab(&local, &bl, &mut x, &params, &comm).unwrap();
-                        (x, info)
-                    })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        let results = on_thread_ranks(3, |comm| {
+            let local = rows_of(&a, splits[comm.rank()], splits[comm.rank() + 1]);
+            let bl = &b[splits[comm.rank()] * D..splits[comm.rank() + 1] * D];
+            let mut x = vec![0.0; bl.len()];
+            let info = bicgstab(&local, bl, &mut x, &params, comm).unwrap();
+            (x, info)
         });
         let xd: Vec<f64> = results.iter().flat_map(|(x, _)| x.clone()).collect();
         for (_, info) in &results {
@@ -643,5 +588,64 @@ mod tests {
             assert!((info.residual - serial.residual).abs() <= 1e-6 * serial.residual);
         }
         assert!(rel_err(&xd, &xs) < 1e-12, "{}", rel_err(&xd, &xs));
+    }
+
+    /// The halo-only product gives the all-gather product's solve bit for bit (same local sums,
+    /// same reductions), on uneven splits including an empty rank, in 2D and 3D.
+    fn halo_matches_all_gather<const D: usize>() {
+        let a = random_matrix::<D>(200, 5, 0.8, 51 + D as u64);
+        let b = random_vec(a.nrows(), 52);
+        let params = Params {
+            tol: 1e-10,
+            max_iter: 200,
+        };
+        let mut xs = vec![0.0; a.nrows()];
+        let serial = bicgstab(&a, &b, &mut xs, &params, &SerialComm).unwrap();
+        let splits = [0usize, 61, 61, 140, 200];
+        let results = on_thread_ranks(4, |comm| {
+            let (lo, hi) = (splits[comm.rank()], splits[comm.rank() + 1]);
+            let rows = rows_of(&a, lo, hi);
+            let halo = HaloCsr::new(rows.clone(), comm).unwrap();
+            let bl = &b[lo * D..hi * D];
+            let mut xg = vec![0.0; bl.len()];
+            let ig = bicgstab(&rows, bl, &mut xg, &params, comm).unwrap();
+            let mut xh = vec![0.0; bl.len()];
+            let ih = bicgstab(&halo, bl, &mut xh, &params, comm).unwrap();
+            (xg, ig, xh, ih, halo.halo_len())
+        });
+        for (xg, ig, xh, ih, halo_len) in &results {
+            assert_eq!(ig, ih);
+            assert!(xg.iter().zip(xh).all(|(p, q)| p.to_bits() == q.to_bits()));
+            assert_eq!(ig.iterations, serial.iterations);
+            assert!(*halo_len < a.nblock_rows());
+        }
+        assert_eq!(results[1].4, 0, "the empty rank reads nothing");
+        let xd: Vec<f64> = results.iter().flat_map(|r| r.0.clone()).collect();
+        assert!(rel_err(&xd, &xs) < 1e-12, "{}", rel_err(&xd, &xs));
+    }
+
+    #[test]
+    fn halo_product_matches_all_gather_2d() {
+        halo_matches_all_gather::<2>();
+    }
+
+    #[test]
+    fn halo_product_matches_all_gather_3d() {
+        halo_matches_all_gather::<3>();
+    }
+
+    /// The rows' counts must add up to the columns: every rank gets the same error.
+    #[test]
+    fn halo_refuses_a_partition_that_misses_rows() {
+        let a = random_matrix::<2>(20, 2, 1.0, 61);
+        let errors = on_thread_ranks(2, |comm| {
+            HaloCsr::new(rows_of(&a, comm.rank() * 5, comm.rank() * 5 + 5), comm).unwrap_err()
+        });
+        for e in errors {
+            assert_eq!(
+                e,
+                crate::linalg::HaloError::Partition { rows: 10, cols: 20 }
+            );
+        }
     }
 }

@@ -5,16 +5,24 @@
 //! - [`bicgstab`]: the parallel BiCGSTAB of the paper's Algorithm 1 (van der Vorst 1992), with
 //!   the misprint of its line 8 corrected to `β = (ρ/ρ_old)(α/ω)` and a relative tolerance.
 //!
-//! Both talk to other ranks only through [`Communicator`](crate::parallel::Communicator):
-//! every dot product is an `all_reduce_sum`, and before every product the local vector is
-//! gathered into the global one with `all_gather` (Algorithm 1's `AllGather`). On one rank
+//! - [`HaloCsr`]: a row-distributed block matrix whose product exchanges only the halo, the
+//!   entries of other ranks its rows read (the default distributed product).
+//!
+//! They talk to other ranks only through [`Communicator`]: every dot product is an
+//! `all_reduce_sum`, and before every product [`LinOp::gather`] builds the vector the
+//! product reads: the whole vector by `all_gather` (Algorithm 1's `AllGather`, the default of
+//! the trait and the reference) or the local part and its halo ([`HaloCsr`]). On one rank
 //! ([`SerialComm`](crate::parallel::SerialComm)) both are the identity.
 
 mod bicgstab;
 mod block_csr;
+mod halo;
 
 pub use bicgstab::{bicgstab, Error, Info, Params};
 pub use block_csr::{BlockCsr, BlockCsrError};
+pub use halo::{Error as HaloError, HaloCsr};
+
+use crate::parallel::Communicator;
 
 /// A square linear operator on this rank's rows.
 pub trait LinOp: Sync {
@@ -22,8 +30,14 @@ pub trait LinOp: Sync {
     fn nrows(&self) -> usize;
     /// Length of the global vector the product reads (== nrows on one rank).
     fn ncols(&self) -> usize;
-    /// y = A x, where x is the gathered global vector and y has nrows entries.
+    /// y = A x, where x is the vector built by [`gather`](Self::gather) and y has nrows entries.
     fn apply(&self, x: &[f64], y: &mut [f64]);
+    /// Builds from this rank's `local` entries the vector [`apply`](Self::apply) reads
+    /// (`ncols()` entries); collective. The default gathers every rank's entries in rank order
+    /// (Algorithm 1's `AllGather`).
+    fn gather(&self, comm: &dyn Communicator, local: &[f64], out: &mut Vec<f64>) {
+        comm.all_gather(local, out);
+    }
 }
 
 /// Helpers shared by the tests of this module: a tiny deterministic generator, random

@@ -1,7 +1,12 @@
-//! Global reductions across ranks (the time step, diagnostics, and later the BiCGSTAB dot
-//! products of Algorithm 1).
+//! Collective operations across ranks: the time step and diagnostics, the BiCGSTAB dot
+//! products of Algorithm 1, and the exchanges of its matrix–vector products.
 
 /// Collective operations over all ranks of a run.
+///
+/// Every rank calls the same collectives in the same order (they are made from the rank's
+/// driving thread, never from inside a rayon loop). Implementations combine the ranks'
+/// contributions in rank order, so every rank gets the same bits and a run on N ranks is
+/// repeatable.
 pub trait Communicator: Send + Sync {
     /// This rank's index.
     fn rank(&self) -> usize;
@@ -21,8 +26,29 @@ pub trait Communicator: Send + Sync {
     }
     /// Concatenates every rank's `local` slice, in rank order, into `global` (MPI AllGatherv).
     fn all_gather(&self, local: &[f64], global: &mut Vec<f64>) {
+        debug_assert_eq!(self.size(), 1, "the default all_gather is the one-rank one");
         global.clear();
         global.extend_from_slice(local);
+    }
+    /// Every rank's `count`, in rank order (the row partition of a distributed matrix).
+    fn all_gather_count(&self, count: usize) -> Vec<usize> {
+        debug_assert_eq!(
+            self.size(),
+            1,
+            "the default all_gather_count is the one-rank one"
+        );
+        vec![count]
+    }
+    /// Personalised exchange (MPI Alltoallv): `send[r]` goes to rank `r`; returns, for every
+    /// rank `r`, what `r` sent to this one. `send` has one entry per rank.
+    fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        debug_assert_eq!(send.len(), 1, "the default exchange is the one-rank one");
+        send.to_vec()
+    }
+    /// [`exchange`](Self::exchange) of indices (the set-up of a halo: which rows a rank reads).
+    fn exchange_indices(&self, send: &[Vec<u32>]) -> Vec<Vec<u32>> {
+        debug_assert_eq!(send.len(), 1, "the default exchange is the one-rank one");
+        send.to_vec()
     }
 }
 

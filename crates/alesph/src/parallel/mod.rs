@@ -1,11 +1,24 @@
-//! Parallelism: the communicator that global reductions go through, and thread control.
+//! Parallelism: the communicator that ranks talk through, and thread control.
 //!
-//! Threads (rayon) work inside a rank; ranks (MPI, a later cargo feature) talk only through
-//! [`Communicator`]. The serial communicator is the default and the reference.
+//! Threads (rayon) work inside a rank; ranks talk only through [`Communicator`]. The serial
+//! communicator is the default and the reference; [`ThreadComm`] runs ranks as threads of one
+//! process (the distributed paths tested in every build); [`MpiComm`] (cargo feature `mpi`)
+//! runs them as MPI processes. A distributed run splits the particles by [`bisect`] and holds
+//! every particle array as `[owned | halo]` ([`Halo`]).
 
 mod comm;
+mod decompose;
+mod halo;
+#[cfg(feature = "mpi")]
+mod mpi;
+mod threads;
 
 pub use comm::{Communicator, SerialComm};
+pub use decompose::bisect;
+pub use halo::Halo;
+#[cfg(feature = "mpi")]
+pub use mpi::{Error as MpiError, MpiComm};
+pub use threads::{on_thread_ranks, ThreadComm};
 
 /// Runs `f` on a dedicated pool of `threads` threads (1 = the serial path).
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {

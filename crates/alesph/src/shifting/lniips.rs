@@ -19,10 +19,10 @@ use super::surface::Surface;
 use crate::domain::Domain;
 use crate::free_surface;
 use crate::kernel::Kernel;
-use crate::linalg::{self, bicgstab, BlockCsr};
+use crate::linalg::{self, bicgstab, BlockCsr, HaloCsr, LinOp};
 use crate::math::Vector;
 use crate::neighbors::{self, NeighborList, WallList};
-use crate::parallel::Communicator;
+use crate::parallel::{Communicator, Halo};
 use crate::symmetry::Symmetry;
 use crate::walls::{Motion, Walls};
 use rayon::prelude::*;
@@ -144,6 +144,10 @@ pub enum Error {
     /// The free-surface detection refused its parameters or inputs.
     #[error(transparent)]
     FreeSurface(#[from] free_surface::Error),
+    /// A distributed call ([`lniips_on_ranks`]) was asked for a treatment that does not yet
+    /// run on several ranks.
+    #[error("{0} does not yet run on several ranks")]
+    NotDistributed(&'static str),
 }
 
 /// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
@@ -193,8 +197,95 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
     scratch: &mut Pairs<D>,
     ghosts: Option<&Symmetry<D>>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
+    let rows = ghosts.map_or(Rows::Owned, Rows::Mirror);
+    lniips_rows(
+        kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, rows,
+    )
+}
+
+/// [`lniips`] on one rank of a distributed run: `pos` and `vol` are `[owned | halo]`
+/// ([`Halo`]; the halo at least a kernel support plus the shift limit deep, `vol`'s halo
+/// rows filled), `walls` every rank's whole set. The halo rows are never unknowns: their `∇C`
+/// and unknown indices come from their owners, the system's columns are global unknowns and
+/// its product exchanges only the halo ([`HaloCsr`]), and the owners' moves are copied to the
+/// halo after every step. `L∞`, the flagging counts and the stops are global, so every rank
+/// takes the same branches, and the result is the one-rank result to rounding (the sums over
+/// neighbours run in another order). The returned shift holds every row, the halo's from
+/// their owners (for the ACS). Free surfaces and symmetry planes are not yet distributed
+/// ([`Error::NotDistributed`]).
+#[allow(clippy::too_many_arguments)]
+pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
+    kernel: &K,
+    domain: &Domain<D>,
+    dx: f64,
+    pos: &mut [Vector<D>],
+    vol: &[f64],
+    walls: &Walls<D>,
+    neighbors: &mut NeighborFn<D>,
+    params: &Params,
+    comm: &dyn Communicator,
+    before: &mut Pairs<D>,
+    scratch: &mut Pairs<D>,
+    halo: &Halo,
+) -> Result<(Info, Vec<Vector<D>>), Error> {
+    if params.free_surface.is_some() {
+        return Err(Error::NotDistributed("the free-surface treatment"));
+    }
+    let (mut info, total) = lniips_rows(
+        kernel,
+        domain,
+        dx,
+        pos,
+        vol,
+        walls,
+        neighbors,
+        params,
+        comm,
+        before,
+        scratch,
+        Rows::Halo(halo),
+    )?;
+    // The matrix over all ranks (each rank's largest).
+    let mut m = [info.matrix_bytes as f64, info.matrix_blocks as f64];
+    comm.all_reduce_sum(&mut m);
+    info.matrix_bytes = m[0] as usize;
+    info.matrix_blocks = m[1] as usize;
+    Ok((info, total))
+}
+
+/// The rows after the owned ones in the arrays of a call.
+#[derive(Clone, Copy)]
+enum Rows<'a, const D: usize> {
+    /// Every row is owned.
+    Owned,
+    /// Mirror ghosts of symmetry planes.
+    Mirror(&'a Symmetry<D>),
+    /// Copies of other ranks' particles.
+    Halo(&'a Halo),
+}
+
+#[allow(clippy::too_many_arguments)]
+fn lniips_rows<const D: usize, K: Kernel<D>>(
+    kernel: &K,
+    domain: &Domain<D>,
+    dx: f64,
+    pos: &mut [Vector<D>],
+    vol: &[f64],
+    walls: &Walls<D>,
+    neighbors: &mut NeighborFn<D>,
+    params: &Params,
+    comm: &dyn Communicator,
+    before: &mut Pairs<D>,
+    scratch: &mut Pairs<D>,
+    rows: Rows<D>,
+) -> Result<(Info, Vec<Vector<D>>), Error> {
+    let (ghosts, halo) = match rows {
+        Rows::Owned => (None, None),
+        Rows::Mirror(g) => (Some(g), None),
+        Rows::Halo(hl) => (None, Some(hl)),
+    };
     let n = pos.len();
-    let owned = n - ghosts.map_or(0, |g| g.ghosts());
+    let owned = n - ghosts.map_or(0, |g| g.ghosts()) - halo.map_or(0, |hl| hl.len());
     let h = kernel.h();
     let limit = params.max_shift.map(|f| f * dx);
     let mut info = Info::default();
@@ -238,7 +329,7 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
                 info.free_surface = Some(s.info);
                 surface = Some(s);
             }
-            // Ghosts follow their sources and are never unknowns.
+            // Ghosts and halo rows follow their sources or owners and are never unknowns.
             frozen[owned..].iter_mut().for_each(|f| *f = true);
         }
         concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
@@ -249,6 +340,10 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
         release_held(&held, &mut grad_c);
         if let Some(g) = ghosts {
             g.fill_vectors(&mut grad_c);
+        }
+        if let Some(hl) = halo {
+            // The flagging reads the neighbours' ∇C.
+            hl.fill_vectors(comm, &mut grad_c);
         }
         let l = comm.all_reduce_max(linf(h, &grad_c[..owned]));
         if let (Some(sf), Some(step)) = (&surface, last.as_mut()) {
@@ -285,12 +380,27 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
             break;
         }
         let t1 = Instant::now();
-        let (index, flagged) = flag(nl, h, params.threshold, &grad_c, &frozen);
-        debug_assert!(index.iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len());
+        let (mut index, flagged) = flag(nl, h, params.threshold, &grad_c, &frozen);
+        debug_assert!(
+            index[..owned].iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
+        );
         if comm.sum(flagged.len() as f64) == 0.0 {
             break;
         }
-        info.flagged = info.flagged.max(flagged.len());
+        // Unknowns are numbered over the ranks in rank order; the halo rows learn theirs.
+        let unknowns = match halo {
+            None => flagged.len(),
+            Some(hl) => {
+                let counts = comm.all_gather_count(flagged.len());
+                let offset = counts[..comm.rank()].iter().sum::<usize>() as u32;
+                for k in index[..owned].iter_mut().filter(|k| **k != NOT_FLAGGED) {
+                    *k += offset;
+                }
+                hl.fill_indices(comm, &mut index);
+                counts.iter().sum()
+            }
+        };
+        info.flagged = info.flagged.max(unknowns);
         let (start, cols, blocks) = assemble_with_ghosts(
             nl,
             wl,
@@ -302,15 +412,19 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
             dx,
             ghosts,
         );
-        let a = BlockCsr::from_parts(start, cols, blocks, flagged.len())
+        let a = BlockCsr::from_parts(start, cols, blocks, unknowns)
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
         info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
         info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
+        let op: Box<dyn LinOp> = match halo {
+            None => Box::new(a),
+            Some(_) => Box::new(HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?),
+        };
         info.seconds[1] += t1.elapsed().as_secs_f64();
         let t2 = Instant::now();
         let mut x = vec![0.0; b.len()];
-        let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
+        let solved = bicgstab(op.as_ref(), &b, &mut x, &params.solver, comm);
         info.seconds[2] += t2.elapsed().as_secs_f64();
         it += 1;
         info.newton_iterations = it;
@@ -367,6 +481,9 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
         if let Some(g) = ghosts {
             g.refresh_positions(pos);
         }
+        if let Some(hl) = halo {
+            hl.fill_vectors(comm, pos);
+        }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
             neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
@@ -388,6 +505,9 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
     before.surface = surface;
     if let Some(g) = ghosts {
         g.fill_vectors(&mut total);
+    }
+    if let Some(hl) = halo {
+        hl.fill_vectors(comm, &mut total);
     }
     Ok((info, total))
 }

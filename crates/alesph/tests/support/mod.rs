@@ -228,3 +228,105 @@ pub fn lift<const D: usize>(p: &[f64], n: &[f64], area: f64) -> walls::Element<D
         area,
     }
 }
+
+/// What one rank returns from [`shift_walled_cube`]: the L∞(∇C) history, and the global index
+/// and final position of each particle it owns.
+pub struct CubeShift {
+    pub history: Vec<f64>,
+    pub ids: Vec<usize>,
+    pub pos: Vec<Vector<3>>,
+    pub halo: usize,
+    pub newton: usize,
+}
+
+/// The walled cube of paper §5 (`n³` particles, perturbed by ±0.1Δ per component), shifted by
+/// `iterations` Newton–Raphson iterations of L-NIIPS on the ranks of `comm`: every rank builds
+/// the same lattice, keeps its part by [`alesph::parallel::bisect`] and adds the halo, a
+/// kernel support and the shift limit deep. One rank is the serial reference.
+pub fn shift_walled_cube(
+    comm: &dyn alesph::parallel::Communicator,
+    n: usize,
+    iterations: usize,
+) -> CubeShift {
+    use alesph::kernel::{Kernel, WendlandC6};
+    use alesph::neighbors::WallList;
+    use alesph::parallel::{bisect, Halo};
+    use alesph::shifting::{lniips_on_ranks, Pairs, Params};
+
+    let (domain, mut pos, vol, walls) = unit_tank::<3>(n);
+    let dx = 1.0 / n as f64;
+    let mut rng = XorShift64(5);
+    perturb(&domain, &mut pos, || (2.0 * rng.uniform() - 1.0) * 0.1 * dx);
+    let part = bisect(&pos, comm.size());
+    let ids: Vec<usize> = (0..pos.len())
+        .filter(|&i| part[i] as usize == comm.rank())
+        .collect();
+    let mut ext: Vec<Vector<3>> = ids.iter().map(|&i| pos[i]).collect();
+    let k = WendlandC6::<3>::new(2.0 * dx);
+    let params = Params {
+        threshold: 0.0,
+        max_newton: iterations,
+        min_decrease: 0.0,
+        // Room to undo the ±0.1Δ perturbation; the halo covers it.
+        max_shift: Some(0.3),
+        ..Params::default()
+    };
+    let depth = k.support() + 2.0 * params.max_shift.unwrap_or(0.0) * dx + 1e-9;
+    let halo = Halo::build(&domain, &ext, depth, comm);
+    ext.resize(ids.len() + halo.len(), Vector::ZERO);
+    halo.fill_vectors(comm, &mut ext);
+    let vol = vec![vol; ext.len()];
+    let support = k.support();
+    let mut refresh = |p: &[Vector<3>], out: &mut NeighborList<3>, w: &mut WallList<3>| {
+        *out = neighbours(&domain, p, support);
+        *w = WallList::build(&domain, p, &walls.pos, support)?;
+        Ok(())
+    };
+    let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
+    let (info, _) = lniips_on_ranks(
+        &k,
+        &domain,
+        dx,
+        &mut ext,
+        &vol,
+        &walls,
+        &mut refresh,
+        &params,
+        comm,
+        &mut before,
+        &mut scratch,
+        &halo,
+    )
+    .expect("L-NIIPS on the ranks");
+    assert_eq!(info.failed_solves, 0, "{:?}", info.last_failure);
+    ext.truncate(ids.len());
+    CubeShift {
+        history: info.history,
+        ids,
+        pos: ext,
+        halo: halo.len(),
+        newton: info.newton_iterations,
+    }
+}
+
+/// Largest relative difference between two L∞ histories of equal length, and the largest
+/// distance (in units of the spacing `dx`) between the ranks' final positions and the
+/// reference's.
+pub fn cube_difference(reference: &CubeShift, ranks: &[CubeShift], dx: f64) -> (f64, f64) {
+    let mut dh: f64 = 0.0;
+    let mut dp: f64 = 0.0;
+    for r in ranks {
+        assert_eq!(
+            r.history.len(),
+            reference.history.len(),
+            "same number of iterations"
+        );
+        for (a, b) in r.history.iter().zip(&reference.history) {
+            dh = dh.max((a - b).abs() / b.abs());
+        }
+        for (&id, p) in r.ids.iter().zip(&r.pos) {
+            dp = dp.max((*p - reference.pos[id]).norm() / dx);
+        }
+    }
+    (dh, dp)
+}

@@ -1,0 +1,156 @@
+//! The halo of a rank (issue: distributed runs, the `[owned | halo]` layout): copies of the
+//! particles of other ranks within a given depth of this rank's particles, after its own in
+//! every particle array. Built once per decomposition; refreshed by [`Halo::fill_vectors`]
+//! and its siblings whenever the owners' values change (positions after every move, `∇C`
+//! before the flagging, unknown indices after it).
+//!
+//! Membership: every rank's bounding box of its owned particles is gathered; a rank sends the
+//! particles within `depth` of another rank's box (the distance with the periodic images on
+//! periodic axes) to that rank, which appends them in rank order, each rank's in its index
+//! order. A box is a superset of the region that needs them, so the halo may hold particles
+//! that no neighbour search reaches: they cost memory, never a result.
+
+use super::Communicator;
+use crate::domain::Domain;
+use crate::math::Vector;
+
+/// The exchange plan of one rank's halo.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Halo {
+    owned: usize,
+    /// `send[r]`: the owned particles rank `r` holds in its halo, in its order.
+    send: Vec<Vec<u32>>,
+    /// Halo rows received from each rank, in rank order.
+    recv: Vec<usize>,
+}
+
+impl Halo {
+    /// The halo of the `pos.len()` owned particles `pos`: the particles of other ranks within
+    /// `depth` of their bounding box. Collective.
+    pub fn build<const D: usize>(
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        depth: f64,
+        comm: &dyn Communicator,
+    ) -> Self {
+        let size = comm.size();
+        // Every rank's box, [lo | hi]; an empty rank's box is inverted and receives nothing.
+        let mut mine = vec![f64::INFINITY; 2 * D];
+        mine[D..].fill(f64::NEG_INFINITY);
+        for x in pos {
+            for a in 0..D {
+                mine[a] = mine[a].min(x.0[a]);
+                mine[D + a] = mine[D + a].max(x.0[a]);
+            }
+        }
+        let mut boxes = Vec::new();
+        comm.all_gather(&mine, &mut boxes);
+        let rank = comm.rank();
+        let send: Vec<Vec<u32>> = (0..size)
+            .map(|r| {
+                if r == rank || boxes[r * 2 * D] > boxes[r * 2 * D + D] {
+                    return Vec::new();
+                }
+                let (lo, hi) = (
+                    &boxes[r * 2 * D..r * 2 * D + D],
+                    &boxes[r * 2 * D + D..(r + 1) * 2 * D],
+                );
+                (0..pos.len() as u32)
+                    .filter(|&i| box_distance(domain, pos[i as usize], lo, hi) <= depth)
+                    .collect()
+            })
+            .collect();
+        let counts: Vec<Vec<u32>> = send.iter().map(|s| vec![s.len() as u32]).collect();
+        let recv = comm
+            .exchange_indices(&counts)
+            .iter()
+            .map(|c| c.first().copied().unwrap_or(0) as usize)
+            .collect();
+        Halo {
+            owned: pos.len(),
+            send,
+            recv,
+        }
+    }
+
+    /// Particles this rank owns (the first rows of every array).
+    pub fn owned(&self) -> usize {
+        self.owned
+    }
+
+    /// Halo rows (after the owned ones).
+    pub fn len(&self) -> usize {
+        self.recv.iter().sum()
+    }
+
+    /// True when the halo is empty (one rank, or no rank within reach).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Copies the owners' `values` of the halo rows into `values[owned..]` (of length
+    /// `owned + len()`). Collective; `W` numbers per row, packed by `pack` and unpacked by
+    /// `unpack`.
+    fn fill<T, const W: usize>(
+        &self,
+        comm: &dyn Communicator,
+        values: &mut [T],
+        pack: impl Fn(&T) -> [f64; W],
+        unpack: impl Fn([f64; W]) -> T,
+    ) {
+        assert_eq!(
+            values.len(),
+            self.owned + self.len(),
+            "halo: [owned | halo] rows"
+        );
+        let packed: Vec<Vec<f64>> = self
+            .send
+            .iter()
+            .map(|rows| {
+                rows.iter()
+                    .flat_map(|&i| pack(&values[i as usize]))
+                    .collect()
+            })
+            .collect();
+        let mut row = self.owned;
+        for (r, got) in comm.exchange(&packed).iter().enumerate() {
+            assert_eq!(got.len(), self.recv[r] * W, "halo: rows from rank {r}");
+            for chunk in got.chunks_exact(W) {
+                let mut w = [0.0; W];
+                w.copy_from_slice(chunk);
+                values[row] = unpack(w);
+                row += 1;
+            }
+        }
+    }
+
+    /// Halo rows of a vector field (positions, `∇C`, shifts) from their owners.
+    pub fn fill_vectors<const D: usize>(&self, comm: &dyn Communicator, v: &mut [Vector<D>]) {
+        self.fill(comm, v, |x| x.0, Vector);
+    }
+
+    /// Halo rows of a scalar field (volumes) from their owners.
+    pub fn fill_scalars(&self, comm: &dyn Communicator, v: &mut [f64]) {
+        self.fill(comm, v, |&x| [x], |[x]| x);
+    }
+
+    /// Halo rows of an index field (global unknown indices; `u32` is exact in an `f64`).
+    pub fn fill_indices(&self, comm: &dyn Communicator, v: &mut [u32]) {
+        self.fill(comm, v, |&x| [x as f64], |[x]| x as u32);
+    }
+}
+
+/// Distance from `x` to the box `[lo, hi]`, through the periodic images on periodic axes.
+fn box_distance<const D: usize>(domain: &Domain<D>, x: Vector<D>, lo: &[f64], hi: &[f64]) -> f64 {
+    let len = domain.lengths();
+    let mut d2 = 0.0;
+    for a in 0..D {
+        let gap = |p: f64| (lo[a] - p).max(p - hi[a]).max(0.0);
+        let mut g = gap(x.0[a]);
+        if domain.periodic[a] {
+            g = g.min(gap(x.0[a] - len.0[a])).min(gap(x.0[a] + len.0[a]));
+        }
+        d2 += g * g;
+    }
+    d2.sqrt()
+}
