@@ -3,6 +3,7 @@
 use crate::args::{
     load, parse, Args, CliError, BENCH_FLAGS, INFO_FLAGS, RUN_FLAGS, USAGE, VALIDATE_FLAGS,
 };
+use alesph::parallel::Communicator;
 use alesph::run::{run, Progress, RunOptions};
 use std::io::IsTerminal;
 use std::path::Path;
@@ -10,12 +11,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-pub fn main(args: Vec<String>) -> Result<(), CliError> {
+pub fn main(args: Vec<String>, ranks: Option<Arc<dyn Communicator>>) -> Result<(), CliError> {
     let Some(cmd) = args.first() else {
         return Err(CliError::Usage("missing a command".into()));
     };
+    if ranks.as_ref().is_some_and(|c| c.size() > 1) && cmd != "run" {
+        return Err(CliError::Usage(format!(
+            "`alesph {cmd}` runs on one rank; only `alesph run` runs under mpirun -np N > 1"
+        )));
+    }
     match cmd.as_str() {
-        "run" => with_pool(parse("run", &args[1..], RUN_FLAGS)?, run_cmd),
+        "run" => {
+            let a = parse("run", &args[1..], RUN_FLAGS)?;
+            match a.threads {
+                Some(n) => alesph::parallel::with_threads(n, move || run_cmd(a, ranks)),
+                None => run_cmd(a, ranks),
+            }
+        }
         "bench" => with_pool(
             parse("bench", &args[1..], BENCH_FLAGS)?,
             crate::bench::bench_cmd,
@@ -72,7 +84,8 @@ fn with_pool(a: Args, f: fn(Args) -> Result<(), CliError>) -> Result<(), CliErro
     }
 }
 
-fn run_cmd(a: Args) -> Result<(), CliError> {
+fn run_cmd(a: Args, ranks: Option<Arc<dyn Communicator>>) -> Result<(), CliError> {
+    let rank = ranks.as_ref().map_or(0, |c| c.rank());
     let case = load(&a)?;
     let stem = a
         .case
@@ -110,6 +123,7 @@ fn run_cmd(a: Args) -> Result<(), CliError> {
     opts.frames = a.frames;
     opts.restart = a.restart.clone();
     opts.stop = Some(stop);
+    opts.comm = ranks;
     let tty = std::io::stderr().is_terminal();
     let mut last_log = Instant::now();
     let mut last_metrics = String::new();
@@ -160,8 +174,17 @@ fn run_cmd(a: Args) -> Result<(), CliError> {
         alesph::run::Error::Interrupted { .. } => CliError::Interrupted(format!("{file}: {e}")),
         e => CliError::Run(format!("{file}: {e}")),
     })?;
+    if rank != 0 {
+        // Rank 0 reports for all.
+        return Ok(());
+    }
+    let ranks_note = if summary.ranks > 1 {
+        format!(" on {} ranks", summary.ranks)
+    } else {
+        String::new()
+    };
     println!(
-        "{} particles, {} steps to t = {:.4} in {:.1} s; outputs in {}",
+        "{} particles, {} steps to t = {:.4} in {:.1} s{ranks_note}; outputs in {}",
         summary.particles,
         summary.steps,
         summary.t_end,

@@ -7,6 +7,7 @@ use crate::config::{Case, CaseKind};
 use crate::dim::{dispatch, Dim, Dimension, ForDimension};
 use crate::io::{write_vtu, PvdWriter, SeriesWriter};
 use crate::metrics::{Metric, Metrics};
+use crate::parallel::Communicator;
 use crate::probes::ProbeOutputs;
 use crate::solver::{self, Simulation};
 use serde::{Deserialize, Serialize};
@@ -118,8 +119,11 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Ordered pair interactions evaluated (each pair once per Runge–Kutta stage).
     pub pair_interactions: f64,
-    /// Threads used.
+    /// Threads used (per rank).
     pub threads: usize,
+    /// Ranks of the run (MPI processes; 1 without the `mpi` feature).
+    #[serde(default = "one_rank")]
+    pub ranks: usize,
     /// The case's metrics at the end (JSON writes a non-finite one as `null`, read back as NaN).
     #[serde(deserialize_with = "metrics_with_nan")]
     pub metrics: BTreeMap<String, f64>,
@@ -135,6 +139,10 @@ pub struct Summary {
     pub restarted_from: Option<String>,
     /// The resolved case (defaults filled in).
     pub resolved_case: Case,
+}
+
+fn one_rank() -> usize {
+    1
 }
 
 impl Summary {
@@ -191,6 +199,10 @@ pub struct RunOptions {
     /// Also write the final particle state as `final_particles.csv` (position, pressure,
     /// speed, density), for maps and post-processing without a VTK reader.
     pub final_state: bool,
+    /// The ranks of a distributed run (`None`: one rank). Only cases that do not march in
+    /// time run on several ranks yet (the perturbed lattice of paper §5); rank 0 writes the
+    /// outputs, which are those of a run on one rank.
+    pub comm: Option<Arc<dyn Communicator>>,
 }
 
 impl RunOptions {
@@ -202,6 +214,7 @@ impl RunOptions {
             restart: None,
             stop: None,
             final_state: false,
+            comm: None,
         }
     }
 }
@@ -489,6 +502,9 @@ fn drive<const D: usize>(
     if !obs.marches() {
         return solve(case, case_file, opts, sim, obs);
     }
+    if opts.comm.as_ref().is_some_and(|c| c.size() > 1) {
+        return Err(solver::Error::NotDistributed("a case that marches in time").into());
+    }
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
@@ -719,6 +735,7 @@ fn drive<const D: usize>(
         t_end: sim.t,
         wall_seconds: wall0 + start.elapsed().as_secs_f64(),
         pair_interactions: st.pairs,
+        ranks: 1,
     };
     write_summary(case, case_file, opts, totals, metrics, log)
 }
@@ -764,9 +781,35 @@ fn solve<const D: usize>(
         });
     }
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    if let Some(comm) = &opts.comm {
+        sim.distribute(comm.clone())?;
+    }
+    let (ranks, writer) = (sim.comm().size(), sim.comm().rank() == 0);
     let work = obs.solve(&mut sim)?;
     let history = obs.history();
+    let mut metrics = obs.metrics(&sim);
+    metrics.extend(obs.final_metrics(&sim));
+    let totals = Totals {
+        particles: sim.particle_count(),
+        steps: work.steps,
+        t_end: sim.t,
+        wall_seconds: work.wall_seconds,
+        pair_interactions: 0.0,
+        ranks,
+    };
+    // The outputs of one rank: the frame from every rank's particles, written by rank 0.
+    let sim = if ranks > 1 { sim.gathered() } else { sim };
+    if !writer {
+        return Ok(summary(
+            case,
+            case_file,
+            opts,
+            totals,
+            metrics,
+            CheckpointLog::default(),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
     let series_path = out.join("series.csv");
     let mut outs = Outputs {
         dir: out.clone(),
@@ -781,15 +824,6 @@ fn solve<const D: usize>(
         outs.series.row(row).map_err(io_err(&outs.series_path))?;
     }
     outs.frame(&sim)?;
-    let mut metrics = obs.metrics(&sim);
-    metrics.extend(obs.final_metrics(&sim));
-    let totals = Totals {
-        particles: sim.particles.len(),
-        steps: work.steps,
-        t_end: sim.t,
-        wall_seconds: work.wall_seconds,
-        pair_interactions: 0.0,
-    };
     write_summary(
         case,
         case_file,
@@ -807,6 +841,7 @@ struct Totals {
     t_end: f64,
     wall_seconds: f64,
     pair_interactions: f64,
+    ranks: usize,
 }
 
 /// Writes `summary.json` and returns it.
@@ -818,7 +853,23 @@ fn write_summary(
     metrics: Metrics,
     log: CheckpointLog,
 ) -> Result<Summary, Error> {
-    let summary = Summary {
+    let summary = summary(case, case_file, opts, totals, metrics, log);
+    let sp = opts.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(&sp, text + "\n").map_err(io_err(&sp))?;
+    Ok(summary)
+}
+
+/// The summary of a finished run.
+fn summary(
+    case: &Case,
+    case_file: &str,
+    opts: &RunOptions,
+    totals: Totals,
+    metrics: Metrics,
+    log: CheckpointLog,
+) -> Summary {
+    Summary {
         case: case.case,
         case_file: case_file.to_string(),
         dimension: case.dimension,
@@ -828,6 +879,7 @@ fn write_summary(
         wall_seconds: totals.wall_seconds,
         pair_interactions: totals.pair_interactions,
         threads: rayon::current_num_threads(),
+        ranks: totals.ranks,
         metrics: metrics
             .into_iter()
             .map(|(k, v)| (k.name().into_owned(), v))
@@ -838,11 +890,7 @@ fn write_summary(
         last_checkpoint: log.last.map(|p| p.display().to_string()),
         restarted_from: opts.restart.as_ref().map(|p| p.display().to_string()),
         resolved_case: case.clone(),
-    };
-    let sp = opts.out.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    std::fs::write(&sp, text + "\n").map_err(io_err(&sp))?;
-    Ok(summary)
+    }
 }
 
 /// Per-step shifting diagnostics in `series.csv` (the last step's L-NIIPS call).

@@ -16,7 +16,7 @@ use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
 use crate::neighbors::{self, CellGrid, NeighborList, VerletList, WallList};
-use crate::parallel::{Communicator, SerialComm};
+use crate::parallel::{self, Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::population::{self, Change, Ledger, PopulationAction, StepStart};
 use crate::reconstruct::{
@@ -29,6 +29,7 @@ use crate::symmetry::{self, Symmetry};
 use crate::wall_pressure;
 use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// Stage times of SSP-RK3 as fractions of the step, and the weights with which the stages'
 /// right-hand sides enter the step (`U¹ = U⁰ + Δt (L⁰ + L¹ + 4L²)/6`): the force on a wall over a
@@ -153,6 +154,22 @@ pub enum Error {
     /// before the failing one left them, and the ledger has booked those).
     #[error(transparent)]
     Population(#[from] population::Error),
+    /// A distributed simulation was asked for something that does not yet run on several
+    /// ranks.
+    #[error("{0} does not yet run on several ranks")]
+    NotDistributed(&'static str),
+    /// A particle of a distributed shifting call moved further than its halo allows; the
+    /// positions are those before the call.
+    #[error(
+        "a particle shifted by {shift:.3} Δ in one call on several ranks; the halo allows \
+         {allowed:.3} Δ (set shifting.max_shift to at most that)"
+    )]
+    HaloTooShallow {
+        /// Largest shift, in units of the spacing.
+        shift: f64,
+        /// Largest shift the halo covers.
+        allowed: f64,
+    },
     /// The solution left the admissible set; the state is the last good one.
     #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
     Unstable {
@@ -167,6 +184,14 @@ pub enum Error {
         /// What went wrong.
         what: String,
     },
+}
+
+/// What a distributed simulation keeps besides its particles.
+#[derive(Clone, Copy, Debug)]
+struct Ranks {
+    /// Depth of the halo beyond the kernel support (one spacing): a shifting call may move a
+    /// particle by half of it.
+    margin: f64,
 }
 
 /// Whole-domain diagnostics (reduced over ranks).
@@ -324,7 +349,9 @@ pub struct Simulation<const D: usize> {
     pub ledger: Ledger,
     /// Before-step actions, run in this order at the start of every step.
     actions: Vec<Box<dyn PopulationAction<D>>>,
-    comm: Box<dyn Communicator>,
+    comm: Arc<dyn Communicator>,
+    /// A distributed run ([`Self::distribute`]): this rank holds its part of the particles.
+    ranks: Option<Ranks>,
     ws: Workspace<D>,
     /// Symmetry planes (`None`: none) and their ghosts.
     symmetry: Option<Symmetry<D>>,
@@ -350,7 +377,8 @@ impl<const D: usize> Simulation<D> {
             newton_iterations: 0,
             shifting_seconds: 0.0,
             hydrostatic: None,
-            comm: Box::new(SerialComm),
+            comm: Arc::new(SerialComm),
+            ranks: None,
             ws: Workspace::default(),
             symmetry: None,
             halo: Halo::default(),
@@ -364,6 +392,163 @@ impl<const D: usize> Simulation<D> {
         self.ws.verlet = VerletList::default();
         self.ws.lists_at = None;
         self
+    }
+
+    /// Splits the simulation over the ranks of `comm` (collective): every rank built the same
+    /// particles, and keeps its part by coordinate bisection ([`parallel::bisect`]). The
+    /// shifting ([`Self::shift`] without the ACS) and the diagnostics then run over all ranks,
+    /// each call on `[owned | halo]` arrays with a halo a kernel support and one spacing deep
+    /// ([`parallel::Halo`], rebuilt at every call). One rank: nothing changes.
+    ///
+    /// # Errors
+    /// [`Error::NotDistributed`] with symmetry planes or before-step actions (inlets,
+    /// outlets), which do not yet run on several ranks.
+    pub fn distribute(&mut self, comm: Arc<dyn Communicator>) -> Result<(), Error> {
+        if comm.size() > 1 {
+            if self.symmetry.is_some() {
+                return Err(Error::NotDistributed("symmetry planes"));
+            }
+            if !self.actions.is_empty() {
+                return Err(Error::NotDistributed("inlets and outlets"));
+            }
+            let part = parallel::bisect(&self.particles.pos, comm.size());
+            let keep: Vec<bool> = part.iter().map(|&r| r as usize == comm.rank()).collect();
+            self.particles.retain(&keep);
+            self.ledger = Ledger::start(&self.particles);
+            self.ws = Workspace::default();
+            self.ranks = Some(Ranks {
+                margin: self.params.h / self.params.h_over_dx,
+            });
+        }
+        self.comm = comm;
+        Ok(())
+    }
+
+    /// The communicator of the run (serial unless [`Self::distribute`]d).
+    pub fn comm(&self) -> &dyn Communicator {
+        self.comm.as_ref()
+    }
+
+    /// Particles over all ranks.
+    pub fn particle_count(&self) -> usize {
+        self.comm.sum(self.particles.len() as f64) as usize
+    }
+
+    /// Every rank's particles, in id order, on every rank (collective): for outputs that a
+    /// distributed run writes once. One rank: a copy in id order.
+    pub fn gathered_particles(&self) -> Particles<D> {
+        let p = &self.particles;
+        let comm = self.comm.as_ref();
+        let gather = |local: Vec<f64>| {
+            let mut all = Vec::new();
+            comm.all_gather(&local, &mut all);
+            all
+        };
+        let flat = |v: &[Vector<D>]| v.iter().flat_map(|x| x.0).collect::<Vec<f64>>();
+        let unflat = |v: Vec<f64>| {
+            v.chunks_exact(D)
+                .map(|c| {
+                    let mut x = Vector::ZERO;
+                    x.0.copy_from_slice(c);
+                    x
+                })
+                .collect::<Vec<Vector<D>>>()
+        };
+        // Ids are exact in an f64.
+        let id: Vec<u32> = gather(p.id.iter().map(|&i| i as f64).collect())
+            .into_iter()
+            .map(|i| i as u32)
+            .collect();
+        let mut all = Particles::from_conserved(
+            unflat(gather(flat(&p.pos))),
+            gather(p.vol.clone()),
+            gather(p.mass.clone()),
+            unflat(gather(flat(&p.mom))),
+        );
+        all.id = id;
+        let mut order: Vec<u32> = (0..all.len() as u32).collect();
+        order.sort_by_key(|&k| all.id[k as usize]);
+        all.permute(&order);
+        all
+    }
+
+    /// The whole simulation on one rank, every rank's particles in id order (collective):
+    /// what a distributed run writes.
+    pub fn gathered(&self) -> Simulation<D> {
+        let mut all = Simulation::new(self.domain, self.gathered_particles(), self.params)
+            .with_walls(self.walls.clone());
+        all.t = self.t;
+        all.step = self.step;
+        all
+    }
+
+    /// `[owned | halo]` positions and volumes of a distributed simulation, with the halo a
+    /// kernel support and the margin deep (collective).
+    fn with_rank_halo(&self, ranks: &Ranks) -> (parallel::Halo, Vec<Vector<D>>, Vec<f64>) {
+        let comm = self.comm.as_ref();
+        let p = &self.particles;
+        let halo = parallel::Halo::build(&self.domain, &p.pos, self.support() + ranks.margin, comm);
+        let m = p.len() + halo.len();
+        let (mut pos, mut vol) = (p.pos.clone(), p.vol.clone());
+        pos.resize(m, Vector::ZERO);
+        vol.resize(m, 0.0);
+        halo.fill_vectors(comm, &mut pos);
+        halo.fill_scalars(comm, &mut vol);
+        (halo, pos, vol)
+    }
+
+    /// L-NIIPS over the ranks ([`shifting::lniips_on_ranks`]).
+    fn shift_on_ranks<K: Kernel<D>>(
+        &mut self,
+        k: &K,
+        sp: &shifting::Params,
+        acs: bool,
+        ranks: &Ranks,
+    ) -> Result<shifting::Info, Error> {
+        if acs {
+            return Err(Error::NotDistributed("the advection correction"));
+        }
+        let (halo, mut pos, vol) = self.with_rank_halo(ranks);
+        let dx = self.params.h / self.params.h_over_dx;
+        let (support, radius) = (self.support(), self.candidate_radius());
+        let domain = self.domain;
+        let walls = &self.walls;
+        // Candidates over this call's `[owned | halo]` rows, refined at every iteration.
+        let mut verlet = VerletList::default();
+        let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
+            verlet.pairs(&domain, p, radius, support, out)?;
+            *wout = WallList::build(&domain, p, &walls.pos, support)?;
+            Ok(())
+        };
+        let comm = self.comm.as_ref();
+        let (before, scratch) = (&mut self.ws.before_shift, &mut self.ws.shift_scratch);
+        let (info, total) = shifting::lniips_on_ranks(
+            k,
+            &domain,
+            dx,
+            &mut pos,
+            &vol,
+            walls,
+            &mut refresh,
+            sp,
+            comm,
+            before,
+            scratch,
+            &halo,
+        )?;
+        let n = self.particles.len();
+        let largest = comm.all_reduce_max(total[..n].iter().map(|s| s.norm()).fold(0.0, f64::max));
+        // A particle that moved by more than half the margin may have met one beyond the
+        // halo: refuse the result rather than return one that missed a neighbour.
+        if largest > 0.5 * ranks.margin {
+            return Err(Error::HaloTooShallow {
+                shift: largest / dx,
+                allowed: 0.5 * ranks.margin / dx,
+            });
+        }
+        self.particles.pos.copy_from_slice(&pos[..n]);
+        self.ws.lists_at = None;
+        Ok(info)
     }
 
     /// The symmetry planes and their current ghosts, if any.
@@ -969,7 +1154,14 @@ impl<const D: usize> Simulation<D> {
     /// population first. On failure the particles are restored to the state after the
     /// actions (which stay booked), so that a retry with a smaller step continues from a
     /// consistent population and ledger.
+    ///
+    /// # Errors
+    /// Besides a failed step, [`Error::NotDistributed`] on a distributed simulation: the flow
+    /// solve does not yet run on several ranks.
     pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
+        if self.ranks.is_some() {
+            return Err(Error::NotDistributed("the flow solve"));
+        }
         let t0 = std::time::Instant::now();
         if !self.actions.is_empty() {
             self.apply_actions(dt)?;
@@ -1086,6 +1278,9 @@ impl<const D: usize> Simulation<D> {
         sp: &shifting::Params,
         acs: bool,
     ) -> Result<shifting::Info, Error> {
+        if let Some(ranks) = self.ranks {
+            return self.shift_on_ranks(k, sp, acs, &ranks);
+        }
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;
         if let Some(sym) = &self.symmetry {
@@ -1227,7 +1422,8 @@ impl<const D: usize> Simulation<D> {
         Ok(self.comm.all_reduce_max(shifting::linf(self.params.h, &g)))
     }
 
-    /// The particle with the largest `h|∇C_i|` on this rank: its value and position.
+    /// The particle with the largest `h|∇C_i|` over all ranks: its value and position (the
+    /// first rank's on a tie).
     pub fn worst_gradc(&mut self) -> Result<(f64, Vector<D>), Error> {
         let g = self.concentration_gradients()?;
         let h = self.params.h;
@@ -1238,7 +1434,14 @@ impl<const D: usize> Simulation<D> {
                 at = self.particles.pos[i];
             }
         }
-        Ok((best, at))
+        let mut all = Vec::new();
+        let mine: Vec<f64> = std::iter::once(best).chain(at.0).collect();
+        self.comm.all_gather(&mine, &mut all);
+        let row = all
+            .chunks_exact(D + 1)
+            .fold(&mine[..], |b, r| if r[0] > b[0] { r } else { b });
+        at.0.copy_from_slice(&row[1..]);
+        Ok((row[0], at))
     }
 
     /// Free-surface detection of the current arrangement ([`crate::free_surface`]): the flag
@@ -1297,14 +1500,21 @@ impl<const D: usize> Simulation<D> {
     pub fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
         self.refresh_halo()?;
-        let (pos, vol, all_walls) = match self.symmetry {
-            None => (&self.particles.pos, &self.particles.vol, &self.walls),
-            Some(_) => (&self.halo.pos, &self.halo.vol, &self.halo.walls),
+        let on_ranks = self.ranks.map(|r| self.with_rank_halo(&r));
+        let (pos, vol, all_walls) = match (&on_ranks, self.symmetry.is_some()) {
+            (Some((_, pos, vol)), _) => (pos, vol, &self.walls),
+            (None, false) => (&self.particles.pos, &self.particles.vol, &self.walls),
+            (None, true) => (&self.halo.pos, &self.halo.vol, &self.halo.walls),
         };
         let mut nl = NeighborList::default();
-        self.ws
-            .verlet
-            .pairs(&self.domain, pos, radius, support, &mut nl)?;
+        if on_ranks.is_some() {
+            let grid = CellGrid::build(&self.domain, pos, support)?;
+            nl = NeighborList::build(&grid, &self.domain, pos, support);
+        } else {
+            self.ws
+                .verlet
+                .pairs(&self.domain, pos, radius, support, &mut nl)?;
+        }
         let wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
         let walls = (!all_walls.is_empty()).then_some((&wl, all_walls));
         let mut g = vec![Vector::ZERO; pos.len()];

@@ -167,6 +167,11 @@ impl<const D: usize> BlockCsr<D> {
         })
     }
 
+    /// The three arrays and the number of block columns (what [`Self::from_parts`] takes).
+    pub fn into_parts(self) -> (Vec<usize>, Vec<u32>, Vec<Matrix<D>>, usize) {
+        (self.row_start, self.col, self.blocks, self.nblock_cols)
+    }
+
     /// Number of block rows.
     pub fn nblock_rows(&self) -> usize {
         self.row_start.len() - 1

@@ -10,6 +10,7 @@
 
 use super::{BlockCsr, BlockCsrError, LinOp};
 use crate::parallel::Communicator;
+use rayon::prelude::*;
 
 /// What [`HaloCsr::new`] found wrong with its input.
 #[derive(Clone, Debug, thiserror::Error, PartialEq, Eq)]
@@ -88,13 +89,10 @@ impl<const D: usize> HaloCsr<D> {
                 (owned + halo.binary_search(&(c as u32)).expect("collected above")) as u32
             }
         };
-        let cols = rows.cols().iter().map(|&c| slot(c)).collect();
-        let local = BlockCsr::from_parts(
-            rows.row_start().to_vec(),
-            cols,
-            rows.blocks().to_vec(),
-            owned + halo.len(),
-        )?;
+        // The blocks move over as they are (no copy of the matrix); the columns are renumbered.
+        let (row_start, mut cols, blocks, _) = rows.into_parts();
+        cols.par_iter_mut().for_each(|c| *c = slot(*c));
+        let local = BlockCsr::from_parts(row_start, cols, blocks, owned + halo.len())?;
         Ok(HaloCsr {
             local,
             owned,

@@ -1,0 +1,120 @@
+//! `mpirun -np 2 alesph run` (cargo feature `mpi`; `.ci/run` runs it): the walled cube of
+//! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
+//! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
+//! particle), and a case that marches in time is refused with a clear error.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("alesph-mpi-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `alesph ARGS` on `ranks` MPI processes (one: started without mpirun, as a user would).
+fn alesph(ranks: usize, args: &[&str]) -> Output {
+    let bin = env!("CARGO_BIN_EXE_alesph");
+    let mut c = if ranks == 1 {
+        Command::new(bin)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args([
+            "--allow-run-as-root",
+            "--oversubscribe",
+            "-np",
+            &ranks.to_string(),
+            bin,
+        ]);
+        c
+    };
+    c.current_dir(repo())
+        .args(args)
+        .output()
+        .expect("mpirun on the PATH")
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn the_walled_cube_on_two_ranks_writes_the_one_rank_files() {
+    let cube = [
+        "run",
+        "cases/cube3d.toml",
+        "--set",
+        "dx=0.1",
+        "--set",
+        "shifting.max_newton=8",
+        "--out",
+    ];
+    let (one, two) = (scratch("one"), scratch("two"));
+    for (ranks, out) in [(1, &one), (2, &two)] {
+        let mut args = cube.to_vec();
+        args.push(out.to_str().unwrap());
+        let o = alesph(ranks, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        // Rank 0 reports for all: one report.
+        assert_eq!(stdout.matches("particles,").count(), 1, "{stdout}");
+    }
+    let series = |d: &Path| std::fs::read_to_string(d.join("series.csv")).unwrap();
+    assert_eq!(series(&one), series(&two), "L∞(∇C) history");
+    let (s1, s2) = (
+        json(&one.join("summary.json")),
+        json(&two.join("summary.json")),
+    );
+    assert_eq!(s1["ranks"], 1);
+    assert_eq!(s2["ranks"], 2);
+    assert_eq!(s1["particles"], 1000);
+    assert_eq!(s2["particles"], 1000);
+    for m in [
+        "linf_gradc_initial",
+        "linf_gradc",
+        "linf_gradc_worst_check",
+        "newton_iterations",
+    ] {
+        let (a, b) = (
+            s1["metrics"][m].as_f64().unwrap(),
+            s2["metrics"][m].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() <= 1e-10 * a.abs(), "{m}: {a} vs {b}");
+    }
+    let frame = |d: &Path| std::fs::read_to_string(d.join("frames/frame_00000.vtu")).unwrap();
+    let (f1, f2) = (frame(&one), frame(&two));
+    assert_eq!(
+        f1.len(),
+        f2.len(),
+        "the frame holds every particle, in id order"
+    );
+}
+
+#[test]
+fn a_case_that_marches_is_refused_on_two_ranks() {
+    let out = scratch("tgv");
+    let o = alesph(
+        2,
+        &[
+            "run",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("a case that marches in time does not yet run on several ranks"),
+        "{err}"
+    );
+    let o = alesph(2, &["info", "cases/tgv2d.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("only `alesph run` runs under mpirun"));
+}
