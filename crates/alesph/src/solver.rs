@@ -162,7 +162,8 @@ pub enum Error {
     /// positions are those before the call.
     #[error(
         "a particle shifted by {shift:.3} Δ in one call on several ranks; the halo allows \
-         {allowed:.3} Δ (set shifting.max_shift to at most that)"
+         {allowed:.3} Δ without a shift limit (set shifting.max_shift: the halo then reaches \
+         twice the limit beyond the kernel support)"
     )]
     HaloTooShallow {
         /// Largest shift, in units of the spacing.
@@ -189,8 +190,9 @@ pub enum Error {
 /// What a distributed simulation keeps besides its particles.
 #[derive(Clone, Copy, Debug)]
 struct Ranks {
-    /// Depth of the halo beyond the kernel support (one spacing): a shifting call may move a
-    /// particle by half of it.
+    /// Depth of the halo beyond the kernel support without a shift limit (one spacing): a
+    /// shifting call may then move a particle by half of it. With a limit the halo reaches
+    /// twice the limit beyond the support.
     margin: f64,
 }
 
@@ -397,8 +399,10 @@ impl<const D: usize> Simulation<D> {
     /// Splits the simulation over the ranks of `comm` (collective): every rank built the same
     /// particles, and keeps its part by coordinate bisection ([`parallel::bisect`]). The
     /// shifting ([`Self::shift`] without the ACS) and the diagnostics then run over all ranks,
-    /// each call on `[owned | halo]` arrays with a halo a kernel support and one spacing deep
-    /// ([`parallel::Halo`], rebuilt at every call). One rank: nothing changes.
+    /// each call on `[owned | halo]` arrays ([`parallel::Halo`], rebuilt at every call) with
+    /// a halo a kernel support deep plus twice the shift limit, or one spacing without a
+    /// limit (a call that shifts a particle further than half of it is refused:
+    /// [`Error::HaloTooShallow`]). One rank: nothing changes.
     ///
     /// # Errors
     /// [`Error::NotDistributed`] with symmetry planes or before-step actions (inlets,
@@ -483,11 +487,11 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// `[owned | halo]` positions and volumes of a distributed simulation, with the halo a
-    /// kernel support and the margin deep (collective).
-    fn with_rank_halo(&self, ranks: &Ranks) -> (parallel::Halo, Vec<Vector<D>>, Vec<f64>) {
+    /// kernel support and `margin` deep (collective).
+    fn with_rank_halo(&self, margin: f64) -> (parallel::Halo, Vec<Vector<D>>, Vec<f64>) {
         let comm = self.comm.as_ref();
         let p = &self.particles;
-        let halo = parallel::Halo::build(&self.domain, &p.pos, self.support() + ranks.margin, comm);
+        let halo = parallel::Halo::build(&self.domain, &p.pos, self.support() + margin, comm);
         let m = p.len() + halo.len();
         let (mut pos, mut vol) = (p.pos.clone(), p.vol.clone());
         pos.resize(m, Vector::ZERO);
@@ -508,8 +512,10 @@ impl<const D: usize> Simulation<D> {
         if acs {
             return Err(Error::NotDistributed("the advection correction"));
         }
-        let (halo, mut pos, vol) = self.with_rank_halo(ranks);
         let dx = self.params.h / self.params.h_over_dx;
+        // Two particles approaching each other by the limit each: twice the limit.
+        let margin = sp.max_shift.map_or(ranks.margin, |f| 2.0 * f * dx);
+        let (halo, mut pos, vol) = self.with_rank_halo(margin);
         let (support, radius) = (self.support(), self.candidate_radius());
         let domain = self.domain;
         let walls = &self.walls;
@@ -540,7 +546,7 @@ impl<const D: usize> Simulation<D> {
         let largest = comm.all_reduce_max(total[..n].iter().map(|s| s.norm()).fold(0.0, f64::max));
         // A particle that moved by more than half the margin may have met one beyond the
         // halo: refuse the result rather than return one that missed a neighbour.
-        if largest > 0.5 * ranks.margin {
+        if largest > 0.5 * margin * (1.0 + 1e-12) {
             return Err(Error::HaloTooShallow {
                 shift: largest / dx,
                 allowed: 0.5 * ranks.margin / dx,
@@ -1500,7 +1506,7 @@ impl<const D: usize> Simulation<D> {
     pub fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
         self.refresh_halo()?;
-        let on_ranks = self.ranks.map(|r| self.with_rank_halo(&r));
+        let on_ranks = self.ranks.map(|_| self.with_rank_halo(0.0));
         let (pos, vol, all_walls) = match (&on_ranks, self.symmetry.is_some()) {
             (Some((_, pos, vol)), _) => (pos, vol, &self.walls),
             (None, false) => (&self.particles.pos, &self.particles.vol, &self.walls),

@@ -20,7 +20,7 @@ pub enum Error {
     #[error("MPI could not be initialised (it is initialised once per process)")]
     Init,
     /// The library gives less thread support than a rank needs.
-    #[error("the MPI library offers thread support {0:?}; alesph needs at least Funneled")]
+    #[error("the MPI library offers thread support {0:?}; alesph needs at least Serialized")]
     Threading(mpi::Threading),
 }
 
@@ -32,9 +32,10 @@ pub struct MpiComm {
     _universe: mpi::environment::Universe,
 }
 
-// SAFETY: MPI is initialised with at least `MPI_THREAD_FUNNELED`, and every collective of a
-// rank is called from its driving thread (the `Communicator` contract: never from inside a
-// rayon loop); rayon's workers only hold a shared reference they do not call through.
+// SAFETY: MPI is initialised with at least `MPI_THREAD_SERIALIZED`, and every collective of a
+// rank is called from its driving thread, one at a time (the `Communicator` contract: never
+// from inside a rayon loop). That thread need not be the process's main thread: `--threads N`
+// runs the command inside a rayon pool, on one of its workers.
 unsafe impl Send for MpiComm {}
 unsafe impl Sync for MpiComm {}
 
@@ -43,11 +44,11 @@ impl MpiComm {
     ///
     /// # Errors
     /// [`Error::Init`] when MPI cannot be initialised (or was already, in this process);
-    /// [`Error::Threading`] when the library offers only `MPI_THREAD_SINGLE`.
+    /// [`Error::Threading`] when the library offers less than `MPI_THREAD_SERIALIZED`.
     pub fn init() -> Result<Self, Error> {
         let (universe, threading) =
-            mpi::initialize_with_threading(mpi::Threading::Funneled).ok_or(Error::Init)?;
-        if threading == mpi::Threading::Single {
+            mpi::initialize_with_threading(mpi::Threading::Serialized).ok_or(Error::Init)?;
+        if matches!(threading, mpi::Threading::Single | mpi::Threading::Funneled) {
             return Err(Error::Threading(threading));
         }
         Ok(MpiComm {

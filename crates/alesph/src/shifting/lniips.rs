@@ -384,12 +384,10 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         debug_assert!(
             index[..owned].iter().filter(|&&k| k != NOT_FLAGGED).count() == flagged.len()
         );
-        if comm.sum(flagged.len() as f64) == 0.0 {
-            break;
-        }
         // Unknowns are numbered over the ranks in rank order; the halo rows learn theirs.
-        let unknowns = match halo {
-            None => flagged.len(),
+        // `unknowns` counts them over all ranks, `columns` is the system's column count.
+        let (unknowns, columns) = match halo {
+            None => (comm.sum(flagged.len() as f64) as usize, flagged.len()),
             Some(hl) => {
                 let counts = comm.all_gather_count(flagged.len());
                 let offset = counts[..comm.rank()].iter().sum::<usize>() as u32;
@@ -397,10 +395,14 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                     *k += offset;
                 }
                 hl.fill_indices(comm, &mut index);
-                counts.iter().sum()
+                let total = counts.iter().sum();
+                (total, total)
             }
         };
-        info.flagged = info.flagged.max(unknowns);
+        if unknowns == 0 {
+            break;
+        }
+        info.flagged = info.flagged.max(columns);
         let (start, cols, blocks) = assemble_with_ghosts(
             nl,
             wl,
@@ -412,7 +414,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             dx,
             ghosts,
         );
-        let a = BlockCsr::from_parts(start, cols, blocks, unknowns)
+        let a = BlockCsr::from_parts(start, cols, blocks, columns)
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
         info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
