@@ -549,7 +549,7 @@ impl<const D: usize> Simulation<D> {
         if largest > 0.5 * margin * (1.0 + 1e-12) {
             return Err(Error::HaloTooShallow {
                 shift: largest / dx,
-                allowed: 0.5 * ranks.margin / dx,
+                allowed: 0.5 * margin / dx,
             });
         }
         self.particles.pos.copy_from_slice(&pos[..n]);

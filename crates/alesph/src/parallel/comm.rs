@@ -52,6 +52,14 @@ pub trait Communicator: Send + Sync {
     }
 }
 
+/// `x[k] = Σ_r all[r][k]`, added in rank order from 0: the sum every implementation gives,
+/// so every rank holds the same bits.
+pub(crate) fn sum_in_rank_order(all: &[Vec<f64>], x: &mut [f64]) {
+    for (k, v) in x.iter_mut().enumerate() {
+        *v = all.iter().fold(0.0, |s, r| s + r[k]);
+    }
+}
+
 /// The one-rank communicator: every reduction is the identity.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SerialComm;

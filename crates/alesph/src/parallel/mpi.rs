@@ -126,9 +126,7 @@ impl Communicator for MpiComm {
     }
     fn all_reduce_sum(&self, x: &mut [f64]) {
         let all = self.gather_all(x);
-        for (k, v) in x.iter_mut().enumerate() {
-            *v = all.iter().fold(0.0, |s, r| s + r[k]);
-        }
+        super::comm::sum_in_rank_order(&all, x);
     }
     fn all_reduce_min(&self, x: f64) -> f64 {
         self.gather_all(&[x])

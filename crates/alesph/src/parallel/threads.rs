@@ -65,9 +65,7 @@ impl Communicator for ThreadComm {
     }
     fn all_reduce_sum(&self, x: &mut [f64]) {
         let all = self.meet(x.to_vec());
-        for (k, v) in x.iter_mut().enumerate() {
-            *v = all.iter().fold(0.0, |s, r| s + r[k]);
-        }
+        super::comm::sum_in_rank_order(&all, x);
     }
     fn all_reduce_min(&self, x: f64) -> f64 {
         self.meet(x).into_iter().fold(f64::INFINITY, f64::min)
