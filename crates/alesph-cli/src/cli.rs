@@ -128,6 +128,10 @@ fn run_cmd(a: Args, ranks: Option<Arc<dyn Communicator>>) -> Result<(), CliError
     let mut last_log = Instant::now();
     let mut last_metrics = String::new();
     let mut progress = |p: &Progress| {
+        if rank != 0 {
+            // Rank 0 reports for all.
+            return;
+        }
         if !p.metrics.is_empty() {
             last_metrics = p
                 .metrics

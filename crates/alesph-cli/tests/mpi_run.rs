@@ -1,7 +1,8 @@
 //! `mpirun -np 2 alesph run` (cargo feature `mpi`; `.ci/run` runs it): the walled cube of
 //! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
 //! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
-//! particle), and a case that marches in time is refused with a clear error.
+//! particle); the moving square marches on two as on one; commands other than `run` are
+//! refused with a clear error.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -94,26 +95,78 @@ fn the_walled_cube_on_two_ranks_writes_the_one_rank_files() {
     );
 }
 
+/// `series.csv` as columns by name (the wall-clock seconds left out).
+fn columns(dir: &Path) -> Vec<(String, Vec<f64>)> {
+    let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    head.iter()
+        .enumerate()
+        .filter(|(_, c)| !c.contains("seconds"))
+        .map(|(k, c)| (c.to_string(), rows.iter().map(|r| r[k]).collect()))
+        .collect()
+}
+
+/// The moving square (walls in motion, L-NIIPS + ACS) marches 50 steps on two MPI processes
+/// as on one: the time, the step, the mass, the energy, the drag and the shifting's history
+/// in `series.csv` to 1e-9 of each column's largest value (the sums over neighbours run in
+/// another order on the ranks; `tests/distributed.rs` checks every column).
 #[test]
-fn a_case_that_marches_is_refused_on_two_ranks() {
-    let out = scratch("tgv");
-    let o = alesph(
-        2,
-        &[
-            "run",
-            "cases/tgv2d.toml",
-            "--set",
-            "dx=0.1",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("a case that marches in time does not yet run on several ranks"),
-        "{err}"
-    );
+fn the_moving_square_marches_on_two_ranks_as_on_one() {
+    let (one, two) = (scratch("square-one"), scratch("square-two"));
+    for (ranks, out) in [(1, &one), (2, &two)] {
+        let o = alesph(
+            ranks,
+            &[
+                "run",
+                "cases/moving_square.toml",
+                "--set",
+                "dx=0.2",
+                "--set",
+                "t_end=0.4",
+                "--set",
+                "series_every=1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (c1, c2) = (columns(&one), columns(&two));
+    assert_eq!(c1.len(), c2.len());
+    assert!(c1[0].1.len() > 50, "{} rows", c1[0].1.len());
+    for name in [
+        "t",
+        "dt",
+        "mass",
+        "kinetic_energy",
+        "force_x_square",
+        "cd",
+        "linf_gradc_after",
+        "flagged",
+        "newton_iterations",
+    ] {
+        let a = &c1.iter().find(|c| c.0 == name).unwrap().1;
+        let b = &c2.iter().find(|c| c.0 == name).unwrap().1;
+        let scale = a.iter().fold(1e-300, |m: f64, x| m.max(x.abs()));
+        let d = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            d <= 1e-9 * scale,
+            "{name}: differs by {d:e} (scale {scale:e})"
+        );
+    }
+    assert_eq!(json(&two.join("summary.json"))["ranks"], 2);
+}
+
+#[test]
+fn other_commands_are_refused_on_two_ranks() {
     let o = alesph(2, &["info", "cases/tgv2d.toml"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("only `alesph run` runs under mpirun"));

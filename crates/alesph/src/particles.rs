@@ -169,6 +169,13 @@ impl<const D: usize> Particles<D> {
         Ok(ids)
     }
 
+    /// Appends particles that another rank of a distributed run held, keeping their ids
+    /// (ids are issued over the whole run before it is split, so they stay unique).
+    pub fn adopt(&mut self, other: &Particles<D>) {
+        for_each_array!((a, b) in (self, other) => a.extend_from_slice(b));
+        self.next_id = self.next_id.max(other.next_id);
+    }
+
     /// Heap bytes held by the arrays (capacities).
     pub fn memory_bytes(&self) -> usize {
         fn bytes<T>(v: &Vec<T>) -> usize {

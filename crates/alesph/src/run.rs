@@ -199,9 +199,10 @@ pub struct RunOptions {
     /// Also write the final particle state as `final_particles.csv` (position, pressure,
     /// speed, density), for maps and post-processing without a VTK reader.
     pub final_state: bool,
-    /// The ranks of a distributed run (`None`: one rank). Only cases that do not march in
-    /// time run on several ranks yet (the perturbed lattice of paper §5); rank 0 writes the
-    /// outputs, which are those of a run on one rank.
+    /// The ranks of a distributed run (`None`: one rank; `Simulation::distribute`). Rank 0
+    /// writes the outputs, which are those of a run on one rank; a checkpoint holds the
+    /// gathered state, so a run on any rank count continues it. Cases with inlets, outlets,
+    /// symmetry planes, free surfaces or probes do not yet run on several ranks.
     pub comm: Option<Arc<dyn Communicator>>,
 }
 
@@ -357,7 +358,8 @@ struct Outputs {
     dir: PathBuf,
     frames: bool,
     pvd: PvdWriter,
-    series: SeriesWriter,
+    /// `None` on the ranks that do not write (all but rank 0).
+    series: Option<SeriesWriter>,
     series_path: PathBuf,
     shifting: bool,
 }
@@ -365,7 +367,7 @@ struct Outputs {
 impl Outputs {
     /// Writes a VTK frame of the current state; returns its path (`None` without frames).
     fn frame<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<Option<PathBuf>, Error> {
-        if !self.frames {
+        if !self.frames || self.series.is_none() {
             return Ok(None);
         }
         let k = self.pvd.count();
@@ -417,6 +419,9 @@ impl Outputs {
         dt: f64,
         m: &Metrics,
     ) -> Result<(), Error> {
+        let Some(series) = &mut self.series else {
+            return Ok(());
+        };
         let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
         row.extend_from_slice(&d.momentum.0);
@@ -436,13 +441,16 @@ impl Outputs {
                 i.seconds.iter().sum::<f64>(),
             ]);
         }
-        self.series.row(&row).map_err(io_err(&self.series_path))
+        series.row(&row).map_err(io_err(&self.series_path))
     }
 }
 
 /// Checkpoints written by one process, for the summary.
 #[derive(Default)]
 struct CheckpointLog {
+    /// A rank that does not write (all but rank 0 of a distributed run): it only names the
+    /// checkpoint rank 0 writes.
+    silent: bool,
     written: usize,
     seconds: f64,
     bytes: u64,
@@ -450,7 +458,8 @@ struct CheckpointLog {
 }
 
 /// Writes a checkpoint of `sim` and the loop state after `sim.step` steps and prunes to the
-/// newest `keep`.
+/// newest `keep` (on the writing rank; the others only name it). A distributed run writes
+/// its gathered state: one file, which a run on any rank count reads.
 fn write_checkpoint<const D: usize>(
     case: &Case,
     out: &Path,
@@ -462,6 +471,9 @@ fn write_checkpoint<const D: usize>(
 ) -> Result<PathBuf, Error> {
     let t0 = Instant::now();
     let dir = checkpoint_dir(out);
+    if log.silent {
+        return Ok(checkpoint::path_for(&dir, sim.step));
+    }
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let mut w = checkpoint::Writer::new(D, case.fingerprint());
     sim.save_checkpoint(&mut w);
@@ -502,10 +514,18 @@ fn drive<const D: usize>(
     if !obs.marches() {
         return solve(case, case_file, opts, sim, obs);
     }
-    if opts.comm.as_ref().is_some_and(|c| c.size() > 1) {
-        return Err(solver::Error::NotDistributed("a case that marches in time").into());
+    // On several ranks every rank marches its part, the observers see the gathered state
+    // (`Simulation::gathered`, every step), and rank 0 writes every file.
+    let comm = opts.comm.clone().filter(|c| c.size() > 1);
+    let (ranks, writer) = comm
+        .as_ref()
+        .map_or((1, true), |c| (c.size(), c.rank() == 0));
+    if ranks > 1 && case.probes.is_some() {
+        return Err(solver::Error::NotDistributed("probes").into());
     }
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    if writer {
+        std::fs::create_dir_all(out).map_err(io_err(out))?;
+    }
     let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
         .iter()
@@ -538,8 +558,13 @@ fn drive<const D: usize>(
             let mut st = RunState::default();
             c.load(&mut st)?;
             probes = ProbeOutputs::resume(case, out, &c)?;
-            let series = SeriesWriter::resume(&series_path, &columns, st.series_bytes)
-                .map_err(io_err(&series_path))?;
+            let series = match writer {
+                true => Some(
+                    SeriesWriter::resume(&series_path, &columns, st.series_bytes)
+                        .map_err(io_err(&series_path))?,
+                ),
+                false => None,
+            };
             let outs = Outputs {
                 dir: out.clone(),
                 frames: opts.frames,
@@ -552,8 +577,12 @@ fn drive<const D: usize>(
             (st, outs, m)
         }
         None => {
-            let series =
-                SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?;
+            let series = match writer {
+                true => Some(
+                    SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?,
+                ),
+                false => None,
+            };
             let mut outs = Outputs {
                 dir: out.clone(),
                 frames: opts.frames,
@@ -573,14 +602,21 @@ fn drive<const D: usize>(
             (st, outs, m0)
         }
     };
+    if let Some(c) = &comm {
+        // Every rank built (or read) the whole state; each keeps its part.
+        sim.distribute(c.clone())?;
+    }
     let start = Instant::now();
     let wall0 = st.wall;
     let snapshot = |st: &mut RunState, outs: &Outputs| {
-        st.series_bytes = outs.series.bytes();
+        st.series_bytes = outs.series.as_ref().map_or(0, |s| s.bytes());
         st.frames = outs.pvd.frames().to_vec();
         st.wall = wall0 + start.elapsed().as_secs_f64();
     };
-    let mut log = CheckpointLog::default();
+    let mut log = CheckpointLog {
+        silent: !writer,
+        ..Default::default()
+    };
     let ck = &case.checkpoint;
     let mut next_checkpoint = next_multiple(sim.t, ck.interval);
     let mut last_wall_checkpoint = Instant::now();
@@ -591,12 +627,14 @@ fn drive<const D: usize>(
         let dt_cfl = sim.time_step();
         let mut failure = None;
         if dt_cfl < min_dt || dt_cfl.is_nan() {
-            let i = sim.fastest_particle().unwrap_or(0);
+            let all = (ranks > 1).then(|| sim.gathered());
+            let v = all.as_ref().unwrap_or(&sim);
+            let i = v.fastest_particle().unwrap_or(0);
             failure = Some(solver::Error::Unstable {
-                t: sim.t,
-                step: sim.step + 1,
-                id: sim.particles.id.get(i).copied().unwrap_or(0),
-                pos: sim
+                t: v.t,
+                step: v.step + 1,
+                id: v.particles.id.get(i).copied().unwrap_or(0),
+                pos: v
                     .particles
                     .pos
                     .get(i)
@@ -615,19 +653,21 @@ fn drive<const D: usize>(
             }
             match sim.advance(dt) {
                 Ok(()) => {
-                    st.pairs += 3.0 * sim.pairs_last_stage as f64;
-                    obs.after_step(&sim);
+                    let all = (ranks > 1).then(|| sim.gathered());
+                    let v = all.as_ref().unwrap_or(&sim);
+                    st.pairs += 3.0 * v.pairs_last_stage as f64;
+                    obs.after_step(v);
                     let last = sim.t >= t_end * (1.0 - 1e-12);
                     let due = sim.step % case.series_every == 0 || last;
                     if due {
-                        metrics = observe(obs.as_ref(), &sim);
-                        outs.row(&sim, dt, &metrics)?;
+                        metrics = observe(obs.as_ref(), v);
+                        outs.row(v, dt, &metrics)?;
                     }
                     if let Some(p) = &mut probes {
-                        p.after_step(&sim, last)?;
+                        p.after_step(v, last)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
-                        outs.frame(&sim)?;
+                        outs.frame(v)?;
                         st.next_frame += case.output_interval;
                     }
                     progress(&Progress {
@@ -642,12 +682,21 @@ fn drive<const D: usize>(
                     let wall_due = ck
                         .wall_interval
                         .is_some_and(|w| last_wall_checkpoint.elapsed().as_secs_f64() >= w);
+                    // A signal or a clock on any rank decides for all.
+                    let (stop, wall_due) = match &comm {
+                        None => (stop, wall_due),
+                        Some(c) => {
+                            let mut f = [f64::from(u8::from(stop)), f64::from(u8::from(wall_due))];
+                            c.all_reduce_sum(&mut f);
+                            (f[0] > 0.0, f[1] > 0.0)
+                        }
+                    };
                     if stop || (!last && (sim.t >= next_checkpoint * (1.0 - 1e-12) || wall_due)) {
                         snapshot(&mut st, &outs);
                         let path = write_checkpoint(
                             case,
                             out,
-                            &sim,
+                            v,
                             obs.as_ref(),
                             &st,
                             probes.as_ref(),
@@ -667,25 +716,24 @@ fn drive<const D: usize>(
                 Err(e @ solver::Error::Unstable { .. }) => failure = Some(e),
                 Err(e) => {
                     // Not a guard stop: the state may be part-way through the shifting, so it
-                    // is kept for inspection only, not as a checkpoint.
-                    outs.frame(&sim)?;
+                    // is kept for inspection only, not as a checkpoint (one rank: on several,
+                    // this rank may be the only one that failed, and a gather would wait).
+                    if ranks == 1 {
+                        outs.frame(&sim)?;
+                    }
                     return Err(e.into());
                 }
             }
         }
         if let Some(source) = failure {
-            // `advance` restored the state before the failed step: the last good one.
-            let frame = outs.frame(&sim)?;
+            // `advance` restored the state before the failed step: the last good one (on
+            // every rank: they fail together).
+            let all = (ranks > 1).then(|| sim.gathered());
+            let v = all.as_ref().unwrap_or(&sim);
+            let frame = outs.frame(v)?;
             snapshot(&mut st, &outs);
-            let path = write_checkpoint(
-                case,
-                out,
-                &sim,
-                obs.as_ref(),
-                &st,
-                probes.as_ref(),
-                &mut log,
-            )?;
+            let path =
+                write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log)?;
             return Err(Error::Guard {
                 source: Box::new(source),
                 t: sim.t,
@@ -700,44 +748,42 @@ fn drive<const D: usize>(
     // A restart from a checkpoint already at t_end has written nothing new: its end frame
     // and checkpoint exist.
     let stepped = sim.step > first_step || opts.restart.is_none();
+    let all = (ranks > 1).then(|| sim.gathered());
+    let v = all.as_ref().unwrap_or(&sim);
     if stepped {
-        outs.frame(&sim)?;
+        outs.frame(v)?;
     }
     if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
-        write_checkpoint(
-            case,
-            out,
-            &sim,
-            obs.as_ref(),
-            &st,
-            probes.as_ref(),
-            &mut log,
-        )?;
+        write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log)?;
     }
-    metrics.extend(obs.final_metrics(&sim));
+    metrics.extend(obs.final_metrics(v));
     if let Some(p) = &probes {
         metrics.extend(p.finish(out)?);
         metrics.extend(obs.probe_metrics(&p.mean_pressures()));
     }
-    if opts.final_state {
-        write_final_state(&out.join("final_particles.csv"), &sim)?;
+    if opts.final_state && writer {
+        write_final_state(&out.join("final_particles.csv"), v)?;
     }
+    drop(all);
     metrics.push((Metric::LinfGradc, sim.linf_gradc()?));
     if shifting {
         metrics.push((Metric::NewtonIterations, sim.newton_iterations as f64));
         metrics.push((Metric::ShiftingSeconds, sim.shifting_seconds));
     }
     let totals = Totals {
-        particles: sim.particles.len(),
+        particles: sim.particle_count(),
         steps: sim.step,
         t_end: sim.t,
         wall_seconds: wall0 + start.elapsed().as_secs_f64(),
         pair_interactions: st.pairs,
-        ranks: 1,
+        ranks,
     };
-    write_summary(case, case_file, opts, totals, metrics, log)
+    match writer {
+        true => write_summary(case, case_file, opts, totals, metrics, log),
+        false => Ok(summary(case, case_file, opts, totals, metrics, log)),
+    }
 }
 
 /// The case's metrics, and in an open domain the mass account: `mass_in`, `mass_out`, the
@@ -815,13 +861,16 @@ fn solve<const D: usize>(
         dir: out.clone(),
         frames: opts.frames,
         pvd: PvdWriter::new(out.join("particles.pvd")),
-        series: SeriesWriter::create(&series_path, &history.columns)
-            .map_err(io_err(&series_path))?,
+        series: Some(
+            SeriesWriter::create(&series_path, &history.columns).map_err(io_err(&series_path))?,
+        ),
         series_path,
         shifting: false,
     };
-    for row in &history.rows {
-        outs.series.row(row).map_err(io_err(&outs.series_path))?;
+    if let Some(series) = &mut outs.series {
+        for row in &history.rows {
+            series.row(row).map_err(io_err(&outs.series_path))?;
+        }
     }
     outs.frame(&sim)?;
     write_summary(

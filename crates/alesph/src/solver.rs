@@ -171,6 +171,14 @@ pub enum Error {
         /// Largest shift the halo covers.
         allowed: f64,
     },
+    /// Another rank of a distributed run failed (this rank's state is restored as theirs).
+    #[error("rank {rank}: {message}")]
+    OtherRank {
+        /// The first rank that failed.
+        rank: usize,
+        /// Its error.
+        message: String,
+    },
     /// The solution left the admissible set; the state is the last good one.
     #[error("unstable at t = {t:.6e} (step {step}): particle {id} at {pos:?}: {what}")]
     Unstable {
@@ -188,13 +196,24 @@ pub enum Error {
 }
 
 /// What a distributed simulation keeps besides its particles.
-#[derive(Clone, Copy, Debug)]
-struct Ranks {
-    /// Depth of the halo beyond the kernel support without a shift limit (one spacing): a
-    /// shifting call may then move a particle by half of it. With a limit the halo reaches
-    /// twice the limit beyond the support.
+#[derive(Clone, Debug)]
+struct Ranks<const D: usize> {
+    /// Depth of the shifting's halo beyond the kernel support without a shift limit (one
+    /// spacing): a shifting call may then move a particle by half of it. With a limit the
+    /// halo reaches twice the limit beyond the support.
     margin: f64,
+    /// The cuts particles migrate by at a rebinning, set at the last (re-)balancing.
+    partition: parallel::Partition<D>,
+    /// The flow's halo: other ranks' particles within the candidate radius of this rank's
+    /// box at the last rebinning (`None` until the first), so that the Verlet candidates
+    /// over `[owned | halo]` miss no pair until they go stale on some rank.
+    halo: Option<parallel::Halo>,
+    /// Re-balance at a rebinning when the largest rank holds more than this times the mean.
+    imbalance: f64,
 }
+
+/// Re-balancing threshold of a distributed run: the largest rank over the mean count.
+const IMBALANCE: f64 = 1.1;
 
 /// Whole-domain diagnostics (reduced over ranks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -353,7 +372,7 @@ pub struct Simulation<const D: usize> {
     actions: Vec<Box<dyn PopulationAction<D>>>,
     comm: Arc<dyn Communicator>,
     /// A distributed run ([`Self::distribute`]): this rank holds its part of the particles.
-    ranks: Option<Ranks>,
+    ranks: Option<Ranks<D>>,
     ws: Workspace<D>,
     /// Symmetry planes (`None`: none) and their ghosts.
     symmetry: Option<Symmetry<D>>,
@@ -397,12 +416,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Splits the simulation over the ranks of `comm` (collective): every rank built the same
-    /// particles, and keeps its part by coordinate bisection ([`parallel::bisect`]). The
-    /// shifting ([`Self::shift`] without the ACS) and the diagnostics then run over all ranks,
-    /// each call on `[owned | halo]` arrays ([`parallel::Halo`], rebuilt at every call) with
-    /// a halo a kernel support deep plus twice the shift limit, or one spacing without a
-    /// limit (a call that shifts a particle further than half of it is refused:
-    /// [`Error::HaloTooShallow`]). One rank: nothing changes.
+    /// particles, and keeps its part by coordinate bisection ([`parallel::Partition`]). The
+    /// time steps ([`Self::advance`]), the shifting with the ACS ([`Self::shift`]) and the
+    /// diagnostics then run over all ranks on `[owned | halo]` arrays ([`parallel::Halo`]):
+    /// - the flow's halo is a candidate radius deep, chosen at every rebinning (when the
+    ///   candidates went stale on some rank), where the particles that crossed a cut also
+    ///   migrate and, past an imbalance of 10 %, the cuts are drawn anew;
+    /// - the shifting's halo is built at every call, a kernel support deep plus twice the
+    ///   shift limit, or one spacing without a limit (a call that shifts a particle further
+    ///   than half of it is refused: [`Error::HaloTooShallow`]).
+    ///
+    /// The ledger stays that of every particle. One rank: nothing changes.
     ///
     /// # Errors
     /// [`Error::NotDistributed`] with symmetry planes or before-step actions (inlets,
@@ -415,13 +439,18 @@ impl<const D: usize> Simulation<D> {
             if !self.actions.is_empty() {
                 return Err(Error::NotDistributed("inlets and outlets"));
             }
-            let part = parallel::bisect(&self.particles.pos, comm.size());
-            let keep: Vec<bool> = part.iter().map(|&r| r as usize == comm.rank()).collect();
-            self.particles.retain(&keep);
-            self.ledger = Ledger::start(&self.particles);
+            let p = &mut self.particles;
+            let partition = parallel::Partition::build(&p.pos, &p.id, comm.size());
+            let keep: Vec<bool> = (0..p.len())
+                .map(|i| partition.part(&p.pos[i], p.id[i]) as usize == comm.rank())
+                .collect();
+            p.retain(&keep);
             self.ws = Workspace::default();
             self.ranks = Some(Ranks {
                 margin: self.params.h / self.params.h_over_dx,
+                partition,
+                halo: None,
+                imbalance: IMBALANCE,
             });
         }
         self.comm = comm;
@@ -483,6 +512,14 @@ impl<const D: usize> Simulation<D> {
             .with_walls(self.walls.clone());
         all.t = self.t;
         all.step = self.step;
+        all.ledger = self.ledger;
+        all.wall_forces.clone_from(&self.wall_forces);
+        all.hydrostatic = self.hydrostatic;
+        all.last_shift.clone_from(&self.last_shift);
+        all.newton_iterations = self.newton_iterations;
+        all.shifting_seconds = self.shifting_seconds;
+        all.pairs_last_stage = self.comm.sum(self.pairs_last_stage as f64) as usize;
+        all.timings = self.timings;
         all
     }
 
@@ -501,20 +538,18 @@ impl<const D: usize> Simulation<D> {
         (halo, pos, vol)
     }
 
-    /// L-NIIPS over the ranks ([`shifting::lniips_on_ranks`]).
+    /// L-NIIPS over the ranks ([`shifting::lniips_on_ranks`]), then, with `acs`, the advection
+    /// correction over the same `[owned | halo]` rows, of which the owned are kept.
     fn shift_on_ranks<K: Kernel<D>>(
         &mut self,
         k: &K,
         sp: &shifting::Params,
         acs: bool,
-        ranks: &Ranks,
+        unlimited_margin: f64,
     ) -> Result<shifting::Info, Error> {
-        if acs {
-            return Err(Error::NotDistributed("the advection correction"));
-        }
         let dx = self.params.h / self.params.h_over_dx;
         // Two particles approaching each other by the limit each: twice the limit.
-        let margin = sp.max_shift.map_or(ranks.margin, |f| 2.0 * f * dx);
+        let margin = sp.max_shift.map_or(unlimited_margin, |f| 2.0 * f * dx);
         let (halo, mut pos, vol) = self.with_rank_halo(margin);
         let (support, radius) = (self.support(), self.candidate_radius());
         let domain = self.domain;
@@ -552,9 +587,202 @@ impl<const D: usize> Simulation<D> {
                 allowed: 0.5 * margin / dx,
             });
         }
-        self.particles.pos.copy_from_slice(&pos[..n]);
+        let p = &mut self.particles;
+        if acs {
+            // The pre-shift state over `[owned | halo]` (the lists in `before` are of it).
+            let mut rho: Vec<f64> = (0..n).map(|i| p.rho(i)).collect();
+            let mut vel: Vec<Vector<D>> = (0..n).map(|i| p.vel(i)).collect();
+            let (mut mass, mut mom) = (p.mass.clone(), p.mom.clone());
+            let m = pos.len();
+            rho.resize(m, 0.0);
+            vel.resize(m, Vector::ZERO);
+            mass.resize(m, 0.0);
+            mom.resize(m, Vector::ZERO);
+            halo.fill_scalars(comm, &mut rho);
+            halo.fill_vectors(comm, &mut vel);
+            halo.fill_scalars(comm, &mut mass);
+            halo.fill_vectors(comm, &mut mom);
+            let mut ext = Particles::from_conserved(pos.clone(), vol, mass, mom);
+            let wall_terms =
+                (!walls.is_empty()).then_some((&before.wall, walls, self.params.acs_walls));
+            shifting::advection_correction_at(
+                &before.fluid,
+                wall_terms,
+                k,
+                &total,
+                &rho,
+                &vel,
+                sp.acs_volume,
+                None,
+                &mut ext,
+            );
+            p.vol.copy_from_slice(&ext.vol[..n]);
+            p.mass.copy_from_slice(&ext.mass[..n]);
+            p.mom.copy_from_slice(&ext.mom[..n]);
+        }
+        p.pos.copy_from_slice(&pos[..n]);
         self.ws.lists_at = None;
         Ok(info)
+    }
+
+    /// On several ranks, every rank fails when one does (collective): each then restores
+    /// the same step. The first failing rank's error, rebuilt exactly on the others for an
+    /// instability (so the guard stops every rank at the same state with the same report),
+    /// as [`Error::OtherRank`] otherwise. One rank: `r` as it is.
+    fn agree(&self, r: Result<(), Error>) -> Result<(), Error> {
+        let comm = self.comm.as_ref();
+        if comm.size() == 1 {
+            return r;
+        }
+        // [kind, t, step, id, |pos|, pos…, message bytes…]; kind 1 an instability, 2 other.
+        let mine: Vec<f64> = match &r {
+            Ok(()) => Vec::new(),
+            Err(e) => {
+                let (head, text) = match e {
+                    Error::Unstable {
+                        t,
+                        step,
+                        id,
+                        pos,
+                        what,
+                    } => {
+                        let mut h = vec![1.0, *t, *step as f64, *id as f64, pos.len() as f64];
+                        h.extend_from_slice(pos);
+                        (h, what.clone())
+                    }
+                    e => (vec![2.0], e.to_string()),
+                };
+                head.into_iter()
+                    .chain(text.bytes().map(f64::from))
+                    .collect()
+            }
+        };
+        let counts = comm.all_gather_count(mine.len());
+        let Some(first) = counts.iter().position(|&c| c > 0) else {
+            return r;
+        };
+        let mut all = Vec::new();
+        comm.all_gather(&mine, &mut all);
+        if first == comm.rank() {
+            return r;
+        }
+        let start: usize = counts[..first].iter().sum();
+        let m = &all[start..start + counts[first]];
+        let text = |from: usize| {
+            String::from_utf8_lossy(&m[from..].iter().map(|&b| b as u8).collect::<Vec<u8>>())
+                .into_owned()
+        };
+        Err(if m[0] == 1.0 {
+            let k = m[4] as usize;
+            Error::Unstable {
+                t: m[1],
+                step: m[2] as usize,
+                id: m[3] as u32,
+                pos: m[5..5 + k].to_vec(),
+                what: text(5 + k),
+            }
+        } else {
+            Error::OtherRank {
+                rank: first,
+                message: text(1),
+            }
+        })
+    }
+
+    /// A distributed simulation's `[owned | halo]` positions and volumes (in `self.halo`)
+    /// from the current owned ones, the halo chosen anew when the Verlet candidates went
+    /// stale on some rank (collective). Returns whether that happened.
+    fn refresh_rank_halo(&mut self) -> Result<bool, Error> {
+        let (radius, support) = (self.candidate_radius(), self.support());
+        let Some(ranks) = &mut self.ranks else {
+            return Ok(false);
+        };
+        let comm = self.comm.as_ref();
+        let p = &self.particles;
+        let ext = &mut self.halo;
+        let fill = |plan: &parallel::Halo, ext: &mut Halo<D>| {
+            let m = p.len() + plan.len();
+            ext.pos.clear();
+            ext.pos.extend_from_slice(&p.pos);
+            ext.pos.resize(m, Vector::ZERO);
+            plan.fill_vectors(comm, &mut ext.pos);
+            ext.vol.clear();
+            ext.vol.extend_from_slice(&p.vol);
+            ext.vol.resize(m, 0.0);
+            plan.fill_scalars(comm, &mut ext.vol);
+        };
+        let stale = match &ranks.halo {
+            None => true,
+            Some(plan) => {
+                fill(plan, ext);
+                let mine = self
+                    .ws
+                    .verlet
+                    .stale(&self.domain, &ext.pos, radius, support);
+                comm.all_reduce_max(f64::from(u8::from(mine))) > 0.0
+            }
+        };
+        if stale {
+            let plan = parallel::Halo::build(&self.domain, &p.pos, radius, comm);
+            fill(&plan, ext);
+            ranks.halo = Some(plan);
+            let built = self.ws.verlet.rebuild(&self.domain, &ext.pos, radius);
+            self.agree(built.map_err(Error::from))?;
+        }
+        Ok(stale)
+    }
+
+    /// A distributed simulation's step start when the candidates went stale on some rank
+    /// (collective): the cuts drawn anew past the imbalance, the particles that crossed one
+    /// migrated, each rank's reordered by cell, and the halo chosen and binned anew.
+    fn rebin_on_ranks(&mut self) -> Result<(), Error> {
+        let (radius, support) = (self.candidate_radius(), self.support());
+        let comm = self.comm.clone();
+        let Some(ranks) = &mut self.ranks else {
+            return Ok(());
+        };
+        let stale = match &ranks.halo {
+            None => true,
+            Some(_) => {
+                // The halo's positions of now: the owners moved since the last stage.
+                let p = &self.particles;
+                let plan = ranks.halo.as_ref().expect("matched");
+                let ext = &mut self.halo;
+                ext.pos.clear();
+                ext.pos.extend_from_slice(&p.pos);
+                ext.pos.resize(p.len() + plan.len(), Vector::ZERO);
+                plan.fill_vectors(comm.as_ref(), &mut ext.pos);
+                let mine = self
+                    .ws
+                    .verlet
+                    .stale(&self.domain, &ext.pos, radius, support);
+                comm.all_reduce_max(f64::from(u8::from(mine))) > 0.0
+            }
+        };
+        if !stale {
+            return Ok(());
+        }
+        let counts = comm.all_gather_count(self.particles.len());
+        let mean = counts.iter().sum::<usize>() as f64 / counts.len() as f64;
+        let largest = counts.iter().copied().max().unwrap_or(0) as f64;
+        if largest > ranks.imbalance * mean {
+            let p = &self.particles;
+            ranks.partition = parallel::Partition::balance(&p.pos, &p.id, comm.as_ref());
+        }
+        parallel::migrate(&mut self.particles, &ranks.partition, comm.as_ref());
+        // Forces the halo's choice in `refresh_rank_halo`.
+        ranks.halo = None;
+        let sorted = match self.particles.is_empty() {
+            true => Ok(()),
+            false => CellGrid::build(&self.domain, &self.particles.pos, radius).map(|grid| {
+                let order = grid.cell_order().to_vec();
+                self.particles.permute(&order);
+            }),
+        };
+        self.agree(sorted.map_err(Error::from))?;
+        self.ws.lists_at = None;
+        self.refresh_rank_halo()?;
+        Ok(())
     }
 
     /// The symmetry planes and their current ghosts, if any.
@@ -1065,6 +1293,9 @@ impl<const D: usize> Simulation<D> {
     /// At the start of a step, when the candidate list is stale: reorder the particles by
     /// cell (memory locality) and rebin.
     fn reorder_and_rebin(&mut self) -> Result<(), Error> {
+        if self.ranks.is_some() {
+            return self.rebin_on_ranks();
+        }
         let (radius, support) = (self.candidate_radius(), self.support());
         let stale = match self.symmetry {
             None => self
@@ -1161,13 +1392,9 @@ impl<const D: usize> Simulation<D> {
     /// actions (which stay booked), so that a retry with a smaller step continues from a
     /// consistent population and ledger.
     ///
-    /// # Errors
-    /// Besides a failed step, [`Error::NotDistributed`] on a distributed simulation: the flow
-    /// solve does not yet run on several ranks.
+    /// On several ranks every rank takes the step together and fails together
+    /// ([`Error::Unstable`] the same on every rank, [`Error::OtherRank`] for another failure).
     pub fn advance(&mut self, dt: f64) -> Result<(), Error> {
-        if self.ranks.is_some() {
-            return Err(Error::NotDistributed("the flow solve"));
-        }
         let t0 = std::time::Instant::now();
         if !self.actions.is_empty() {
             self.apply_actions(dt)?;
@@ -1232,14 +1459,17 @@ impl<const D: usize> Simulation<D> {
             self.timings.update += t1.elapsed().as_secs_f64();
         }
         let t2 = std::time::Instant::now();
-        if let Some((i, what)) = self.first_invalid() {
-            let err = Error::Unstable {
+        let valid = match self.first_invalid() {
+            Some((i, what)) => Err(Error::Unstable {
                 t: self.t,
                 step: self.step + 1,
                 id: self.particles.id[i],
                 pos: self.ws.pos0[i].0.to_vec(),
                 what,
-            };
+            }),
+            None => Ok(()),
+        };
+        if let Err(err) = self.agree(valid) {
             self.restore();
             return Err(err);
         }
@@ -1284,8 +1514,8 @@ impl<const D: usize> Simulation<D> {
         sp: &shifting::Params,
         acs: bool,
     ) -> Result<shifting::Info, Error> {
-        if let Some(ranks) = self.ranks {
-            return self.shift_on_ranks(k, sp, acs, &ranks);
+        if let Some(r) = &self.ranks {
+            return self.shift_on_ranks(k, sp, acs, r.margin);
         }
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;
@@ -1506,7 +1736,7 @@ impl<const D: usize> Simulation<D> {
     pub fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
         self.refresh_halo()?;
-        let on_ranks = self.ranks.map(|_| self.with_rank_halo(0.0));
+        let on_ranks = self.ranks.is_some().then(|| self.with_rank_halo(0.0));
         let (pos, vol, all_walls) = match (&on_ranks, self.symmetry.is_some()) {
             (Some((_, pos, vol)), _) => (pos, vol, &self.walls),
             (None, false) => (&self.particles.pos, &self.particles.vol, &self.walls),
@@ -1568,22 +1798,15 @@ impl<const D: usize> Simulation<D> {
         Some((bad, what))
     }
 
-    /// Evaluates the right-hand side at the current particle state and time `t` (walls placed
-    /// by their motion) into the workspace: neighbours, primitives, gradients, fluxes, gravity.
-    fn rhs(&mut self, t: f64) -> Result<(), Error> {
-        let t0 = std::time::Instant::now();
-        let (radius, support) = (self.candidate_radius(), self.support());
-        if self.walls.moving() {
-            self.walls.set_time(t);
-        }
-        let rebinned = self.refresh_halo()?;
+    /// The stage's fluid and wall pairs over the rows of the stage (`[owned | ghost]` with
+    /// symmetry planes, `[owned | halo]` on several ranks, the owned otherwise).
+    fn stage_lists(&mut self, rebinned: bool, radius: f64, support: f64) -> Result<(), Error> {
         let p = &self.particles;
         let ws = &mut self.ws;
-        let sym = self.symmetry.as_ref();
-        // Neighbours over `[owned | ghost]` with symmetry planes (the owned alone otherwise).
-        let (pos, walls) = match sym {
-            None => (&p.pos, &self.walls),
-            Some(_) => (&self.halo.pos, &self.halo.walls),
+        let (pos, walls) = match (&self.symmetry, self.ranks.is_some()) {
+            (None, false) => (&p.pos, &self.walls),
+            (None, true) => (&self.halo.pos, &self.walls),
+            (Some(_), _) => (&self.halo.pos, &self.halo.walls),
         };
         // The shifting ends with a refresh of the lists at the final positions (the same
         // `pairs` call on the same input, hence the same lists): reuse them once.
@@ -1596,6 +1819,64 @@ impl<const D: usize> Simulation<D> {
                 .pairs(&self.domain, pos, radius, support, &mut ws.nl)?;
             ws.wl = WallList::build(&self.domain, pos, &walls.pos, support)?;
         }
+        Ok(())
+    }
+
+    /// A neighbour search's non-finite position as the instability of the particle there
+    /// (its state at the start of the step), when it is one this rank owns.
+    fn located(&self, e: Error) -> Error {
+        match e {
+            Error::Neighbors(neighbors::Error::NonFinitePosition { index })
+                if index < self.particles.len() =>
+            {
+                Error::Unstable {
+                    t: self.t,
+                    step: self.step + 1,
+                    id: self.particles.id[index],
+                    pos: self
+                        .ws
+                        .pos0
+                        .get(index)
+                        .map_or_else(|| self.particles.pos[index].0.to_vec(), |x| x.0.to_vec()),
+                    what: "non-finite position within the step".into(),
+                }
+            }
+            e => e,
+        }
+    }
+
+    /// Evaluates the right-hand side at the current particle state and time `t` (walls placed
+    /// by their motion) into the workspace: neighbours, primitives, gradients, fluxes, gravity.
+    fn rhs(&mut self, t: f64) -> Result<(), Error> {
+        let t0 = std::time::Instant::now();
+        let (radius, support) = (self.candidate_radius(), self.support());
+        if self.walls.moving() {
+            self.walls.set_time(t);
+        }
+        let on_ranks = self.ranks.is_some();
+        let rebinned = match on_ranks {
+            true => self.refresh_rank_halo()?,
+            false => self.refresh_halo()?,
+        };
+        let built = self.stage_lists(rebinned, radius, support);
+        match on_ranks {
+            // Every rank takes the step's branch together; a non-finite position is
+            // reported by its owner (in whose rows it is too).
+            true => self.agree(match built.map_err(|e| self.located(e)) {
+                Err(Error::Neighbors(_)) => Ok(()),
+                r => r,
+            })?,
+            false => built?,
+        }
+        let p = &self.particles;
+        let ws = &mut self.ws;
+        let sym = self.symmetry.as_ref();
+        let pos = match (sym, on_ranks) {
+            (None, false) => &p.pos,
+            _ => &self.halo.pos,
+        };
+        let plan = self.ranks.as_ref().and_then(|r| r.halo.as_ref());
+        let comm = self.comm.as_ref();
         self.pairs_last_stage = ws.nl.pairs();
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         let n = p.len();
@@ -1613,6 +1894,12 @@ impl<const D: usize> Simulation<D> {
         if let Some(g) = sym {
             g.push_scalars(&mut ws.rho);
             g.push_vectors(&mut ws.vel);
+        }
+        if let Some(plan) = plan {
+            ws.rho.resize(next, 0.0);
+            ws.vel.resize(next, Vector::ZERO);
+            plan.fill_scalars(comm, &mut ws.rho);
+            plan.fill_vectors(comm, &mut ws.vel);
         }
         ws.grad_rho.resize(next, Vector::ZERO);
         ws.grad_vel.resize(next, Matrix::ZERO);
@@ -1716,9 +2003,12 @@ impl<const D: usize> Simulation<D> {
         let ws = &mut self.ws;
         let n = self.particles.len();
         let sym = self.symmetry.as_ref();
-        let (vol, walls) = match sym {
-            None => (&self.particles.vol, &self.walls),
-            Some(_) => (&self.halo.vol, &self.halo.walls),
+        let plan = self.ranks.as_ref().and_then(|r| r.halo.as_ref());
+        let comm = self.comm.as_ref();
+        let (vol, walls) = match (sym, plan) {
+            (None, None) => (&self.particles.vol, &self.walls),
+            (None, Some(_)) => (&self.halo.vol, &self.walls),
+            (Some(_), _) => (&self.halo.vol, &self.halo.walls),
         };
         let s = self.params.scheme;
         let prescribed: Vec<bool> = walls
@@ -1759,6 +2049,14 @@ impl<const D: usize> Simulation<D> {
                 g.fill_matrices(&mut ws.grad_vel);
                 if corrected {
                     g.fill_matrices(&mut ws.l_inv);
+                }
+            }
+            if let Some(plan) = plan {
+                // A halo row's are its owner's, whose support is whole.
+                plan.fill_vectors(comm, &mut ws.grad_rho);
+                plan.fill_matrices(comm, &mut ws.grad_vel);
+                if corrected {
+                    plan.fill_matrices(comm, &mut ws.l_inv);
                 }
             }
         }
@@ -1817,6 +2115,19 @@ impl<const D: usize> Simulation<D> {
                     }
                 }
                 ws.stage_forces.truncate(groups);
+            }
+            if plan.is_some() {
+                // Each rank's owned particles' share, summed in rank order.
+                let mut f: Vec<f64> = ws
+                    .stage_forces
+                    .iter()
+                    .flat_map(|g| g.pressure.0.into_iter().chain(g.viscous.0))
+                    .collect();
+                comm.all_reduce_sum(&mut f);
+                for (g, c) in ws.stage_forces.iter_mut().zip(f.chunks_exact(2 * D)) {
+                    g.pressure.0.copy_from_slice(&c[..D]);
+                    g.viscous.0.copy_from_slice(&c[D..]);
+                }
             }
         }
         self.timings.fluxes += t1.elapsed().as_secs_f64();

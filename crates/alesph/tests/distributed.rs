@@ -5,6 +5,11 @@
 //! where the one-rank run puts them, to 1e-10 Δ: the sums over neighbours run in another
 //! order on the ranks' local lists, so only rounding may differ. The same check runs under
 //! MPI in `tests/mpi.rs`.
+//!
+//! The time loop on ranks: the TGV (periodic) and the moving square (walls in motion, the
+//! drag) over 50 steps with L-NIIPS and the ACS on 2 thread ranks write the one-rank
+//! `series.csv` to 1e-9 of each column's scale; migration keeps every particle and its
+//! fields; a checkpoint of a 2-rank run restarts on 1 and 2 ranks as the uninterrupted run.
 
 mod support;
 
@@ -36,7 +41,7 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
 
 /// `run::run` of `cases/cube3d.toml` on 2 thread ranks (the path `mpirun -np 2 alesph run`
 /// takes): rank 0 writes the one-rank run's `series.csv` and the same metrics to 1e-10, and
-/// the other rank writes nothing; a case that marches in time is refused.
+/// the other rank writes nothing.
 #[test]
 fn a_distributed_run_writes_the_one_rank_outputs() {
     use alesph::parallel::{Communicator, ThreadComm};
@@ -87,28 +92,270 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
             );
         }
     }
+}
 
-    let tgv = support::load_case("cases/tgv2d.toml", &["dx=0.1"]);
-    let errors: Vec<String> = std::thread::scope(|scope| {
-        let handles: Vec<_> = ThreadComm::group(2)
+/// `run::run` of `case` on `size` thread ranks, each writing to its own folder (only rank 0
+/// may write), optionally restarting from checkpoint `restart.1` of the run in folder
+/// `restart.0` (copied into rank 0's folder, where a restart continues the series).
+fn run_on_ranks(
+    case: &alesph::config::Case,
+    name: &str,
+    size: usize,
+    restart: Option<(&std::path::Path, &str)>,
+) -> (Vec<std::path::PathBuf>, Vec<alesph::run::Summary>) {
+    use alesph::parallel::{Communicator, ThreadComm};
+    use alesph::run::{run, RunOptions};
+    use std::sync::Arc;
+    let outs: Vec<_> = (0..size)
+        .map(|r| support::scratch(&format!("{name}-{size}-rank{r}")))
+        .collect();
+    let restart = restart.map(|(from, ck)| {
+        copy_dir(from, &outs[0]);
+        outs[0].join("checkpoints").join(ck)
+    });
+    let restart = restart.as_deref();
+    let summaries = std::thread::scope(|scope| {
+        let handles: Vec<_> = ThreadComm::group(size)
             .into_iter()
-            .map(|comm| {
-                let tgv = &tgv;
+            .zip(&outs)
+            .map(|(comm, out)| {
                 scope.spawn(move || {
-                    let mut opts = RunOptions::new(support::scratch("distributed-tgv"));
+                    let mut opts = RunOptions::new(out.clone());
+                    opts.frames = false;
+                    opts.restart = restart.map(|p| p.to_path_buf());
                     opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
-                    run(tgv, "tgv2d.toml", &opts, &mut |_| {})
-                        .unwrap_err()
-                        .to_string()
+                    let file = support::repo().join("cases").join(format!("{name}.toml"));
+                    run(case, &file.display().to_string(), &opts, &mut |_| {}).unwrap()
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .collect::<Vec<_>>()
     });
-    for e in errors {
+    (outs, summaries)
+}
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let dest = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), dest).unwrap();
+        }
+    }
+}
+
+/// `series.csv` as its header and rows, without the columns of wall-clock seconds.
+fn series(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let keep: Vec<bool> = head.iter().map(|c| !c.contains("seconds")).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .zip(&keep)
+                .filter(|(_, &k)| k)
+                .map(|(v, _)| v.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    let head = head
+        .into_iter()
+        .zip(&keep)
+        .filter(|(_, &k)| k)
+        .map(|(c, _)| c)
+        .collect();
+    (head, rows)
+}
+
+/// The largest difference between the rows `rb` and the last rows of `a` over each column's
+/// scale in `a`, and the column where it is. The scale is the largest magnitude of the
+/// column, and of a vector's column the largest of its components (a force's or momentum's
+/// component that symmetry makes zero is rounding noise); where that is noise too the
+/// column's natural scale stands in: the momentum's `sqrt(2 M E)` (its size were the fluid
+/// to move as one; the TGV's is zero), and a percentage's 100 (the TGV's volume error is zero
+/// with the volume closure).
+fn series_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) {
+    let ((ha, ra), (hb, rb)) = (series(a), series(b));
+    assert_eq!(ha, hb, "the same columns");
+    assert!(rb.len() <= ra.len() && rb.len() > 1, "rows to compare");
+    let col = |name: &str| ha.iter().position(|c| c == name).unwrap();
+    let (mass, energy) = (col("mass"), col("kinetic_energy"));
+    let ra = &ra[ra.len() - rb.len()..];
+    let magnitude = |c: usize| ra.iter().map(|r| r[c].abs()).fold(1e-300, f64::max);
+    // `force_y_square` → `force_*_square`: the columns of one vector.
+    let vector = |name: &str| {
+        ["_x", "_y", "_z"].iter().find_map(|a| {
+            let k = name.find(a)?;
+            let end = k + a.len();
+            (end == name.len() || name[end..].starts_with('_'))
+                .then(|| format!("{}_*{}", &name[..k], &name[end..]))
+        })
+    };
+    let mut worst = (0.0, String::new());
+    for (c, name) in ha.iter().enumerate() {
+        let mut scale = match vector(name) {
+            Some(v) => (0..ha.len())
+                .filter(|&k| vector(&ha[k]).as_ref() == Some(&v))
+                .map(magnitude)
+                .fold(1e-300, f64::max),
+            None => magnitude(c),
+        };
+        if name.starts_with("momentum_") {
+            scale = ra
+                .iter()
+                .map(|r| (2.0 * r[mass] * r[energy]).sqrt())
+                .fold(scale, f64::max);
+        }
+        if name.ends_with("_pct") {
+            scale = scale.max(100.0);
+        }
+        for (x, y) in ra.iter().zip(&rb) {
+            let d = (x[c] - y[c]).abs() / scale;
+            if d > worst.0 {
+                worst = (d, name.clone());
+            }
+        }
+    }
+    worst
+}
+
+/// The TGV and the moving square, 50 steps each with L-NIIPS + ACS, on 1 and 2 ranks: the
+/// same `series.csv` (every diagnostic, the drag, the shifting's L∞ and counts) to 1e-9 of
+/// each column's scale, and rank 1 writes nothing. Only the order of the sums over
+/// neighbours differs (a rank's halo rows come after its own), which moves each stage's
+/// values by rounding; the series prints 11 digits, so 1e-9 is a few units of its last
+/// digit over 50 steps. A rerun on 2 ranks is the same bit for bit.
+#[test]
+fn the_time_loop_on_two_ranks_is_the_one_rank_loop() {
+    for (file, sets) in [
+        (
+            "cases/tgv2d.toml",
+            vec!["dx=0.05", "t_end=0.1", "series_every=1"],
+        ),
+        (
+            "cases/moving_square.toml",
+            vec!["dx=0.2", "t_end=0.4", "series_every=1"],
+        ),
+    ] {
+        let case = support::load_case(file, &sets);
+        let name = file.trim_start_matches("cases/").trim_end_matches(".toml");
+        let (one, s1) = run_on_ranks(&case, name, 1, None);
+        let (two, s2) = run_on_ranks(&case, name, 2, None);
+        assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
+        assert_eq!(s1[0].steps, s2[0].steps);
+        assert_eq!(s2[0].particles, s1[0].particles);
+        assert!(!two[1].exists(), "rank 1 writes nothing");
+        let (d, col) = series_difference(&one[0], &two[0]);
+        eprintln!("{file}: 1 vs 2 ranks, largest difference {d:.1e} ({col})");
+        assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
+        // A rerun on 2 ranks repeats bit for bit: the reductions run in rank order.
+        let (again, _) = run_on_ranks(&case, name, 2, None);
+        // (Bits, so that a column without a reference, NaN, compares equal.)
+        let bits = |d: &std::path::Path| {
+            let (_, rows) = series(d);
+            rows.iter()
+                .map(|r| r.iter().map(|x| x.to_bits()).collect::<Vec<u64>>())
+                .collect::<Vec<_>>()
+        };
         assert!(
-            e.contains("a case that marches in time does not yet run on several ranks"),
-            "{e}"
+            bits(&again[0]) == bits(&two[0]),
+            "{file}: a rerun on 2 ranks"
         );
+    }
+}
+
+/// A checkpoint of a 2-rank run restarts on 1 and on 2 ranks, and both continue as the
+/// uninterrupted run does (to 1e-9 of each column's scale: the restarted runs sum in
+/// another order, from a fresh decomposition).
+#[test]
+fn a_two_rank_checkpoint_restarts_on_one_and_two_ranks() {
+    let sets = [
+        "dx=0.05",
+        "t_end=0.1",
+        "series_every=1",
+        "checkpoint.interval=0.05",
+    ];
+    let case = support::load_case("cases/tgv2d.toml", &sets);
+    let (two, s) = run_on_ranks(&case, "tgv-ck", 2, None);
+    let ck = std::fs::read_dir(two[0].join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .min()
+        .unwrap();
+    for size in [1, 2] {
+        let (outs, r) = run_on_ranks(&case, "tgv-restart", size, Some((&two[0], &ck)));
+        assert_eq!(r[0].steps, s[0].steps);
+        // The series of the restarted run is the checkpoint's rows and its own after them.
+        let (d, col) = series_difference(&two[0], &outs[0]);
+        eprintln!("restart on {size} ranks from {ck}: {d:.1e} ({col})");
+        assert!(d < 1e-9, "restart on {size}: {col} differs by {d:e}");
+    }
+}
+
+/// Migration keeps the particle count, the total mass and momentum, and each id's fields;
+/// every particle ends on the rank the cuts give it.
+#[test]
+fn migration_keeps_every_particle_and_its_fields() {
+    use alesph::math::Vector;
+    use alesph::parallel::{migrate, Communicator, Partition};
+    use alesph::particles::Particles;
+    let n = 200;
+    // Particle k: a spiral, with fields that name it.
+    let make = |k: usize, t: f64| {
+        let a = k as f64 * 0.37 + t;
+        Vector([
+            0.5 + 0.4 * a.cos() * (k as f64 / n as f64),
+            0.5 + 0.4 * a.sin(),
+        ])
+    };
+    let all = Particles::<2>::from_conserved(
+        (0..n).map(|k| make(k, 0.0)).collect(),
+        (0..n).map(|k| 1.0 + k as f64).collect(),
+        (0..n).map(|k| 2.0 + k as f64).collect(),
+        (0..n).map(|k| Vector([k as f64, -(k as f64)])).collect(),
+    );
+    for size in [2, 3] {
+        let got = on_thread_ranks(size, |comm| {
+            let cuts = Partition::build(&all.pos, &all.id, size);
+            let mut p = all.clone();
+            let keep: Vec<bool> = (0..n)
+                .map(|i| cuts.part(&p.pos[i], p.id[i]) as usize == comm.rank())
+                .collect();
+            p.retain(&keep);
+            // Everyone moves along the spiral, across the cuts.
+            for (x, &id) in p.pos.iter_mut().zip(&p.id) {
+                *x = make(id as usize, 1.3);
+            }
+            let left = migrate(&mut p, &cuts, comm);
+            let placed =
+                (0..p.len()).all(|i| cuts.part(&p.pos[i], p.id[i]) as usize == comm.rank());
+            (p, left, placed)
+        });
+        let moved: usize = got.iter().map(|g| g.1).sum();
+        assert!(moved > 0, "{size} ranks: some particles cross a cut");
+        assert!(got.iter().all(|g| g.2), "each on the rank the cuts give it");
+        let count: usize = got.iter().map(|g| g.0.len()).sum();
+        assert_eq!(count, n);
+        let mut seen = vec![false; n];
+        for (p, ..) in &got {
+            for i in 0..p.len() {
+                let k = p.id[i] as usize;
+                assert!(!seen[k], "id {k} twice");
+                seen[k] = true;
+                assert_eq!(p.pos[i], make(k, 1.3));
+                assert_eq!(p.vol[i], 1.0 + k as f64);
+                assert_eq!(p.mass[i], 2.0 + k as f64);
+                assert_eq!(p.mom[i], Vector([k as f64, -(k as f64)]));
+            }
+        }
+        let mass: f64 = got.iter().flat_map(|g| g.0.mass.iter()).sum();
+        assert_eq!(mass, all.mass.iter().sum::<f64>());
     }
 }

@@ -12,7 +12,7 @@
 
 use super::Communicator;
 use crate::domain::Domain;
-use crate::math::Vector;
+use crate::math::{Matrix, Vector};
 
 /// The exchange plan of one rank's halo.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -89,14 +89,15 @@ impl Halo {
     }
 
     /// Copies the owners' `values` of the halo rows into `values[owned..]` (of length
-    /// `owned + len()`). Collective; `W` numbers per row, packed by `pack` and unpacked by
-    /// `unpack`.
-    fn fill<T, const W: usize>(
+    /// `owned + len()`). Collective; `width` numbers per row, appended by `pack` and read
+    /// back by `unpack`.
+    fn fill<T>(
         &self,
         comm: &dyn Communicator,
         values: &mut [T],
-        pack: impl Fn(&T) -> [f64; W],
-        unpack: impl Fn([f64; W]) -> T,
+        width: usize,
+        pack: impl Fn(&T, &mut Vec<f64>),
+        unpack: impl Fn(&[f64]) -> T,
     ) {
         assert_eq!(
             values.len(),
@@ -107,18 +108,18 @@ impl Halo {
             .send
             .iter()
             .map(|rows| {
-                rows.iter()
-                    .flat_map(|&i| pack(&values[i as usize]))
-                    .collect()
+                let mut out = Vec::with_capacity(rows.len() * width);
+                for &i in rows {
+                    pack(&values[i as usize], &mut out);
+                }
+                out
             })
             .collect();
         let mut row = self.owned;
         for (r, got) in comm.exchange(&packed).iter().enumerate() {
-            assert_eq!(got.len(), self.recv[r] * W, "halo: rows from rank {r}");
-            for chunk in got.chunks_exact(W) {
-                let mut w = [0.0; W];
-                w.copy_from_slice(chunk);
-                values[row] = unpack(w);
+            assert_eq!(got.len(), self.recv[r] * width, "halo: rows from rank {r}");
+            for chunk in got.chunks_exact(width) {
+                values[row] = unpack(chunk);
                 row += 1;
             }
         }
@@ -126,17 +127,45 @@ impl Halo {
 
     /// Halo rows of a vector field (positions, `∇C`, shifts) from their owners.
     pub fn fill_vectors<const D: usize>(&self, comm: &dyn Communicator, v: &mut [Vector<D>]) {
-        self.fill(comm, v, |x| x.0, Vector);
+        self.fill(
+            comm,
+            v,
+            D,
+            |x, out| out.extend_from_slice(&x.0),
+            |c| {
+                let mut x = Vector::ZERO;
+                x.0.copy_from_slice(c);
+                x
+            },
+        );
+    }
+
+    /// Halo rows of a matrix field (velocity gradients, kernel corrections) from their
+    /// owners.
+    pub fn fill_matrices<const D: usize>(&self, comm: &dyn Communicator, v: &mut [Matrix<D>]) {
+        self.fill(
+            comm,
+            v,
+            D * D,
+            |m, out| m.0.iter().for_each(|r| out.extend_from_slice(r)),
+            |c| {
+                let mut m = Matrix::ZERO;
+                for (r, row) in m.0.iter_mut().zip(c.chunks_exact(D)) {
+                    r.copy_from_slice(row);
+                }
+                m
+            },
+        );
     }
 
     /// Halo rows of a scalar field (volumes) from their owners.
     pub fn fill_scalars(&self, comm: &dyn Communicator, v: &mut [f64]) {
-        self.fill(comm, v, |&x| [x], |[x]| x);
+        self.fill(comm, v, 1, |&x, out| out.push(x), |c| c[0]);
     }
 
     /// Halo rows of an index field (global unknown indices; `u32` is exact in an `f64`).
     pub fn fill_indices(&self, comm: &dyn Communicator, v: &mut [u32]) {
-        self.fill(comm, v, |&x| [x as f64], |[x]| x as u32);
+        self.fill(comm, v, 1, |&x, out| out.push(x as f64), |c| c[0] as u32);
     }
 }
 

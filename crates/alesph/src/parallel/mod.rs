@@ -3,19 +3,22 @@
 //! Threads (rayon) work inside a rank; ranks talk only through [`Communicator`]. The serial
 //! communicator is the default and the reference; [`ThreadComm`] runs ranks as threads of one
 //! process (the distributed paths tested in every build); [`MpiComm`] (cargo feature `mpi`)
-//! runs them as MPI processes. A distributed run splits the particles by [`bisect`] and holds
-//! every particle array as `[owned | halo]` ([`Halo`]).
+//! runs them as MPI processes. A distributed run splits the particles by bisection
+//! ([`Partition`]), holds every particle array as `[owned | halo]` ([`Halo`]), and moves the
+//! particles that cross a cut to their new rank ([`migrate`]).
 
 mod comm;
 mod decompose;
 mod halo;
+mod migrate;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod threads;
 
 pub use comm::{Communicator, SerialComm};
-pub use decompose::bisect;
+pub use decompose::{bisect, Partition};
 pub use halo::Halo;
+pub use migrate::migrate;
 #[cfg(feature = "mpi")]
 pub use mpi::{Error as MpiError, MpiComm};
 pub use threads::{on_thread_ranks, ThreadComm};

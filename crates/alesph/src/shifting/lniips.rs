@@ -245,11 +245,16 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
         scratch,
         Rows::Halo(halo),
     )?;
-    // The matrix over all ranks (each rank's largest).
-    let mut m = [info.matrix_bytes as f64, info.matrix_blocks as f64];
+    // The matrix and the clamped particles over all ranks (the other counts are global).
+    let mut m = [
+        info.matrix_bytes as f64,
+        info.matrix_blocks as f64,
+        info.clamped as f64,
+    ];
     comm.all_reduce_sum(&mut m);
     info.matrix_bytes = m[0] as usize;
     info.matrix_blocks = m[1] as usize;
+    info.clamped = m[2] as usize;
     Ok((info, total))
 }
 
