@@ -15,9 +15,10 @@ pub fn main(args: Vec<String>, ranks: Option<Arc<dyn Communicator>>) -> Result<(
     let Some(cmd) = args.first() else {
         return Err(CliError::Usage("missing a command".into()));
     };
-    if ranks.as_ref().is_some_and(|c| c.size() > 1) && cmd != "run" {
+    if ranks.as_ref().is_some_and(|c| c.size() > 1) && cmd != "run" && cmd != "bench" {
         return Err(CliError::Usage(format!(
-            "`alesph {cmd}` runs on one rank; only `alesph run` runs under mpirun -np N > 1"
+            "`alesph {cmd}` runs on one rank; only `alesph run` and `alesph bench` run under \
+             mpirun -np N > 1"
         )));
     }
     match cmd.as_str() {
@@ -28,10 +29,15 @@ pub fn main(args: Vec<String>, ranks: Option<Arc<dyn Communicator>>) -> Result<(
                 None => run_cmd(a, ranks),
             }
         }
-        "bench" => with_pool(
-            parse("bench", &args[1..], BENCH_FLAGS)?,
-            crate::bench::bench_cmd,
-        ),
+        "bench" => {
+            let a = parse("bench", &args[1..], BENCH_FLAGS)?;
+            match a.threads {
+                Some(n) => {
+                    alesph::parallel::with_threads(n, move || crate::bench::bench_cmd(a, ranks))
+                }
+                None => crate::bench::bench_cmd(a, ranks),
+            }
+        }
         "info" => {
             let mut a = parse("info", &args[1..], INFO_FLAGS)?;
             if !args.iter().any(|x| x == "--steps") {

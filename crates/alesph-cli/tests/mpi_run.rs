@@ -1,8 +1,8 @@
 //! `mpirun -np 2 alesph run` (cargo feature `mpi`; `.ci/run` runs it): the walled cube of
 //! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
 //! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
-//! particle); the moving square marches on two as on one; commands other than `run` are
-//! refused with a clear error.
+//! particle); the moving square marches on two as on one; `bench` reports each rank's
+//! compute, communication and waiting; other commands are refused with a clear error.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -165,9 +165,41 @@ fn the_moving_square_marches_on_two_ranks_as_on_one() {
     assert_eq!(json(&two.join("summary.json"))["ranks"], 2);
 }
 
+/// `mpirun -np 2 alesph bench` prints one report (rank 0's) with both ranks' compute,
+/// communication and waiting, which add up to each rank's wall time.
+#[test]
+fn bench_on_two_ranks_reports_each_rank() {
+    let o = alesph(
+        2,
+        &[
+            "bench",
+            "cases/tgv2d.toml",
+            "--set",
+            "dx=0.05",
+            "--steps",
+            "5",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON report");
+    assert_eq!(r["ranks"], 2);
+    assert_eq!(r["particles"], 400);
+    let ranks = r["rank_seconds"].as_array().unwrap();
+    assert_eq!(ranks.len(), 2);
+    for (k, x) in ranks.iter().enumerate() {
+        assert_eq!(x["rank"], k);
+        let f = |key: &str| x[key].as_f64().unwrap();
+        assert!(f("compute") > 0.0 && f("communication") >= 0.0 && f("wait") >= 0.0);
+        let sum = f("compute") + f("communication") + f("wait");
+        assert!((sum - f("wall")).abs() <= 1e-9 * f("wall"), "{x}");
+        assert!(x["bytes_sent"].as_u64().unwrap() > 0, "halo rows travel");
+    }
+}
+
 #[test]
 fn other_commands_are_refused_on_two_ranks() {
     let o = alesph(2, &["info", "cases/tgv2d.toml"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("only `alesph run` runs under mpirun"));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("only `alesph run` and `alesph bench` run under mpirun"));
 }

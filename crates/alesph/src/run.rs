@@ -7,7 +7,7 @@ use crate::config::{Case, CaseKind};
 use crate::dim::{dispatch, Dim, Dimension, ForDimension};
 use crate::io::{write_vtu, PvdWriter, SeriesWriter};
 use crate::metrics::{Metric, Metrics};
-use crate::parallel::Communicator;
+use crate::parallel::{Communicator, RankSeconds, Timed};
 use crate::probes::ProbeOutputs;
 use crate::solver::{self, Simulation};
 use serde::{Deserialize, Serialize};
@@ -139,6 +139,10 @@ pub struct Summary {
     pub restarted_from: Option<String>,
     /// The resolved case (defaults filled in).
     pub resolved_case: Case,
+    /// On several ranks, each rank's time split into compute, communication and waiting
+    /// (`parallel::Timed`), with its collectives and bytes sent; empty on one rank.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rank_seconds: Vec<RankSeconds>,
 }
 
 fn one_rank() -> usize {
@@ -514,9 +518,16 @@ fn drive<const D: usize>(
     if !obs.marches() {
         return solve(case, case_file, opts, sim, obs);
     }
-    // On several ranks every rank marches its part, the observers see the gathered state
-    // (`Simulation::gathered`, every step), and rank 0 writes every file.
-    let comm = opts.comm.clone().filter(|c| c.size() > 1);
+    // On several ranks every rank marches its part, the metrics and outputs see the gathered
+    // state (`Simulation::gathered`, in the steps that write), `after_step` the rank's own
+    // (it reads only what is global: the time and the wall forces), and rank 0 writes every
+    // file.
+    let timed = opts
+        .comm
+        .clone()
+        .filter(|c| c.size() > 1)
+        .map(|c| Arc::new(Timed::new(c)));
+    let comm = timed.clone().map(|t| t as Arc<dyn Communicator>);
     let (ranks, writer) = comm
         .as_ref()
         .map_or((1, true), |c| (c.size(), c.rank() == 0));
@@ -607,6 +618,7 @@ fn drive<const D: usize>(
         sim.distribute(c.clone())?;
     }
     let start = Instant::now();
+    let comm0 = timed.as_ref().map(|t| t.times()).unwrap_or_default();
     let wall0 = st.wall;
     let snapshot = |st: &mut RunState, outs: &Outputs| {
         st.series_bytes = outs.series.as_ref().map_or(0, |s| s.bytes());
@@ -627,8 +639,8 @@ fn drive<const D: usize>(
         let dt_cfl = sim.time_step();
         let mut failure = None;
         if dt_cfl < min_dt || dt_cfl.is_nan() {
-            let all = (ranks > 1).then(|| sim.gathered());
-            let v = all.as_ref().unwrap_or(&sim);
+            let mut all = None;
+            let v = view(&sim, &mut all);
             let i = v.fastest_particle().unwrap_or(0);
             failure = Some(solver::Error::Unstable {
                 t: v.t,
@@ -653,21 +665,23 @@ fn drive<const D: usize>(
             }
             match sim.advance(dt) {
                 Ok(()) => {
-                    let all = (ranks > 1).then(|| sim.gathered());
-                    let v = all.as_ref().unwrap_or(&sim);
-                    st.pairs += 3.0 * v.pairs_last_stage as f64;
-                    obs.after_step(v);
+                    let pairs = sim.pairs_last_stage as f64;
+                    st.pairs += 3.0 * comm.as_ref().map_or(pairs, |c| c.sum(pairs));
+                    obs.after_step(&sim);
                     let last = sim.t >= t_end * (1.0 - 1e-12);
                     let due = sim.step % case.series_every == 0 || last;
+                    // The gathered state, when an output of this step needs it.
+                    let mut all = None;
                     if due {
+                        let v = view(&sim, &mut all);
                         metrics = observe(obs.as_ref(), v);
                         outs.row(v, dt, &metrics)?;
                     }
                     if let Some(p) = &mut probes {
-                        p.after_step(v, last)?;
+                        p.after_step(&sim, last)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
-                        outs.frame(v)?;
+                        outs.frame(view(&sim, &mut all))?;
                         st.next_frame += case.output_interval;
                     }
                     progress(&Progress {
@@ -696,7 +710,7 @@ fn drive<const D: usize>(
                         let path = write_checkpoint(
                             case,
                             out,
-                            v,
+                            view(&sim, &mut all),
                             obs.as_ref(),
                             &st,
                             probes.as_ref(),
@@ -728,8 +742,8 @@ fn drive<const D: usize>(
         if let Some(source) = failure {
             // `advance` restored the state before the failed step: the last good one (on
             // every rank: they fail together).
-            let all = (ranks > 1).then(|| sim.gathered());
-            let v = all.as_ref().unwrap_or(&sim);
+            let mut all = None;
+            let v = view(&sim, &mut all);
             let frame = outs.frame(v)?;
             snapshot(&mut st, &outs);
             let path =
@@ -748,8 +762,8 @@ fn drive<const D: usize>(
     // A restart from a checkpoint already at t_end has written nothing new: its end frame
     // and checkpoint exist.
     let stepped = sim.step > first_step || opts.restart.is_none();
-    let all = (ranks > 1).then(|| sim.gathered());
-    let v = all.as_ref().unwrap_or(&sim);
+    let mut all = None;
+    let v = view(&sim, &mut all);
     if stepped {
         outs.frame(v)?;
     }
@@ -772,17 +786,33 @@ fn drive<const D: usize>(
         metrics.push((Metric::NewtonIterations, sim.newton_iterations as f64));
         metrics.push((Metric::ShiftingSeconds, sim.shifting_seconds));
     }
+    let wall = start.elapsed().as_secs_f64();
     let totals = Totals {
         particles: sim.particle_count(),
         steps: sim.step,
         t_end: sim.t,
-        wall_seconds: wall0 + start.elapsed().as_secs_f64(),
+        wall_seconds: wall0 + wall,
         pair_interactions: st.pairs,
         ranks,
+        rank_seconds: timed
+            .map(|t| t.rank_seconds(wall, comm0))
+            .unwrap_or_default(),
     };
     match writer {
         true => write_summary(case, case_file, opts, totals, metrics, log),
         false => Ok(summary(case, case_file, opts, totals, metrics, log)),
+    }
+}
+
+/// The simulation as the outputs see it: on several ranks every rank's particles, gathered
+/// into `all` at the first call of a step (collective: every rank makes the same calls).
+fn view<'a, const D: usize>(
+    sim: &'a Simulation<D>,
+    all: &'a mut Option<Simulation<D>>,
+) -> &'a Simulation<D> {
+    match sim.comm().size() {
+        1 => sim,
+        _ => all.get_or_insert_with(|| sim.gathered()),
     }
 }
 
@@ -827,9 +857,15 @@ fn solve<const D: usize>(
         });
     }
     let out = &opts.out;
-    if let Some(comm) = &opts.comm {
-        sim.distribute(comm.clone())?;
+    let timed = opts
+        .comm
+        .clone()
+        .filter(|c| c.size() > 1)
+        .map(|c| Arc::new(Timed::new(c)));
+    if let Some(t) = &timed {
+        sim.distribute(t.clone())?;
     }
+    let comm0 = timed.as_ref().map(|t| t.times()).unwrap_or_default();
     let (ranks, writer) = (sim.comm().size(), sim.comm().rank() == 0);
     let work = obs.solve(&mut sim)?;
     let history = obs.history();
@@ -842,6 +878,9 @@ fn solve<const D: usize>(
         wall_seconds: work.wall_seconds,
         pair_interactions: 0.0,
         ranks,
+        rank_seconds: timed
+            .map(|t| t.rank_seconds(work.wall_seconds, comm0))
+            .unwrap_or_default(),
     };
     // The outputs of one rank: the frame from every rank's particles, written by rank 0.
     let sim = if ranks > 1 { sim.gathered() } else { sim };
@@ -891,6 +930,7 @@ struct Totals {
     wall_seconds: f64,
     pair_interactions: f64,
     ranks: usize,
+    rank_seconds: Vec<RankSeconds>,
 }
 
 /// Writes `summary.json` and returns it.
@@ -939,6 +979,7 @@ fn summary(
         last_checkpoint: log.last.map(|p| p.display().to_string()),
         restarted_from: opts.restart.as_ref().map(|p| p.display().to_string()),
         resolved_case: case.clone(),
+        rank_seconds: totals.rank_seconds,
     }
 }
 

@@ -551,7 +551,9 @@ impl<const D: usize> Simulation<D> {
         // Two particles approaching each other by the limit each: twice the limit.
         let margin = sp.max_shift.map_or(unlimited_margin, |f| 2.0 * f * dx);
         let (halo, mut pos, vol) = self.with_rank_halo(margin);
-        let (support, radius) = (self.support(), self.candidate_radius());
+        // Candidates within the halo's depth: a particle moves by at most half the margin
+        // in the call (or the call is refused), so they never go stale.
+        let (support, radius) = (self.support(), self.support() + margin);
         let domain = self.domain;
         let walls = &self.walls;
         // Candidates over this call's `[owned | halo]` rows, refined at every iteration.
@@ -726,7 +728,13 @@ impl<const D: usize> Simulation<D> {
             let plan = parallel::Halo::build(&self.domain, &p.pos, radius, comm);
             fill(&plan, ext);
             ranks.halo = Some(plan);
-            let built = self.ws.verlet.rebuild(&self.domain, &ext.pos, radius);
+            // Rows for the owned particles only: a pair with a halo particle is an owned
+            // row's (the fluxes take each pair in its lower row), and the halo rows' own
+            // values come from their owners.
+            let built = self
+                .ws
+                .verlet
+                .rebuild_rows(&self.domain, &ext.pos, p.len(), radius);
             self.agree(built.map_err(Error::from))?;
         }
         Ok(stale)
@@ -1817,7 +1825,12 @@ impl<const D: usize> Simulation<D> {
         if !current {
             ws.verlet
                 .pairs(&self.domain, pos, radius, support, &mut ws.nl)?;
-            ws.wl = WallList::build(&self.domain, pos, &walls.pos, support)?;
+            // On ranks the rows are the owned particles' (`refresh_rank_halo`).
+            let rows = match self.ranks {
+                Some(_) => &pos[..p.len()],
+                None => &pos[..],
+            };
+            ws.wl = WallList::build(&self.domain, rows, &walls.pos, support)?;
         }
         Ok(())
     }

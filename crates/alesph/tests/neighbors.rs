@@ -267,3 +267,46 @@ fn non_finite_position_is_an_error() {
         Some(Error::NonFinitePosition { index: 13 })
     );
 }
+
+/// The lists of a rank's owned rows (`NeighborList::build_rows`, `VerletList::rebuild_rows`):
+/// the first rows of the full lists, with the same neighbours among every particle in the
+/// same order, and no row beyond them, also after a rebinning inside `pairs`.
+#[test]
+fn owned_rows_are_the_first_rows_of_the_full_lists() {
+    use alesph::neighbors::VerletList;
+    let domain = Domain {
+        lo: Vector::ZERO,
+        hi: Vector([1.0, 0.7]),
+        periodic: [true, false],
+    };
+    let pos = random_points(&domain, 600, 7);
+    let (radius, rows) = (0.09, 350);
+    let grid = CellGrid::build(&domain, &pos, radius).unwrap();
+    let full = NeighborList::build(&grid, &domain, &pos, radius);
+    let owned = NeighborList::build_rows(&grid, &domain, &pos, rows, radius);
+    assert_eq!(owned.len(), rows);
+    for i in 0..rows {
+        assert_eq!(owned.j[owned.range(i)], full.j[full.range(i)], "row {i}");
+    }
+    let (mut a, mut b) = (VerletList::default(), VerletList::default());
+    a.rebuild(&domain, &pos, radius * 1.2).unwrap();
+    b.rebuild_rows(&domain, &pos, rows, radius * 1.2).unwrap();
+    // Moved by more than half the skin: `pairs` rebins, keeping the rows.
+    let moved: Vec<Vector<2>> = pos
+        .iter()
+        .map(|x| domain.wrap(*x + Vector([0.011, 0.0])))
+        .collect();
+    let (mut la, mut lb) = (NeighborList::default(), NeighborList::default());
+    a.pairs(&domain, &moved, radius * 1.2, radius, &mut la)
+        .unwrap();
+    b.pairs(&domain, &moved, radius * 1.2, radius, &mut lb)
+        .unwrap();
+    assert_eq!(lb.len(), rows);
+    for i in 0..rows {
+        assert_eq!(
+            lb.j[lb.range(i)],
+            la.j[la.range(i)],
+            "row {i} after rebinning"
+        );
+    }
+}

@@ -78,7 +78,9 @@ pub trait Case<const D: usize> {
     /// summary's at the end. The same metrics, in the same order, at every call.
     fn metrics(&self, sim: &Simulation<D>) -> Metrics;
 
-    /// Called after every step (histories that the series rows would miss).
+    /// Called after every step (histories that the series rows would miss). On several ranks
+    /// `sim` is the rank's own part: read only what is the same on every rank (the time,
+    /// the step, the wall forces, the reductions of `Simulation::diagnostics`).
     fn after_step(&mut self, _sim: &Simulation<D>) {}
 
     /// Metrics over the whole run, added to the summary.

@@ -116,14 +116,17 @@ struct Acc<const D: usize> {
     mom: Vec<Vector<D>>,
 }
 
-/// Evaluates the fluid–fluid fluxes of Eq. (1) for every particle.
+/// Evaluates the fluid–fluid fluxes of Eq. (1) for every row of `nl`.
 ///
 /// Each unordered pair is solved once (from its lower index `i < j`) and its flux added to
 /// `i` and, with the opposite sign (the volume term with the same sign), to `j`: half the
 /// Riemann problems of a gather loop, and mass and momentum conserved pair by pair. Rows are
 /// split into fixed blocks, each scattering into its own buffer over the index range it
 /// touches (compact, since particles are stored in cell order); buffers are summed in block
-/// order, so the result does not depend on the number of threads.
+/// order, so the result does not depend on the number of threads. Neighbours past the rows
+/// (a rank's halo, whose own fluxes its owner computes) give to the rows and get nothing:
+/// their entries of `out` stay zero, and a block's buffer stays compact though the halo's
+/// indices lie after every row.
 pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     nl: &NeighborList<D>,
     kernel: &K,
@@ -144,7 +147,10 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
             let mut hi = rows.end;
             for i in rows.clone() {
                 for p in nl.range(i) {
-                    hi = hi.max(nl.j[p] as usize + 1);
+                    let j = nl.j[p] as usize;
+                    if j < n {
+                        hi = hi.max(j + 1);
+                    }
                 }
             }
             let lo = rows.start;
@@ -252,10 +258,12 @@ pub fn ale_fluid_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limit
                     sm -= mflux;
                     sq -= q;
                     sv += dv;
-                    let k = j - lo;
-                    acc.mass[k] += mflux;
-                    acc.mom[k] += q;
-                    acc.vol[k] += dv;
+                    if j < n {
+                        let k = j - lo;
+                        acc.mass[k] += mflux;
+                        acc.mom[k] += q;
+                        acc.vol[k] += dv;
+                    }
                 }
                 let k = i - lo;
                 acc.mass[k] += sm;

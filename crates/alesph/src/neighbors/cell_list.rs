@@ -168,8 +168,20 @@ impl<const D: usize> NeighborList<D> {
     /// Neighbours of a particle come in cell order, so the result does not depend on the
     /// number of threads.
     pub fn build(grid: &CellGrid<D>, domain: &Domain<D>, pos: &[Vector<D>], radius: f64) -> Self {
+        Self::build_rows(grid, domain, pos, pos.len(), radius)
+    }
+
+    /// [`Self::build`] for the first `rows` particles only, their neighbours among all of
+    /// `pos` (a rank's owned rows, whose neighbours include its halo).
+    pub fn build_rows(
+        grid: &CellGrid<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+    ) -> Self {
         let r2max = radius * radius;
-        let parts: Vec<ChunkPairs<D>> = pos
+        let parts: Vec<ChunkPairs<D>> = pos[..rows]
             .par_chunks(CHUNK)
             .enumerate()
             .map(|(ci, chunk)| {
@@ -198,8 +210,8 @@ impl<const D: usize> NeighborList<D> {
             .collect();
         let total: usize = parts.iter().map(|p| p.1.len()).sum();
         let mut nl = NeighborList {
-            start: Vec::with_capacity(pos.len() + 1),
-            len: Vec::with_capacity(pos.len()),
+            start: Vec::with_capacity(rows + 1),
+            len: Vec::with_capacity(rows),
             j: Vec::with_capacity(total),
             dr: Vec::with_capacity(total),
             r: Vec::with_capacity(total),

@@ -13,6 +13,8 @@ pub struct VerletList<const D: usize> {
     candidates: NeighborList<D>,
     binned_at: Vec<Vector<D>>,
     radius: f64,
+    /// Rows of the candidates, when only the first ones have rows ([`Self::rebuild_rows`]).
+    rows: Option<usize>,
 }
 
 impl<const D: usize> VerletList<D> {
@@ -40,11 +42,35 @@ impl<const D: usize> VerletList<D> {
         pos: &[Vector<D>],
         radius: f64,
     ) -> Result<(), Error> {
+        self.bin(domain, pos, None, radius)
+    }
+
+    /// [`Self::rebuild`] with rows for the first `rows` particles only (a rank's owned ones;
+    /// their candidates are among all of `pos`), kept at later rebinnings.
+    pub fn rebuild_rows(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+    ) -> Result<(), Error> {
+        self.bin(domain, pos, Some(rows), radius)
+    }
+
+    fn bin(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: Option<usize>,
+        radius: f64,
+    ) -> Result<(), Error> {
         let grid = CellGrid::build(domain, pos, radius)?;
-        self.candidates = NeighborList::build(&grid, domain, pos, radius);
+        let n = rows.unwrap_or(pos.len()).min(pos.len());
+        self.candidates = NeighborList::build_rows(&grid, domain, pos, n, radius);
         self.binned_at.clear();
         self.binned_at.extend_from_slice(pos);
         self.radius = radius;
+        self.rows = rows;
         Ok(())
     }
 
@@ -87,7 +113,7 @@ impl<const D: usize> VerletList<D> {
         out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
         if self.stale(domain, pos, radius, support) {
-            self.rebuild(domain, pos, radius)?;
+            self.bin(domain, pos, self.rows, radius)?;
         }
         out.refine(&self.candidates, domain, pos, support);
         Ok(())

@@ -14,6 +14,7 @@ mod migrate;
 #[cfg(feature = "mpi")]
 mod mpi;
 mod threads;
+mod timed;
 
 pub use comm::{Communicator, SerialComm};
 pub use decompose::{bisect, Partition};
@@ -22,6 +23,7 @@ pub use migrate::migrate;
 #[cfg(feature = "mpi")]
 pub use mpi::{Error as MpiError, MpiComm};
 pub use threads::{on_thread_ranks, ThreadComm};
+pub use timed::{CommTimes, RankSeconds, Timed};
 
 /// Runs `f` on a dedicated pool of `threads` threads (1 = the serial path).
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
