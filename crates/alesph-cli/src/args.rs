@@ -10,7 +10,7 @@ usage:
   alesph run CASE.toml [--out DIR] [--set KEY=VALUE]... [--threads N] [--no-frames]
                        [--restart DIR/checkpoints/checkpoint-N]
   alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
-  alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]...
+  alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]... [--json]
   alesph validate core|tgv|tgv-convergence|tgv-volume|moving-square|still-water|jet2d|jet3d|cube|--all [--quick] [--reuse]
                   [--set KEY=VALUE]... [--threads N] [--out DIR]
   alesph help
@@ -22,8 +22,10 @@ run    runs a case to t_end; writes DIR/summary.json, DIR/series.csv and VTK fra
        write one. --restart continues from one, in the run's folder (the default).
 info   particle count, neighbours, time step, steps, memory and an estimated run
        time from a few timed steps (--steps, default 5), without running the case.
-bench  times full RK3 steps of a case and prints one JSON object
-       (particle_steps_per_second, pair_interactions_per_second, phase times).
+bench  times full RK3 steps of a case and prints one JSON object (--json: the
+       same; it is the only form) with particle_steps_per_second,
+       pair_interactions_per_second and the phase times; under mpirun -np N each
+       rank's compute, communication and waiting (rank_seconds).
 validate  reruns a validation study (--all: every one) and writes its section of
        docs/validation.md and its tables under docs/results/ (run from the
        repository root). --quick runs reduced versions into --out
@@ -79,7 +81,7 @@ pub struct Args {
 
 /// Flags each command takes; any other is refused rather than ignored.
 pub const RUN_FLAGS: &[&str] = &["--out", "--set", "--threads", "--no-frames", "--restart"];
-pub const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps"];
+pub const BENCH_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
 pub const INFO_FLAGS: &[&str] = &["--set", "--threads", "--steps", "--json"];
 pub const VALIDATE_FLAGS: &[&str] = &["--quick", "--threads", "--out", "--set", "--reuse"];
 

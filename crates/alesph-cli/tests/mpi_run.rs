@@ -178,6 +178,7 @@ fn bench_on_two_ranks_reports_each_rank() {
             "dx=0.05",
             "--steps",
             "5",
+            "--json",
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -534,9 +534,11 @@ fn drive<const D: usize>(
     if ranks > 1 && case.probes.is_some() {
         return Err(solver::Error::NotDistributed("probes").into());
     }
-    if writer {
-        std::fs::create_dir_all(out).map_err(io_err(out))?;
-    }
+    let made = match writer {
+        true => std::fs::create_dir_all(out).map_err(io_err(out)),
+        false => Ok(()),
+    };
+    shared(comm.as_ref(), made)?;
     let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
         .iter()
@@ -555,64 +557,67 @@ fn drive<const D: usize>(
     let pvd_path = out.join("particles.pvd");
     // Probes (`probes.rs`): set in the match below, sampled after each step, saved in every
     // checkpoint, averaged at the end.
-    let mut probes: Option<ProbeOutputs<D>>;
-    let (mut st, mut outs, mut metrics) = match &opts.restart {
-        Some(path) => {
-            let c = Checkpoint::read(path)?;
-            let mut known = Simulation::<D>::CHECKPOINT_SECTIONS.to_vec();
-            known.push(RunState::TAG);
-            known.push(OBSERVER_TAG);
-            known.extend(ProbeOutputs::<D>::sections(case));
-            c.expect(D, case.fingerprint(), &known)?;
-            sim.load_checkpoint(&c)?;
-            c.read_section(OBSERVER_TAG, |r| obs.load(r))?;
-            let mut st = RunState::default();
-            c.load(&mut st)?;
-            probes = ProbeOutputs::resume(case, out, &c)?;
-            let series = match writer {
-                true => Some(
-                    SeriesWriter::resume(&series_path, &columns, st.series_bytes)
-                        .map_err(io_err(&series_path))?,
-                ),
-                false => None,
-            };
-            let outs = Outputs {
-                dir: out.clone(),
-                frames: opts.frames,
-                pvd: PvdWriter::resume(pvd_path, st.frames.clone()),
-                series,
-                series_path,
-                shifting,
-            };
-            let m = observe(obs.as_ref(), &sim);
-            (st, outs, m)
-        }
-        None => {
-            let series = match writer {
-                true => Some(
-                    SeriesWriter::create(&series_path, &columns).map_err(io_err(&series_path))?,
-                ),
-                false => None,
-            };
-            let mut outs = Outputs {
-                dir: out.clone(),
-                frames: opts.frames,
-                pvd: PvdWriter::new(pvd_path),
-                series,
-                series_path,
-                shifting,
-            };
-            outs.row(&sim, 0.0, &m0)?;
-            outs.frame(&sim)?;
-            probes = ProbeOutputs::create(case, out, &sim)?;
-            let st = RunState {
-                dt0: sim.time_step(),
-                next_frame: next_multiple(0.0, case.output_interval),
-                ..Default::default()
-            };
-            (st, outs, m0)
-        }
-    };
+    let started = (|| -> Result<_, Error> {
+        Ok(match &opts.restart {
+            Some(path) => {
+                let c = Checkpoint::read(path)?;
+                let mut known = Simulation::<D>::CHECKPOINT_SECTIONS.to_vec();
+                known.push(RunState::TAG);
+                known.push(OBSERVER_TAG);
+                known.extend(ProbeOutputs::<D>::sections(case));
+                c.expect(D, case.fingerprint(), &known)?;
+                sim.load_checkpoint(&c)?;
+                c.read_section(OBSERVER_TAG, |r| obs.load(r))?;
+                let mut st = RunState::default();
+                c.load(&mut st)?;
+                let probes = ProbeOutputs::resume(case, out, &c)?;
+                let series = match writer {
+                    true => Some(
+                        SeriesWriter::resume(&series_path, &columns, st.series_bytes)
+                            .map_err(io_err(&series_path))?,
+                    ),
+                    false => None,
+                };
+                let outs = Outputs {
+                    dir: out.clone(),
+                    frames: opts.frames,
+                    pvd: PvdWriter::resume(pvd_path, st.frames.clone()),
+                    series,
+                    series_path,
+                    shifting,
+                };
+                let m = observe(obs.as_ref(), &sim);
+                (st, outs, m, probes)
+            }
+            None => {
+                let series = match writer {
+                    true => Some(
+                        SeriesWriter::create(&series_path, &columns)
+                            .map_err(io_err(&series_path))?,
+                    ),
+                    false => None,
+                };
+                let mut outs = Outputs {
+                    dir: out.clone(),
+                    frames: opts.frames,
+                    pvd: PvdWriter::new(pvd_path),
+                    series,
+                    series_path,
+                    shifting,
+                };
+                outs.row(&sim, 0.0, &m0)?;
+                outs.frame(&sim)?;
+                let probes = ProbeOutputs::create(case, out, &sim)?;
+                let st = RunState {
+                    dt0: sim.time_step(),
+                    next_frame: next_multiple(0.0, case.output_interval),
+                    ..Default::default()
+                };
+                (st, outs, m0.clone(), probes)
+            }
+        })
+    })();
+    let (mut st, mut outs, mut metrics, mut probes) = shared(comm.as_ref(), started)?;
     if let Some(c) = &comm {
         // Every rank built (or read) the whole state; each keeps its part.
         sim.distribute(c.clone())?;
@@ -675,13 +680,14 @@ fn drive<const D: usize>(
                     if due {
                         let v = view(&sim, &mut all);
                         metrics = observe(obs.as_ref(), v);
-                        outs.row(v, dt, &metrics)?;
+                        shared(comm.as_ref(), outs.row(v, dt, &metrics))?;
                     }
                     if let Some(p) = &mut probes {
                         p.after_step(&sim, last)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
-                        outs.frame(view(&sim, &mut all))?;
+                        let f = outs.frame(view(&sim, &mut all));
+                        shared(comm.as_ref(), f)?;
                         st.next_frame += case.output_interval;
                     }
                     progress(&Progress {
@@ -715,7 +721,8 @@ fn drive<const D: usize>(
                             &st,
                             probes.as_ref(),
                             &mut log,
-                        )?;
+                        );
+                        let path = shared(comm.as_ref(), path)?;
                         next_checkpoint = next_multiple(sim.t, ck.interval);
                         last_wall_checkpoint = Instant::now();
                         if stop {
@@ -744,10 +751,10 @@ fn drive<const D: usize>(
             // every rank: they fail together).
             let mut all = None;
             let v = view(&sim, &mut all);
-            let frame = outs.frame(v)?;
+            let frame = shared(comm.as_ref(), outs.frame(v))?;
             snapshot(&mut st, &outs);
-            let path =
-                write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log)?;
+            let path = write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log);
+            let path = shared(comm.as_ref(), path)?;
             return Err(Error::Guard {
                 source: Box::new(source),
                 t: sim.t,
@@ -765,20 +772,25 @@ fn drive<const D: usize>(
     let mut all = None;
     let v = view(&sim, &mut all);
     if stepped {
-        outs.frame(v)?;
+        shared(comm.as_ref(), outs.frame(v))?;
     }
     if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
-        write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log)?;
+        let path = write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log);
+        shared(comm.as_ref(), path)?;
     }
     metrics.extend(obs.final_metrics(v));
     if let Some(p) = &probes {
         metrics.extend(p.finish(out)?);
         metrics.extend(obs.probe_metrics(&p.mean_pressures()));
     }
-    if opts.final_state && writer {
-        write_final_state(&out.join("final_particles.csv"), v)?;
+    if opts.final_state {
+        let written = match writer {
+            true => write_final_state(&out.join("final_particles.csv"), v),
+            false => Ok(()),
+        };
+        shared(comm.as_ref(), written)?;
     }
     drop(all);
     metrics.push((Metric::LinfGradc, sim.linf_gradc()?));
@@ -802,6 +814,40 @@ fn drive<const D: usize>(
         true => write_summary(case, case_file, opts, totals, metrics, log),
         false => Ok(summary(case, case_file, opts, totals, metrics, log)),
     }
+}
+
+/// On several ranks, the result of a part of the driver that one rank may fail alone (rank
+/// 0's writes, reading a checkpoint) for every rank (collective): the rank that failed first
+/// returns its error and the others a [`solver::Error::OtherRank`] naming it, so that none
+/// waits in a collective the failed one never reaches. One rank: `r`.
+fn shared<T>(comm: Option<&Arc<dyn Communicator>>, r: Result<T, Error>) -> Result<T, Error> {
+    let Some(c) = comm else {
+        return r;
+    };
+    let mine: Vec<f64> = match &r {
+        Ok(_) => Vec::new(),
+        Err(e) => e.to_string().bytes().map(f64::from).collect(),
+    };
+    // An error's text is at least one byte, so a count says whether the rank failed.
+    let counts = c.all_gather_count(mine.len().max(usize::from(r.is_err())));
+    let Some(first) = counts.iter().position(|&k| k > 0) else {
+        return r;
+    };
+    let mut all = Vec::new();
+    c.all_gather(&mine, &mut all);
+    if first == c.rank() {
+        return r;
+    }
+    let start: usize = counts[..first].iter().sum();
+    let text: Vec<u8> = all[start..start + counts[first]]
+        .iter()
+        .map(|&b| b as u8)
+        .collect();
+    Err(solver::Error::OtherRank {
+        rank: first,
+        message: String::from_utf8_lossy(&text).into_owned(),
+    }
+    .into())
 }
 
 /// The simulation as the outputs see it: on several ranks every rank's particles, gathered

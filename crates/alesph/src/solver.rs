@@ -210,6 +210,10 @@ struct Ranks<const D: usize> {
     halo: Option<parallel::Halo>,
     /// Re-balance at a rebinning when the largest rank holds more than this times the mean.
     imbalance: f64,
+    /// The shifting's halo (a candidate radius deep) and candidates over `[owned | halo]`,
+    /// kept from call to call while no particle has drifted by more than half the skin less
+    /// the call's margin on any rank (`shift_on_ranks`).
+    shift: Option<(parallel::Halo, VerletList<D>)>,
 }
 
 /// Re-balancing threshold of a distributed run: the largest rank over the mean count.
@@ -451,6 +455,7 @@ impl<const D: usize> Simulation<D> {
                 partition,
                 halo: None,
                 imbalance: IMBALANCE,
+                shift: None,
             });
         }
         self.comm = comm;
@@ -529,13 +534,21 @@ impl<const D: usize> Simulation<D> {
         let comm = self.comm.as_ref();
         let p = &self.particles;
         let halo = parallel::Halo::build(&self.domain, &p.pos, self.support() + margin, comm);
-        let m = p.len() + halo.len();
+        let (pos, vol) = self.rank_rows(&halo);
+        (halo, pos, vol)
+    }
+
+    /// `[owned | halo]` positions and volumes through the halo `plan` (collective).
+    fn rank_rows(&self, plan: &parallel::Halo) -> (Vec<Vector<D>>, Vec<f64>) {
+        let comm = self.comm.as_ref();
+        let p = &self.particles;
+        let m = p.len() + plan.len();
         let (mut pos, mut vol) = (p.pos.clone(), p.vol.clone());
         pos.resize(m, Vector::ZERO);
         vol.resize(m, 0.0);
-        halo.fill_vectors(comm, &mut pos);
-        halo.fill_scalars(comm, &mut vol);
-        (halo, pos, vol)
+        plan.fill_vectors(comm, &mut pos);
+        plan.fill_scalars(comm, &mut vol);
+        (pos, vol)
     }
 
     /// L-NIIPS over the ranks ([`shifting::lniips_on_ranks`]), then, with `acs`, the advection
@@ -550,14 +563,40 @@ impl<const D: usize> Simulation<D> {
         let dx = self.params.h / self.params.h_over_dx;
         // Two particles approaching each other by the limit each: twice the limit.
         let margin = sp.max_shift.map_or(unlimited_margin, |f| 2.0 * f * dx);
-        let (halo, mut pos, vol) = self.with_rank_halo(margin);
-        // Candidates within the halo's depth: a particle moves by at most half the margin
-        // in the call (or the call is refused), so they never go stale.
-        let (support, radius) = (self.support(), self.support() + margin);
+        let support = self.support();
         let domain = self.domain;
+        // Where the skin exceeds the margin, the halo and candidates of the last call serve
+        // while every particle has drifted since by less than half the skin less the margin
+        // (the call moves each by at most half the margin, or is refused): no pair within
+        // the support can then be missing. Otherwise both are built anew, a candidate radius
+        // deep (or the support and the margin, where the skin is thinner than the margin).
+        let skin_radius = self.candidate_radius();
+        let kept = match skin_radius - support > margin {
+            true => self.ranks.as_mut().and_then(|r| r.shift.take()),
+            false => None,
+        };
+        let reuse = kept.map(|(plan, verlet)| {
+            let (pos, vol) = self.rank_rows(&plan);
+            let stale = verlet.stale(&domain, &pos, skin_radius, support + margin);
+            let any = self.comm.all_reduce_max(f64::from(u8::from(stale))) > 0.0;
+            (plan, verlet, pos, vol, any)
+        });
+        let (halo, mut verlet, mut pos, vol) = match reuse {
+            Some((plan, verlet, pos, vol, false)) => (plan, verlet, pos, vol),
+            _ => {
+                let radius = match skin_radius - support > margin {
+                    true => skin_radius,
+                    false => support + margin,
+                };
+                let (plan, pos, vol) = self.with_rank_halo(radius - support);
+                let mut verlet = VerletList::default();
+                let built = verlet.rebuild(&domain, &pos, radius);
+                self.agree(built.map_err(Error::from))?;
+                (plan, verlet, pos, vol)
+            }
+        };
+        let radius = verlet.binned_state().1;
         let walls = &self.walls;
-        // Candidates over this call's `[owned | halo]` rows, refined at every iteration.
-        let mut verlet = VerletList::default();
         let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
             verlet.pairs(&domain, p, radius, support, out)?;
             *wout = WallList::build(&domain, p, &walls.pos, support)?;
@@ -580,6 +619,12 @@ impl<const D: usize> Simulation<D> {
             &halo,
         )?;
         let n = self.particles.len();
+        if skin_radius - support > margin {
+            if let Some(r) = self.ranks.as_mut() {
+                r.shift = Some((halo.clone(), verlet));
+            }
+        }
+        let comm = self.comm.as_ref();
         let largest = comm.all_reduce_max(total[..n].iter().map(|s| s.norm()).fold(0.0, f64::max));
         // A particle that moved by more than half the margin may have met one beyond the
         // halo: refuse the result rather than return one that missed a neighbour.
@@ -778,8 +823,10 @@ impl<const D: usize> Simulation<D> {
             ranks.partition = parallel::Partition::balance(&p.pos, &p.id, comm.as_ref());
         }
         parallel::migrate(&mut self.particles, &ranks.partition, comm.as_ref());
-        // Forces the halo's choice in `refresh_rank_halo`.
+        // Forces the halo's choice in `refresh_rank_halo`, and the shifting's at its next
+        // call: the particles moved between ranks and are reordered.
         ranks.halo = None;
+        ranks.shift = None;
         let sorted = match self.particles.is_empty() {
             true => Ok(()),
             false => CellGrid::build(&self.domain, &self.particles.pos, radius).map(|grid| {

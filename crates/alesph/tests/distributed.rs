@@ -359,3 +359,85 @@ fn migration_keeps_every_particle_and_its_fields() {
         assert_eq!(mass, all.mass.iter().sum::<f64>());
     }
 }
+
+/// A failure of rank 0 alone (here: its output folder cannot be made; likewise a frame or a
+/// checkpoint it cannot write) stops every rank with an error that names rank 0, instead of
+/// leaving the others waiting in the next collective (this test would then time out).
+#[test]
+fn a_failure_of_rank_0_alone_stops_every_rank() {
+    use alesph::parallel::{Communicator, ThreadComm};
+    use alesph::run::{run, RunOptions};
+    use std::sync::{mpsc, Arc};
+    let case = support::load_case("cases/tgv2d.toml", &["dx=0.05", "t_end=0.01"]);
+    let blocker = support::scratch("rank0-blocked");
+    std::fs::write(&blocker, "a file where rank 0's output folder should go").unwrap();
+    let (tx, rx) = mpsc::channel();
+    for (r, comm) in ThreadComm::group(2).into_iter().enumerate() {
+        let (case, tx) = (case.clone(), tx.clone());
+        let out = match r {
+            0 => blocker.join("out"),
+            _ => support::scratch("rank1-free"),
+        };
+        std::thread::spawn(move || {
+            let mut opts = RunOptions::new(out);
+            opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
+            let e = run(&case, "tgv2d.toml", &opts, &mut |_| {}).map(|_| ());
+            tx.send((r, e.map_err(|e| e.to_string()))).unwrap();
+        });
+    }
+    let mut got: Vec<_> = (0..2)
+        .map(|_| {
+            rx.recv_timeout(std::time::Duration::from_secs(120))
+                .expect("every rank returns")
+        })
+        .collect();
+    got.sort_by_key(|g| g.0);
+    let e0 = got[0].1.as_ref().unwrap_err();
+    let e1 = got[1].1.as_ref().unwrap_err();
+    assert!(e0.contains("out"), "rank 0: {e0}");
+    assert!(
+        e1.starts_with("rank 0: ") && e1.contains("out"),
+        "rank 1: {e1}"
+    );
+    let _ = std::fs::remove_file(&blocker);
+}
+
+/// A re-balancing (`Partition::balance`) from every rank's particles gives every rank the cuts
+/// of the bisection of all of them, whichever rank holds which, and balanced counts.
+#[test]
+fn balancing_over_ranks_draws_the_cuts_of_the_whole() {
+    use alesph::math::Vector;
+    use alesph::parallel::{Communicator, Partition};
+    let n = 301;
+    let pos: Vec<Vector<3>> = (0..n)
+        .map(|k| {
+            let k = k as f64;
+            Vector([
+                (k * 0.618).fract(),
+                (k * 0.414).fract() * 2.0,
+                (k * 0.732).fract(),
+            ])
+        })
+        .collect();
+    let id: Vec<u32> = (0..n as u32).collect();
+    let whole = Partition::build(&pos, &id, 3);
+    let cuts = on_thread_ranks(3, |comm| {
+        // Rank r holds every third particle from r: nothing like a part of space.
+        let mine: Vec<usize> = (comm.rank()..n).step_by(3).collect();
+        let p: Vec<_> = mine.iter().map(|&k| pos[k]).collect();
+        let i: Vec<_> = mine.iter().map(|&k| id[k]).collect();
+        Partition::balance(&p, &i, comm)
+    });
+    let mut count = [0usize; 3];
+    for k in 0..n {
+        let part = whole.part(&pos[k], id[k]);
+        count[part as usize] += 1;
+        for c in &cuts {
+            assert_eq!(c.part(&pos[k], id[k]), part, "particle {k}");
+        }
+    }
+    assert!(
+        count.iter().max().unwrap() - count.iter().min().unwrap() <= 1,
+        "{count:?}"
+    );
+}
