@@ -441,3 +441,61 @@ fn balancing_over_ranks_draws_the_cuts_of_the_whole() {
         "{count:?}"
     );
 }
+
+/// What does not yet run on ranks is refused on every rank with an error that names it: the
+/// still tank's and the jet's probes (`run::run`), and a before-step action such as an outlet
+/// (`Simulation::distribute`).
+#[test]
+fn open_flows_and_probes_are_refused_on_ranks() {
+    use alesph::parallel::{Communicator, ThreadComm};
+    use alesph::population::RemoveOutside;
+    use alesph::run::{run, RunOptions};
+    use std::sync::Arc;
+    for file in ["cases/tank_hydrostatic.toml", "cases/jet2d.toml"] {
+        let case = support::load_case(file, &[]);
+        let path = support::repo().join(file).display().to_string();
+        let errors: Vec<String> = std::thread::scope(|scope| {
+            let handles: Vec<_> = ThreadComm::group(2)
+                .into_iter()
+                .enumerate()
+                .map(|(r, comm)| {
+                    let (case, path) = (&case, &path);
+                    scope.spawn(move || {
+                        let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
+                        opts.frames = false;
+                        opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
+                        run(case, path, &opts, &mut |_| {}).unwrap_err().to_string()
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for e in errors {
+            assert!(
+                e.contains("probes does not yet run on several ranks"),
+                "{file}: {e}"
+            );
+        }
+    }
+    let errors: Vec<String> = std::thread::scope(|scope| {
+        let handles: Vec<_> = ThreadComm::group(2)
+            .into_iter()
+            .map(|comm| {
+                scope.spawn(move || {
+                    let sim = support::taylor_green(0.05, Default::default());
+                    let outlet = RemoveOutside::domain(&sim.domain);
+                    let mut sim = sim.with_action(outlet);
+                    let comm: Arc<dyn Communicator> = Arc::new(comm);
+                    sim.distribute(comm).unwrap_err().to_string()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for e in errors {
+        assert!(
+            e.contains("inlets and outlets does not yet run on several ranks"),
+            "{e}"
+        );
+    }
+}
