@@ -7,7 +7,7 @@ use crate::config::{Case, CaseKind};
 use crate::dim::{dispatch, Dim, Dimension, ForDimension};
 use crate::io::{write_vtu, PvdWriter, SeriesWriter};
 use crate::metrics::{Metric, Metrics};
-use crate::parallel::{Communicator, RankSeconds, Timed};
+use crate::parallel::{self, Communicator, RankSeconds, Timed};
 use crate::probes::ProbeOutputs;
 use crate::solver::{self, Simulation};
 use serde::{Deserialize, Serialize};
@@ -824,30 +824,21 @@ fn shared<T>(comm: Option<&Arc<dyn Communicator>>, r: Result<T, Error>) -> Resul
     let Some(c) = comm else {
         return r;
     };
+    // A marker first, so that an error with an empty text still counts.
     let mine: Vec<f64> = match &r {
         Ok(_) => Vec::new(),
-        Err(e) => e.to_string().bytes().map(f64::from).collect(),
+        Err(e) => std::iter::once(1.0)
+            .chain(parallel::text_to_numbers(&e.to_string()))
+            .collect(),
     };
-    // An error's text is at least one byte, so a count says whether the rank failed.
-    let counts = c.all_gather_count(mine.len().max(usize::from(r.is_err())));
-    let Some(first) = counts.iter().position(|&k| k > 0) else {
-        return r;
-    };
-    let mut all = Vec::new();
-    c.all_gather(&mine, &mut all);
-    if first == c.rank() {
-        return r;
+    match parallel::first_nonempty(c.as_ref(), &mine) {
+        Some((first, m)) if first != c.rank() => Err(solver::Error::OtherRank {
+            rank: first,
+            message: parallel::numbers_to_text(&m[1..]),
+        }
+        .into()),
+        _ => r,
     }
-    let start: usize = counts[..first].iter().sum();
-    let text: Vec<u8> = all[start..start + counts[first]]
-        .iter()
-        .map(|&b| b as u8)
-        .collect();
-    Err(solver::Error::OtherRank {
-        rank: first,
-        message: String::from_utf8_lossy(&text).into_owned(),
-    }
-    .into())
 }
 
 /// The simulation as the outputs see it: on several ranks every rank's particles, gathered

@@ -700,25 +700,17 @@ impl<const D: usize> Simulation<D> {
                     e => (vec![2.0], e.to_string()),
                 };
                 head.into_iter()
-                    .chain(text.bytes().map(f64::from))
+                    .chain(parallel::text_to_numbers(&text))
                     .collect()
             }
         };
-        let counts = comm.all_gather_count(mine.len());
-        let Some(first) = counts.iter().position(|&c| c > 0) else {
+        let Some((first, m)) = parallel::first_nonempty(comm, &mine) else {
             return r;
         };
-        let mut all = Vec::new();
-        comm.all_gather(&mine, &mut all);
         if first == comm.rank() {
             return r;
         }
-        let start: usize = counts[..first].iter().sum();
-        let m = &all[start..start + counts[first]];
-        let text = |from: usize| {
-            String::from_utf8_lossy(&m[from..].iter().map(|&b| b as u8).collect::<Vec<u8>>())
-                .into_owned()
-        };
+        let text = |from: usize| parallel::numbers_to_text(&m[from..]);
         Err(if m[0] == 1.0 {
             let k = m[4] as usize;
             Error::Unstable {

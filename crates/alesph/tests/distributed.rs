@@ -103,9 +103,7 @@ fn run_on_ranks(
     size: usize,
     restart: Option<(&std::path::Path, &str)>,
 ) -> (Vec<std::path::PathBuf>, Vec<alesph::run::Summary>) {
-    use alesph::parallel::{Communicator, ThreadComm};
     use alesph::run::{run, RunOptions};
-    use std::sync::Arc;
     let outs: Vec<_> = (0..size)
         .map(|r| support::scratch(&format!("{name}-{size}-rank{r}")))
         .collect();
@@ -114,25 +112,13 @@ fn run_on_ranks(
         outs[0].join("checkpoints").join(ck)
     });
     let restart = restart.as_deref();
-    let summaries = std::thread::scope(|scope| {
-        let handles: Vec<_> = ThreadComm::group(size)
-            .into_iter()
-            .zip(&outs)
-            .map(|(comm, out)| {
-                scope.spawn(move || {
-                    let mut opts = RunOptions::new(out.clone());
-                    opts.frames = false;
-                    opts.restart = restart.map(|p| p.to_path_buf());
-                    opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
-                    let file = support::repo().join("cases").join(format!("{name}.toml"));
-                    run(case, &file.display().to_string(), &opts, &mut |_| {}).unwrap()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap())
-            .collect::<Vec<_>>()
+    let summaries = on_shared_ranks(size, |r, comm| {
+        let mut opts = RunOptions::new(outs[r].clone());
+        opts.frames = false;
+        opts.restart = restart.map(|p| p.to_path_buf());
+        opts.comm = Some(comm);
+        let file = support::repo().join("cases").join(format!("{name}.toml"));
+        run(case, &file.display().to_string(), &opts, &mut |_| {}).unwrap()
     });
     (outs, summaries)
 }
@@ -447,28 +433,18 @@ fn balancing_over_ranks_draws_the_cuts_of_the_whole() {
 /// (`Simulation::distribute`).
 #[test]
 fn open_flows_and_probes_are_refused_on_ranks() {
-    use alesph::parallel::{Communicator, ThreadComm};
     use alesph::population::RemoveOutside;
     use alesph::run::{run, RunOptions};
-    use std::sync::Arc;
     for file in ["cases/tank_hydrostatic.toml", "cases/jet2d.toml"] {
         let case = support::load_case(file, &[]);
         let path = support::repo().join(file).display().to_string();
-        let errors: Vec<String> = std::thread::scope(|scope| {
-            let handles: Vec<_> = ThreadComm::group(2)
-                .into_iter()
-                .enumerate()
-                .map(|(r, comm)| {
-                    let (case, path) = (&case, &path);
-                    scope.spawn(move || {
-                        let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
-                        opts.frames = false;
-                        opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
-                        run(case, path, &opts, &mut |_| {}).unwrap_err().to_string()
-                    })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        let errors = on_shared_ranks(2, |r, comm| {
+            let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
+            opts.frames = false;
+            opts.comm = Some(comm);
+            run(&case, &path, &opts, &mut |_| {})
+                .unwrap_err()
+                .to_string()
         });
         for e in errors {
             assert!(
@@ -477,20 +453,11 @@ fn open_flows_and_probes_are_refused_on_ranks() {
             );
         }
     }
-    let errors: Vec<String> = std::thread::scope(|scope| {
-        let handles: Vec<_> = ThreadComm::group(2)
-            .into_iter()
-            .map(|comm| {
-                scope.spawn(move || {
-                    let sim = support::taylor_green(0.05, Default::default());
-                    let outlet = RemoveOutside::domain(&sim.domain);
-                    let mut sim = sim.with_action(outlet);
-                    let comm: Arc<dyn Communicator> = Arc::new(comm);
-                    sim.distribute(comm).unwrap_err().to_string()
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    let errors = on_shared_ranks(2, |_, comm| {
+        let sim = support::taylor_green(0.05, Default::default());
+        let outlet = RemoveOutside::domain(&sim.domain);
+        let mut sim = sim.with_action(outlet);
+        sim.distribute(comm).unwrap_err().to_string()
     });
     for e in errors {
         assert!(
@@ -498,4 +465,21 @@ fn open_flows_and_probes_are_refused_on_ranks() {
             "{e}"
         );
     }
+}
+
+/// `f(rank, comm)` on `size` thread ranks, each handed its communicator as the shared one a
+/// simulation or a run takes; the results in rank order.
+fn on_shared_ranks<T: Send>(
+    size: usize,
+    f: impl Fn(usize, std::sync::Arc<dyn alesph::parallel::Communicator>) -> T + Sync,
+) -> Vec<T> {
+    let f = &f;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = alesph::parallel::ThreadComm::group(size)
+            .into_iter()
+            .enumerate()
+            .map(|(r, comm)| scope.spawn(move || f(r, std::sync::Arc::new(comm))))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
 }

@@ -52,6 +52,27 @@ pub trait Communicator: Send + Sync {
     }
 }
 
+/// The contribution of the first rank whose `mine` is not empty, and that rank (collective;
+/// `None` when every rank's is empty): how a failure on some ranks reaches all of them.
+pub fn first_nonempty(comm: &dyn Communicator, mine: &[f64]) -> Option<(usize, Vec<f64>)> {
+    let counts = comm.all_gather_count(mine.len());
+    let first = counts.iter().position(|&k| k > 0)?;
+    let mut all = Vec::new();
+    comm.all_gather(mine, &mut all);
+    let start: usize = counts[..first].iter().sum();
+    Some((first, all[start..start + counts[first]].to_vec()))
+}
+
+/// Text as numbers for the collectives (one byte each), and back.
+pub fn text_to_numbers(text: &str) -> impl Iterator<Item = f64> + '_ {
+    text.bytes().map(f64::from)
+}
+
+/// See [`text_to_numbers`].
+pub fn numbers_to_text(v: &[f64]) -> String {
+    String::from_utf8_lossy(&v.iter().map(|&b| b as u8).collect::<Vec<u8>>()).into_owned()
+}
+
 /// `x[k] = Σ_r all[r][k]`, added in rank order from 0: the sum every implementation gives,
 /// so every rank holds the same bits.
 pub(crate) fn sum_in_rank_order(all: &[Vec<f64>], x: &mut [f64]) {

@@ -16,7 +16,7 @@ mod mpi;
 mod threads;
 mod timed;
 
-pub use comm::{Communicator, SerialComm};
+pub use comm::{first_nonempty, numbers_to_text, text_to_numbers, Communicator, SerialComm};
 pub use decompose::{bisect, Partition};
 pub use halo::Halo;
 pub use migrate::migrate;
