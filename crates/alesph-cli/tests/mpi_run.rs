@@ -1,7 +1,8 @@
 //! `mpirun -np 2 alesph run` (cargo feature `mpi`; `.ci/run` runs it): the walled cube of
 //! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
 //! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
-//! particle); the moving square marches on two as on one; `bench` reports each rank's
+//! particle); the moving square and the coarse jet (inlet, outlets, free surface, probes)
+//! march on two as on one; `bench` reports each rank's
 //! compute, communication and waiting; other commands are refused with a clear error.
 
 use std::path::{Path, PathBuf};
@@ -110,47 +111,30 @@ fn columns(dir: &Path) -> Vec<(String, Vec<f64>)> {
         .collect()
 }
 
-/// The moving square (walls in motion, L-NIIPS + ACS) marches 50 steps on two MPI processes
-/// as on one: the time, the step, the mass, the energy, the drag and the shifting's history
-/// in `series.csv` to 1e-9 of each column's largest value (the sums over neighbours run in
-/// another order on the ranks; `tests/distributed.rs` checks every column).
-#[test]
-fn the_moving_square_marches_on_two_ranks_as_on_one() {
-    let (one, two) = (scratch("square-one"), scratch("square-two"));
+/// `alesph run CASE --set SETS…` on one process and on two MPI processes: the columns
+/// `names` of `series.csv` agree to 1e-9 of each column's largest value (the sums over
+/// neighbours run in another order on the ranks; `tests/distributed.rs` checks every
+/// column), over more than 50 rows. Returns both output folders.
+fn marches_alike(name: &str, case: &str, sets: &[&str], names: &[&str]) -> (PathBuf, PathBuf) {
+    let (one, two) = (
+        scratch(&format!("{name}-one")),
+        scratch(&format!("{name}-two")),
+    );
     for (ranks, out) in [(1, &one), (2, &two)] {
-        let o = alesph(
-            ranks,
-            &[
-                "run",
-                "cases/moving_square.toml",
-                "--set",
-                "dx=0.2",
-                "--set",
-                "t_end=0.4",
-                "--set",
-                "series_every=1",
-                "--out",
-                out.to_str().unwrap(),
-            ],
-        );
+        let mut args = vec!["run", case];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        args.extend(["--out", out.to_str().unwrap()]);
+        let o = alesph(ranks, &args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let (c1, c2) = (columns(&one), columns(&two));
     assert_eq!(c1.len(), c2.len());
     assert!(c1[0].1.len() > 50, "{} rows", c1[0].1.len());
-    for name in [
-        "t",
-        "dt",
-        "mass",
-        "kinetic_energy",
-        "force_x_square",
-        "cd",
-        "linf_gradc_after",
-        "flagged",
-        "newton_iterations",
-    ] {
-        let a = &c1.iter().find(|c| c.0 == name).unwrap().1;
-        let b = &c2.iter().find(|c| c.0 == name).unwrap().1;
+    for name in names {
+        let a = &c1.iter().find(|c| c.0 == *name).unwrap().1;
+        let b = &c2.iter().find(|c| c.0 == *name).unwrap().1;
         let scale = a.iter().fold(1e-300, |m: f64, x| m.max(x.abs()));
         let d = a
             .iter()
@@ -159,10 +143,91 @@ fn the_moving_square_marches_on_two_ranks_as_on_one() {
             .fold(0.0, f64::max);
         assert!(
             d <= 1e-9 * scale,
-            "{name}: differs by {d:e} (scale {scale:e})"
+            "{case}: {name} differs by {d:e} (scale {scale:e})"
         );
     }
     assert_eq!(json(&two.join("summary.json"))["ranks"], 2);
+    (one, two)
+}
+
+/// The moving square (walls in motion, L-NIIPS + ACS) marches 50 steps on two MPI processes
+/// as on one: the time, the step, the mass, the energy, the drag and the shifting's history.
+#[test]
+fn the_moving_square_marches_on_two_ranks_as_on_one() {
+    marches_alike(
+        "square",
+        "cases/moving_square.toml",
+        &["dx=0.2", "t_end=0.4", "series_every=1"],
+        &[
+            "t",
+            "dt",
+            "mass",
+            "kinetic_energy",
+            "force_x_square",
+            "cd",
+            "linf_gradc_after",
+            "flagged",
+            "newton_iterations",
+        ],
+    );
+}
+
+/// The coarse 2D jet with L-NIIPS, the ACS and the free-surface treatment runs on two MPI
+/// processes as on one: an inlet whose new particles each rank keeps in its part, an outlet
+/// box and the open faces, the mass ledger over the ranks, and the probes sampled on the
+/// gathered state (`probes.csv` to 1e-9 of the largest reading).
+#[test]
+fn the_jet_with_its_inlet_outlets_and_probes_runs_on_two_ranks_as_on_one() {
+    let (one, two) = marches_alike(
+        "jet",
+        "cases/jet2d.toml",
+        &[
+            "dx=0.005",
+            "t_end=0.0004",
+            "series_every=1",
+            "probes.every=5",
+            "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
+            "shifting.method=lniips",
+            "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+        ],
+        &[
+            "t",
+            "dt",
+            "mass",
+            "kinetic_energy",
+            "mass_in",
+            "mass_out",
+            "particle_count",
+            "linf_gradc_after",
+            "flagged",
+        ],
+    );
+    let probes = |d: &Path| -> Vec<f64> {
+        std::fs::read_to_string(d.join("probes.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .flat_map(|l| {
+                l.split(',')
+                    .map(|v| v.parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let (a, b) = (probes(&one), probes(&two));
+    assert_eq!(a.len(), b.len());
+    let scale = a
+        .iter()
+        .filter(|x| x.is_finite())
+        .fold(1e-300, |m: f64, x| m.max(x.abs()));
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.is_nan(), y.is_nan());
+        if x.is_finite() {
+            assert!((x - y).abs() <= 1e-9 * scale, "probes: {x} vs {y}");
+        }
+    }
+    let s = json(&two.join("summary.json"));
+    assert!(s["metrics"]["mass_out"].as_f64().unwrap() > 0.0, "{s}");
 }
 
 /// `mpirun -np 2 alesph bench` prints one report (rank 0's) with both ranks' compute,

@@ -436,6 +436,20 @@ fn check(params: &Params, h: f64, support: f64) -> Result<(), Error> {
     Ok(())
 }
 
+/// Rows of a call past its owned ones that copy particles another rank owns (a rank's halo,
+/// [`crate::parallel::Halo`]). Their own supports may be cut where the copies end, so the
+/// detection decides the owned rows alone and takes every copy's value from its owner, stage
+/// by stage: `∇·r`, `γ` and the normal, then the surface decision (read by the second-layer
+/// test of the owned rows within `h`), then the flag (read by the shifting's constraint).
+pub trait Copies<const D: usize> {
+    /// Rows owned, the first ones of every array.
+    fn owned(&self) -> usize;
+    /// Overwrites the copied rows of `v` with their owners' values (collective).
+    fn scalars(&self, v: &mut [f64]);
+    /// Overwrites the copied rows of `v` with their owners' values (collective).
+    fn vectors(&self, v: &mut [Vector<D>]);
+}
+
 /// Free-surface detection of the particles of `nl` (fluid pairs within the kernel support,
 /// symmetric), with volumes `vol` and, when given, the fluid–wall pairs and the wall elements.
 /// Fills `out` (resized) and returns the counts. See the module documentation for the method.
@@ -447,7 +461,23 @@ pub fn detect<const D: usize, K: Kernel<D>>(
     params: &Params,
     out: &mut Detection<D>,
 ) -> Result<Info, Error> {
+    detect_with_copies(nl, walls, kernel, vol, params, None, out)
+}
+
+/// [`detect`] over `[owned | copies]` rows: the owned rows decided from their supports, the
+/// copies' taken from their owners ([`Copies`]); the counts are of the owned rows. Every pair
+/// of an owned row within the support must be in `nl` (copies a support deep at least).
+pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
+    kernel: &K,
+    vol: &[f64],
+    params: &Params,
+    copies: Option<&dyn Copies<D>>,
+    out: &mut Detection<D>,
+) -> Result<Info, Error> {
     let n = nl.len();
+    let owned = copies.map_or(n, |c| c.owned());
     let h = kernel.h();
     check(params, h, kernel.support())?;
     if vol.len() != n {
@@ -471,17 +501,35 @@ pub fn detect<const D: usize, K: Kernel<D>>(
     let mut div_r = Vec::with_capacity(n);
     let mut gamma = Vec::with_capacity(n);
     let mut normal = Vec::with_capacity(n);
-    for (d, g, m) in per_particle(n, par, |i| divergence_and_normal(i, nl, walls, kernel, vol)) {
+    for (d, g, m) in per_particle(owned, par, |i| {
+        divergence_and_normal(i, nl, walls, kernel, vol)
+    }) {
         div_r.push(d);
         gamma.push(g);
         normal.push(m);
     }
-    let surface = per_particle(n, par, |i| {
+    // Flags travel as numbers.
+    let as_number = |f: bool| f64::from(u8::from(f));
+    if let Some(c) = copies {
+        div_r.resize(n, 0.0);
+        gamma.resize(n, 0.0);
+        normal.resize(n, Vector::ZERO);
+        c.scalars(&mut div_r);
+        c.scalars(&mut gamma);
+        c.vectors(&mut normal);
+    }
+    let mut surface = per_particle(owned, par, |i| {
         let d = div_r[i];
         d < isolated || (d < candidate && umbrella_empty(i, normal[i], h, nl, walls, params))
     });
+    if let Some(c) = copies {
+        let mut s: Vec<f64> = surface.iter().map(|&f| as_number(f)).collect();
+        s.resize(n, 0.0);
+        c.scalars(&mut s);
+        surface = s.iter().map(|&f| f > 0.0).collect();
+    }
     let layer = params.second_layer_radius * h;
-    let flag = per_particle(n, par, |i| {
+    let mut flag = per_particle(owned, par, |i| {
         if surface[i] {
             Flag::Surface
         } else if nl
@@ -493,11 +541,24 @@ pub fn detect<const D: usize, K: Kernel<D>>(
             Flag::Interior
         }
     });
+    if let Some(c) = copies {
+        let mut f: Vec<f64> = flag.iter().map(|&f| f as u8 as f64).collect();
+        f.resize(n, 0.0);
+        c.scalars(&mut f);
+        flag = f
+            .iter()
+            .map(|&f| match f as u8 {
+                2 => Flag::Surface,
+                1 => Flag::SecondLayer,
+                _ => Flag::Interior,
+            })
+            .collect();
+    }
     let mut info = Info {
-        particles: n,
+        particles: owned,
         ..Info::default()
     };
-    for i in 0..n {
+    for i in 0..owned {
         info.candidates += (div_r[i] < candidate) as usize;
         info.isolated += (div_r[i] < isolated) as usize;
         info.surface += (flag[i] == Flag::Surface) as usize;

@@ -169,6 +169,12 @@ impl<const D: usize> Particles<D> {
         Ok(ids)
     }
 
+    /// Raises the next id to `next` where it is lower (a gather of every rank's particles
+    /// keeps the ids the run issued, removed ones included).
+    pub fn raise_next_id(&mut self, next: u32) {
+        self.next_id = self.next_id.max(next);
+    }
+
     /// Appends particles that another rank of a distributed run held, keeping their ids
     /// (ids are issued over the whole run before it is split, so they stay unique).
     pub fn adopt(&mut self, other: &Particles<D>) {

@@ -81,7 +81,7 @@ pub struct StepStart<'a, const D: usize> {
 /// accumulated mass, a schedule) writes it in [`Self::save`], so that a restart continues
 /// it bit for bit. `Send + Sync` keeps [`crate::solver::Simulation`] shareable across
 /// threads, as it was before it held actions.
-pub trait PopulationAction<const D: usize>: Send + Sync {
+pub trait PopulationAction<const D: usize>: Send + Sync + CloneAction<D> {
     /// A short name, stored in checkpoints so that a file is not restored into another list
     /// of actions.
     fn name(&self) -> &str;
@@ -110,6 +110,20 @@ pub trait PopulationAction<const D: usize>: Send + Sync {
     /// [`Self::face_group`], in order
     /// ([`crate::wall_pressure::element_pressures_from_pairs`]).
     fn end_step(&mut self, _face: &[(f64, f64)]) {}
+}
+
+/// A copy of an action behind a box: what a gathered copy of a distributed simulation
+/// carries into its outputs (the actions' state is part of every checkpoint). Every `Clone`
+/// action has it.
+pub trait CloneAction<const D: usize> {
+    /// A boxed copy of the action, its state included.
+    fn clone_box(&self) -> Box<dyn PopulationAction<D>>;
+}
+
+impl<const D: usize, T: PopulationAction<D> + Clone + 'static> CloneAction<D> for T {
+    fn clone_box(&self) -> Box<dyn PopulationAction<D>> {
+        Box::new(self.clone())
+    }
 }
 
 /// Removes the particles without `keep[i]`, booking their mass (summed in storage order).

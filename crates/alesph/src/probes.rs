@@ -514,11 +514,17 @@ impl<const D: usize> ProbeOutputs<D> {
                 method: spec.method,
                 min_fraction: spec.min_fraction,
             },
-            every: spec.every.unwrap_or(case.series_every),
+            every: Self::every_of(case).unwrap_or(case.series_every),
             mean: TimeAverage::new(t0, t1, columns.len() - 1),
             series,
             path,
         }))
+    }
+
+    /// Steps between samples of `case`'s probes (`None` without `[probes]`).
+    pub fn every_of(case: &Case) -> Option<usize> {
+        let spec = case.probes.as_ref()?;
+        Some(spec.every.unwrap_or(case.series_every))
     }
 
     /// A fresh run's probes (`None` without `[probes]`): creates `out/probes.csv` and writes

@@ -205,8 +205,9 @@ pub struct RunOptions {
     pub final_state: bool,
     /// The ranks of a distributed run (`None`: one rank; `Simulation::distribute`). Rank 0
     /// writes the outputs, which are those of a run on one rank; a checkpoint holds the
-    /// gathered state, so a run on any rank count continues it. Cases with inlets, outlets,
-    /// symmetry planes, free surfaces or probes do not yet run on several ranks.
+    /// gathered state, so a run on any rank count continues it. Probes are sampled on the
+    /// gathered state in the steps they are due. Cases with symmetry planes do not yet run on
+    /// several ranks.
     pub comm: Option<Arc<dyn Communicator>>,
 }
 
@@ -531,9 +532,9 @@ fn drive<const D: usize>(
     let (ranks, writer) = comm
         .as_ref()
         .map_or((1, true), |c| (c.size(), c.rank() == 0));
-    if ranks > 1 && case.probes.is_some() {
-        return Err(solver::Error::NotDistributed("probes").into());
-    }
+    // Probes are sampled on the gathered state and written by rank 0; every rank joins
+    // the gather in the steps they are due.
+    let probe_every = ProbeOutputs::<D>::every_of(case);
     let made = match writer {
         true => std::fs::create_dir_all(out).map_err(io_err(out)),
         false => Ok(()),
@@ -570,7 +571,10 @@ fn drive<const D: usize>(
                 c.read_section(OBSERVER_TAG, |r| obs.load(r))?;
                 let mut st = RunState::default();
                 c.load(&mut st)?;
-                let probes = ProbeOutputs::resume(case, out, &c)?;
+                let probes = match writer {
+                    true => ProbeOutputs::resume(case, out, &c)?,
+                    false => None,
+                };
                 let series = match writer {
                     true => Some(
                         SeriesWriter::resume(&series_path, &columns, st.series_bytes)
@@ -607,7 +611,10 @@ fn drive<const D: usize>(
                 };
                 outs.row(&sim, 0.0, &m0)?;
                 outs.frame(&sim)?;
-                let probes = ProbeOutputs::create(case, out, &sim)?;
+                let probes = match writer {
+                    true => ProbeOutputs::create(case, out, &sim)?,
+                    false => None,
+                };
                 let st = RunState {
                     dt0: sim.time_step(),
                     next_frame: next_multiple(0.0, case.output_interval),
@@ -682,8 +689,10 @@ fn drive<const D: usize>(
                         metrics = observe(obs.as_ref(), v);
                         shared(comm.as_ref(), outs.row(v, dt, &metrics))?;
                     }
-                    if let Some(p) = &mut probes {
-                        p.after_step(&sim, last)?;
+                    if probe_every.is_some_and(|e| sim.step % e == 0 || last) {
+                        let v = view(&sim, &mut all);
+                        let r = probes.as_mut().map_or(Ok(()), |p| p.after_step(v, last));
+                        shared(comm.as_ref(), r)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
                         let f = outs.frame(view(&sim, &mut all));
@@ -781,8 +790,11 @@ fn drive<const D: usize>(
         shared(comm.as_ref(), path)?;
     }
     metrics.extend(obs.final_metrics(v));
+    let finished = probes.as_ref().map(|p| p.finish(out)).transpose();
+    if let Some(m) = shared(comm.as_ref(), finished)? {
+        metrics.extend(m);
+    }
     if let Some(p) = &probes {
-        metrics.extend(p.finish(out)?);
         metrics.extend(obs.probe_metrics(&p.mean_pressures()));
     }
     if opts.final_state {

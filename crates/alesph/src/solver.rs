@@ -323,7 +323,8 @@ struct Halo<const D: usize> {
 }
 
 /// Free-surface detection, with the ghosts' rows taken from their sources when there are
-/// symmetry planes.
+/// symmetry planes, and a rank's halo rows from their owners (`copies`).
+#[allow(clippy::too_many_arguments)]
 fn detect_surface<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
     walls: Option<(&WallList<D>, &Walls<D>)>,
@@ -331,10 +332,11 @@ fn detect_surface<const D: usize, K: Kernel<D>>(
     vol: &[f64],
     params: &free_surface::Params,
     ghosts: Option<&Symmetry<D>>,
+    copies: Option<&dyn free_surface::Copies<D>>,
     out: &mut Detection<D>,
 ) -> Result<free_surface::Info, free_surface::Error> {
     match ghosts {
-        None => free_surface::detect(nl, walls, k, vol, params, out),
+        None => free_surface::detect_with_copies(nl, walls, k, vol, params, copies, out),
         Some(g) => symmetry::detect_with_ghosts(nl, walls, k, vol, params, g, out),
     }
 }
@@ -433,15 +435,15 @@ impl<const D: usize> Simulation<D> {
     /// The ledger stays that of every particle. One rank: nothing changes.
     ///
     /// # Errors
-    /// [`Error::NotDistributed`] with symmetry planes or before-step actions (inlets,
-    /// outlets), which do not yet run on several ranks.
+    /// [`Error::NotDistributed`] with symmetry planes, which do not yet run on several ranks.
+    /// Before-step actions (inlets, outlets) run on every rank
+    /// ([`Self::apply_actions`]): one that appends particles must append the same ones on
+    /// every rank, deciding from its own state and the time alone, as [`population::Inlet`]
+    /// and [`population::Insert`] do.
     pub fn distribute(&mut self, comm: Arc<dyn Communicator>) -> Result<(), Error> {
         if comm.size() > 1 {
             if self.symmetry.is_some() {
                 return Err(Error::NotDistributed("symmetry planes"));
-            }
-            if !self.actions.is_empty() {
-                return Err(Error::NotDistributed("inlets and outlets"));
             }
             let p = &mut self.particles;
             let partition = parallel::Partition::build(&p.pos, &p.id, comm.size());
@@ -504,6 +506,8 @@ impl<const D: usize> Simulation<D> {
             unflat(gather(flat(&p.mom))),
         );
         all.id = id;
+        // Every rank issued the same ids (they append alike): the next stays theirs.
+        all.raise_next_id(p.next_id());
         let mut order: Vec<u32> = (0..all.len() as u32).collect();
         order.sort_by_key(|&k| all.id[k as usize]);
         all.permute(&order);
@@ -518,6 +522,8 @@ impl<const D: usize> Simulation<D> {
         all.t = self.t;
         all.step = self.step;
         all.ledger = self.ledger;
+        // The actions' state (an inlet's faces), which every rank holds alike.
+        all.actions = self.actions.iter().map(|a| a.clone_box()).collect();
         all.wall_forces.clone_from(&self.wall_forces);
         all.hydrostatic = self.hydrostatic;
         all.last_shift.clone_from(&self.last_shift);
@@ -660,7 +666,7 @@ impl<const D: usize> Simulation<D> {
                 &rho,
                 &vel,
                 sp.acs_volume,
-                None,
+                before.surface.as_ref(),
                 &mut ext,
             );
             p.vol.copy_from_slice(&ext.vol[..n]);
@@ -933,34 +939,55 @@ impl<const D: usize> Simulation<D> {
 
     /// Appends `new` now, between steps, with fresh ids; books it and drops the caches keyed
     /// on the population (the next step starts as a fresh simulation of the new set would).
+    ///
+    /// On several ranks (collective) every rank passes the same `new` and keeps the particles
+    /// in its part; the change returned is global.
     pub fn insert(&mut self, new: &Particles<D>) -> Result<Change, Error> {
-        let c = population::insert(&mut self.particles, new)?;
-        self.population_changed(&c);
-        Ok(c)
+        let issued = self.particles.next_id();
+        let (c, r) = match population::insert(&mut self.particles, new) {
+            Ok(c) => (c, Ok(())),
+            Err(e) => (Change::default(), Err(e.into())),
+        };
+        self.agree(r)?;
+        self.keep_own_new(issued);
+        Ok(self.population_changed(c))
     }
 
     /// Removes the particles without `keep[i]` now, between steps (see [`Self::insert`]).
+    /// On several ranks (collective) each rank removes of its own; the change returned is
+    /// global.
     pub fn retain(&mut self, keep: &[bool]) -> Change {
         let c = population::remove(&mut self.particles, keep);
-        self.population_changed(&c);
-        c
+        self.population_changed(c)
     }
 
-    /// Mass that entered, left, was there at the start and is there now, over all ranks.
+    /// On several ranks, drops the particles appended since the id `issued` that lie in
+    /// another rank's part: every rank appends the same new particles (an inlet decides from
+    /// its own state and the time, not from the particles), and each keeps its own.
+    fn keep_own_new(&mut self, issued: u32) {
+        let Some(ranks) = &self.ranks else {
+            return;
+        };
+        let me = self.comm.rank() as u32;
+        let p = &self.particles;
+        if p.id.iter().all(|&id| id < issued) {
+            return;
+        }
+        let keep: Vec<bool> = (0..p.len())
+            .map(|i| p.id[i] < issued || ranks.partition.part(&p.pos[i], p.id[i]) == me)
+            .collect();
+        self.particles.retain(&keep);
+    }
+
+    /// Mass that entered, left, was there at the start and is there now, over all ranks
+    /// (collective: every rank holds the whole ledger, the mass now is summed).
     pub fn mass_balance(&self) -> population::MassBalance {
         let l = &self.ledger;
-        let mut v = [
-            l.initial_mass,
-            l.mass_in,
-            l.mass_out,
-            self.particles.total_mass(),
-        ];
-        self.comm.all_reduce_sum(&mut v);
         population::MassBalance {
-            initial: v[0],
-            mass_in: v[1],
-            mass_out: v[2],
-            now: v[3],
+            initial: l.initial_mass,
+            mass_in: l.mass_in,
+            mass_out: l.mass_out,
+            now: self.comm.sum(self.particles.total_mass()),
         }
     }
 
@@ -969,38 +996,57 @@ impl<const D: usize> Simulation<D> {
     /// name other particles now (their drift check would still keep them valid, as they
     /// depend on positions alone, but the step would not reorder and so would differ from a
     /// fresh simulation's in the last bits), and the lists the shifting handed over.
-    fn population_changed(&mut self, c: &Change) {
-        self.ledger.book(c);
+    ///
+    /// On several ranks (collective) `c` is this rank's change, with its insertions made on
+    /// every rank alike and its removals its own: the removals are summed over the ranks, and
+    /// the ledger, which every rank holds whole, books the global change (returned), after
+    /// which every rank chooses its halo anew at the next step.
+    fn population_changed(&mut self, mut c: Change) -> Change {
+        if let Some(ranks) = &mut self.ranks {
+            let mut r = [c.removed as f64, c.mass_out];
+            self.comm.all_reduce_sum(&mut r);
+            c.removed = r[0] as u64;
+            c.mass_out = r[1];
+            if !c.is_empty() {
+                ranks.halo = None;
+                ranks.shift = None;
+            }
+        }
+        self.ledger.book(&c);
         if !c.is_empty() {
             self.ws.verlet = VerletList::default();
             self.ws.lists_at = None;
         }
+        c
     }
 
-    /// Runs the before-step actions at the start of a step of length `dt`.
+    /// Runs the before-step actions at the start of a step of length `dt`. On several ranks
+    /// every rank runs every action on its own particles, and of what an action appends keeps
+    /// the particles in its part ([`Self::keep_own_new`]).
     fn apply_actions(&mut self, dt: f64) -> Result<(), Error> {
+        let domain = self.domain;
         let at = StepStart {
             t: self.t,
             dt,
-            domain: &self.domain,
+            domain: &domain,
         };
         let mut total = Change::default();
         let mut failed = None;
-        for a in &mut self.actions {
-            match a.apply(&at, &mut self.particles) {
+        for k in 0..self.actions.len() {
+            let issued = self.particles.next_id();
+            match self.actions[k].apply(&at, &mut self.particles) {
                 Ok(c) => total = total.and(c),
                 Err(e) => {
                     failed = Some(e);
                     break;
                 }
             }
+            self.keep_own_new(issued);
         }
-        self.population_changed(&total);
+        let failed = self.agree(failed.map_or(Ok(()), |e| Err(e.into())));
+        self.population_changed(total);
         self.place_faces();
-        match failed {
-            Some(e) => Err(e.into()),
-            None => Ok(()),
-        }
+        failed
     }
 
     /// Places the actions' faces (an inlet's piston, [`PopulationAction::face_lags`]) at the
@@ -1749,9 +1795,12 @@ impl<const D: usize> Simulation<D> {
             let walls = g.mirror_walls(&self.walls);
             (g, pos, vol, walls)
         });
-        let (pos, vol, all_walls) = match &ghosts {
-            None => (&self.particles.pos, &self.particles.vol, &self.walls),
-            Some((_, pos, vol, walls)) => (pos, vol, walls),
+        // On ranks: `[owned | halo]`, the halo a support deep, its rows from their owners.
+        let on_ranks = self.ranks.is_some().then(|| self.with_rank_halo(0.0));
+        let (pos, vol, all_walls) = match (&ghosts, &on_ranks) {
+            (Some((_, pos, vol, walls)), _) => (pos, vol, walls),
+            (None, Some((_, pos, vol))) => (pos, vol, &self.walls),
+            (None, None) => (&self.particles.pos, &self.particles.vol, &self.walls),
         };
         let grid = CellGrid::build(&self.domain, pos, support)?;
         let nl = NeighborList::build(&grid, &self.domain, pos, support);
@@ -1760,16 +1809,38 @@ impl<const D: usize> Simulation<D> {
         let h = self.params.h;
         let mut out = Detection::default();
         let g = ghosts.as_ref().map(|(g, ..)| g);
-        let info = match self.params.scheme.kernel {
+        let comm = self.comm.as_ref();
+        let copies = on_ranks.as_ref().map(|(plan, ..)| plan.copies(comm));
+        let copies = copies.as_ref().map(|c| c as &dyn free_surface::Copies<D>);
+        let mut info = match self.params.scheme.kernel {
             KernelChoice::WendlandC6 => {
                 let k = WendlandC6::<D>::new(h);
-                detect_surface(&nl, walls, &k, vol, params, g, &mut out)?
+                detect_surface(&nl, walls, &k, vol, params, g, copies, &mut out)?
             }
             KernelChoice::WendlandC2 => {
                 let k = WendlandC2::<D>::new(h);
-                detect_surface(&nl, walls, &k, vol, params, g, &mut out)?
+                detect_surface(&nl, walls, &k, vol, params, g, copies, &mut out)?
             }
         };
+        if on_ranks.is_some() {
+            let mut c = [
+                info.particles,
+                info.candidates,
+                info.isolated,
+                info.surface,
+                info.second_layer,
+            ]
+            .map(|k| k as f64);
+            comm.all_reduce_sum(&mut c);
+            let [particles, candidates, isolated, surface, second_layer] = c.map(|k| k as usize);
+            info = free_surface::Info {
+                particles,
+                candidates,
+                isolated,
+                surface,
+                second_layer,
+            };
+        }
         let n = self.particles.len();
         out.flag.truncate(n);
         out.normal.truncate(n);

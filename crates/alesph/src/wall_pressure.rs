@@ -235,7 +235,8 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
 /// case's `scheme.wall_pressure` choice. NaN where `Γ` is zero. What an inlet reads at the end
 /// of every step (`crate::population::Inlet`): no neighbour search of its own, so it costs a
 /// pass over the wall pairs. Sums run in particle order on one thread, so the result does not
-/// depend on the thread count.
+/// depend on the thread count; on several ranks (collective) each rank's sums are added in
+/// rank order.
 pub fn element_pressures_from_pairs<const D: usize>(
     sim: &Simulation<D>,
     wl: &WallList<D>,
@@ -251,7 +252,7 @@ pub fn element_pressures_from_pairs<const D: usize>(
         beta_min: s.beta_min,
     };
     let w = s.wall_pressure;
-    let args = (wl, walls, vol, rho, vel, elements);
+    let args = (wl, walls, vol, rho, vel, elements, sim.comm());
     match (s.kernel, s.riemann) {
         (KernelChoice::WendlandC6, RiemannChoice::Pvrs) => {
             from_pairs(&WendlandC6::<D>::new(h), &Pvrs, w, eos, args)
@@ -277,6 +278,7 @@ type PairArgs<'a, const D: usize> = (
     &'a [f64],
     &'a [Vector<D>],
     &'a [usize],
+    &'a dyn crate::parallel::Communicator,
 );
 
 fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
@@ -284,7 +286,7 @@ fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
     riemann: &R,
     choice: crate::fluxes::WallPressure,
     eos: &crate::eos::Tait,
-    (wl, walls, vol, rho, vel, elements): PairArgs<D>,
+    (wl, walls, vol, rho, vel, elements, comm): PairArgs<D>,
 ) -> Vec<(f64, f64)> {
     let mut slot = vec![usize::MAX; walls.len()];
     for (s, &k) in elements.iter().enumerate() {
@@ -319,6 +321,14 @@ fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
             num[s] += w * p;
             gamma[s] += w;
         }
+    }
+    // On ranks each rank summed its own particles (the rows of `wl`): the sums over all.
+    if comm.size() > 1 {
+        let k = num.len();
+        num.extend_from_slice(&gamma);
+        comm.all_reduce_sum(&mut num);
+        gamma.copy_from_slice(&num[k..]);
+        num.truncate(k);
     }
     num.iter()
         .zip(&gamma)

@@ -10,6 +10,9 @@
 //! drag) over 50 steps with L-NIIPS and the ACS on 2 thread ranks write the one-rank
 //! `series.csv` to 1e-9 of each column's scale; migration keeps every particle and its
 //! fields; a checkpoint of a 2-rank run restarts on 1 and 2 ranks as the uninterrupted run.
+//! Open flows: the coarse jet (inlet, outlets, L-NIIPS with the free-surface treatment) and
+//! the still tank with its probes write the one-rank `series.csv` and `probes.csv`, and the
+//! jet's 2-rank checkpoint restarts on 1 and 2 ranks; symmetry planes are refused.
 
 mod support;
 
@@ -166,7 +169,7 @@ fn series(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
 /// component that symmetry makes zero is rounding noise); where that is noise too the
 /// column's natural scale stands in: the momentum's `sqrt(2 M E)` (its size were the fluid
 /// to move as one; the TGV's is zero), and a percentage's 100 (the TGV's volume error is zero
-/// with the volume closure).
+/// with the volume closure), and the mass balance's error, a fraction of the mass in, its 1.
 fn series_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) {
     let ((ha, ra), (hb, rb)) = (series(a), series(b));
     assert_eq!(ha, hb, "the same columns");
@@ -201,6 +204,10 @@ fn series_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) 
         }
         if name.ends_with("_pct") {
             scale = scale.max(100.0);
+        }
+        if name == "mass_balance_error" {
+            // A fraction of the mass in, rounding-sized on every rank count: on its unit.
+            scale = scale.max(1.0);
         }
         for (x, y) in ra.iter().zip(&rb) {
             let d = (x[c] - y[c]).abs() / scale;
@@ -428,40 +435,220 @@ fn balancing_over_ranks_draws_the_cuts_of_the_whole() {
     );
 }
 
-/// What does not yet run on ranks is refused on every rank with an error that names it: the
-/// still tank's and the jet's probes (`run::run`), and a before-step action such as an outlet
-/// (`Simulation::distribute`).
-#[test]
-fn open_flows_and_probes_are_refused_on_ranks() {
-    use alesph::population::RemoveOutside;
-    use alesph::run::{run, RunOptions};
-    for file in ["cases/tank_hydrostatic.toml", "cases/jet2d.toml"] {
-        let case = support::load_case(file, &[]);
-        let path = support::repo().join(file).display().to_string();
-        let errors = on_shared_ranks(2, |r, comm| {
-            let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
-            opts.frames = false;
-            opts.comm = Some(comm);
-            run(&case, &path, &opts, &mut |_| {})
-                .unwrap_err()
-                .to_string()
-        });
-        for e in errors {
-            assert!(
-                e.contains("probes does not yet run on several ranks"),
-                "{file}: {e}"
-            );
+/// `probes.csv` of two runs: the largest difference over its kind's scale (the largest
+/// pressure, or velocity component, that any probe read in `a`: a still tank's velocities are
+/// rounding noise column by column), and the column; NaN (a dry probe) must be NaN in both.
+fn probes_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) {
+    let read = |d: &std::path::Path| {
+        let text = std::fs::read_to_string(d.join("probes.csv")).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        (head, rows)
+    };
+    let ((ha, ra), (hb, rb)) = (read(a), read(b));
+    assert_eq!(ha, hb, "the same probes");
+    assert_eq!(ra.len(), rb.len(), "the same samples");
+    assert!(ra.len() > 2, "samples to compare");
+    let pressure = |name: &str| name.ends_with("_p");
+    let kind_scale = |p: bool| {
+        let cols: Vec<usize> = (1..ha.len()).filter(|&c| pressure(&ha[c]) == p).collect();
+        ra.iter()
+            .flat_map(|r| cols.iter().map(|&c| r[c].abs()))
+            .filter(|x| x.is_finite())
+            .fold(1e-300, f64::max)
+    };
+    let (p_scale, v_scale) = (kind_scale(true), kind_scale(false));
+    let mut worst = (0.0, String::new());
+    for (c, name) in ha.iter().enumerate() {
+        let scale = match (c, pressure(name)) {
+            (0, _) => ra.iter().map(|r| r[0].abs()).fold(1e-300, f64::max),
+            (_, true) => p_scale,
+            (_, false) => v_scale,
+        };
+        for (x, y) in ra.iter().zip(&rb) {
+            assert_eq!(x[c].is_nan(), y[c].is_nan(), "{name}: {} vs {}", x[c], y[c]);
+            let d = if x[c].is_nan() {
+                0.0
+            } else {
+                (x[c] - y[c]).abs() / scale
+            };
+            if d > worst.0 {
+                worst = (d, name.clone());
+            }
         }
     }
+    worst
+}
+
+/// Open flows and probes on 2 ranks are the one-rank flows: the coarse 2D jet with L-NIIPS,
+/// the ACS and the free-surface treatment (an inlet whose new particles each rank keeps in
+/// its part, an outlet box under the nozzle and the open faces of the box, the mass ledger
+/// over all ranks), and the still tank with its MLS probes, sampled on the gathered state.
+/// `series.csv` (the mass in, out and held among its columns) and `probes.csv` agree to
+/// 1e-9 of each column's scale, as the closed flows do (only the order of the sums differs).
+#[test]
+fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
+    for (file, sets) in [
+        (
+            "cases/jet2d.toml",
+            vec![
+                "dx=0.005",
+                "t_end=0.0004",
+                "series_every=1",
+                "probes.every=5",
+                // Points in the jet (the plate's are dry this early).
+                "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }, { name = \"column\", at = [0.0, 0.072] }]",
+                "shifting.method=lniips",
+                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+            ],
+        ),
+        (
+            "cases/tank_hydrostatic.toml",
+            vec!["dx=0.1", "t_end=0.08", "series_every=1", "probes.every=5"],
+        ),
+    ] {
+        let case = support::load_case(file, &sets);
+        let name = file.trim_start_matches("cases/").trim_end_matches(".toml");
+        let (one, s1) = run_on_ranks(&case, name, 1, None);
+        let (two, s2) = run_on_ranks(&case, name, 2, None);
+        assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
+        assert_eq!(s1[0].steps, s2[0].steps);
+        assert_eq!(s2[0].particles, s1[0].particles);
+        assert!(!two[1].exists(), "rank 1 writes nothing");
+        let (d, col) = series_difference(&one[0], &two[0]);
+        eprintln!("{file}: 1 vs 2 ranks, series differ by {d:.1e} ({col})");
+        assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
+        let (d, col) = probes_difference(&one[0], &two[0]);
+        eprintln!("{file}: 1 vs 2 ranks, probes differ by {d:.1e} ({col})");
+        assert!(d < 1e-9, "{file}: probe {col} differs by {d:e} of its scale");
+        if file.contains("jet") {
+            let m = |s: &alesph::run::Summary, k: &str| s.metrics[k];
+            assert!(m(&s1[0], "mass_in") > 0.0 && m(&s1[0], "mass_out") > 0.0);
+            for k in ["mass_in", "mass_out", "particle_count"] {
+                assert_eq!(m(&s1[0], k), m(&s2[0], k), "{k}");
+            }
+            assert!(m(&s2[0], "mass_balance_error") < 1e-13);
+        }
+    }
+}
+
+/// A 2-rank checkpoint of the jet (an inlet and outlets running, the free surface shifted)
+/// restarts on 1 and 2 ranks, and both continue as the uninterrupted run (to 1e-9).
+#[test]
+fn a_two_rank_jet_checkpoint_restarts_on_one_and_two_ranks() {
+    let sets = [
+        "dx=0.005",
+        "t_end=0.0004",
+        "series_every=1",
+        "shifting.method=lniips",
+        "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+        "checkpoint.interval=0.0002",
+    ];
+    let case = support::load_case("cases/jet2d.toml", &sets);
+    let (two, s) = run_on_ranks(&case, "jet-ck", 2, None);
+    let ck = std::fs::read_dir(two[0].join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .min()
+        .unwrap();
+    for size in [1, 2] {
+        let (outs, r) = run_on_ranks(&case, "jet-restart", size, Some((&two[0], &ck)));
+        assert_eq!(r[0].steps, s[0].steps);
+        assert_eq!(r[0].particles, s[0].particles);
+        let (d, col) = series_difference(&two[0], &outs[0]);
+        eprintln!("jet restart on {size} ranks from {ck}: {d:.1e} ({col})");
+        assert!(d < 1e-9, "restart on {size}: {col} differs by {d:e}");
+    }
+}
+
+/// The free-surface detection on 2 and 3 ranks marks what one rank marks: a perturbed
+/// 24 × 24 patch on a floor (walls, surface on three sides, a second layer within `h` of it),
+/// cut by the bisection through its middle. Each rank decides its own particles and takes its
+/// halo's decisions from their owners, so a particle next to a cut sees the surface particles
+/// across it: every id's flag is the one-rank flag, `∇·r` agrees to 1e-12, the counts are the
+/// one-rank counts.
+#[test]
+fn free_surface_detection_on_ranks_is_the_one_rank_detection() {
+    use alesph::domain::Domain;
+    use alesph::free_surface::Params;
+    use alesph::math::Vector;
+    use alesph::particles::Particles;
+    use alesph::solver::{Scheme, Simulation};
+    use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
+    let dx = 1.0 / 16.0;
+    let build = || {
+        let side = Domain {
+            lo: Vector::ZERO,
+            hi: Vector::splat(24.0 * dx),
+            periodic: [false; 2],
+        };
+        let (mut pos, vol) = alesph::cases::lattice(&side, dx).unwrap();
+        let mut rng = support::XorShift64Star::new(5);
+        for x in pos.iter_mut() {
+            for a in 0..2 {
+                x.0[a] += 0.1 * dx * rng.symmetric();
+            }
+        }
+        let mut w = Walls::default();
+        let floor = walls::polyline_2d(&[Vector([0.0, 0.0]), Vector([24.0 * dx, 0.0])], false, dx);
+        let group = WallGroup {
+            name: "floor".into(),
+            motion: Motion::Fixed,
+            slip: Slip::FreeSlip,
+        };
+        w.add_group(group, &floor);
+        let domain = Domain {
+            lo: Vector::splat(-5.0),
+            hi: Vector::splat(5.0),
+            periodic: [false; 2],
+        };
+        let n = pos.len();
+        let p = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
+        let params = support::flow_params(support::tait(), dx, Scheme::default());
+        Simulation::new(domain, p, params).with_walls(w)
+    };
+    let (one, info) = build().free_surface(&Params::default()).unwrap();
+    assert!(info.surface > 0 && info.second_layer > 0);
+    for size in [2, 3] {
+        let parts = on_shared_ranks(size, |_, comm| {
+            let mut sim = build();
+            sim.distribute(comm).unwrap();
+            let (det, i) = sim.free_surface(&Params::default()).unwrap();
+            (sim.particles.id.clone(), det, i)
+        });
+        let mut seen = 0;
+        for (ids, det, i) in &parts {
+            assert_eq!(*i, info, "{size} ranks: the counts over all ranks");
+            for (k, &id) in ids.iter().enumerate() {
+                // Ids are the one-rank indices (nothing was reordered before the split).
+                let j = id as usize;
+                assert_eq!(det.flag[k], one.flag[j], "{size} ranks: id {id}");
+                assert!((det.div_r[k] - one.div_r[j]).abs() < 1e-12, "id {id}");
+                seen += 1;
+            }
+        }
+        assert_eq!(seen, one.flag.len());
+    }
+}
+
+/// Symmetry planes do not yet run on ranks: refused on every rank with an error that names
+/// them (`Simulation::distribute`).
+#[test]
+fn symmetry_planes_are_refused_on_ranks() {
+    use alesph::math::Vector;
+    use alesph::symmetry::{Plane, Symmetry};
     let errors = on_shared_ranks(2, |_, comm| {
         let sim = support::taylor_green(0.05, Default::default());
-        let outlet = RemoveOutside::domain(&sim.domain);
-        let mut sim = sim.with_action(outlet);
+        let plane = Plane::new(Vector([0.5, 0.0]), Vector([0.0, 1.0]));
+        let mut sim = sim.with_symmetry(Symmetry::new(vec![plane]).unwrap());
         sim.distribute(comm).unwrap_err().to_string()
     });
     for e in errors {
         assert!(
-            e.contains("inlets and outlets does not yet run on several ranks"),
+            e.contains("symmetry planes does not yet run on several ranks"),
             "{e}"
         );
     }

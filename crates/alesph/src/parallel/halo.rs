@@ -167,6 +167,31 @@ impl Halo {
     pub fn fill_indices(&self, comm: &dyn Communicator, v: &mut [u32]) {
         self.fill(comm, v, 1, |&x, out| out.push(x as f64), |c| c[0] as u32);
     }
+
+    /// The halo as the copied rows of a free-surface detection over `[owned | halo]`.
+    pub fn copies<'a>(&'a self, comm: &'a dyn Communicator) -> Copies<'a> {
+        Copies { halo: self, comm }
+    }
+}
+
+/// A rank's halo rows as [`crate::free_surface::Copies`]: filled from their owners.
+pub struct Copies<'a> {
+    halo: &'a Halo,
+    comm: &'a dyn Communicator,
+}
+
+impl<const D: usize> crate::free_surface::Copies<D> for Copies<'_> {
+    fn owned(&self) -> usize {
+        self.halo.owned
+    }
+
+    fn scalars(&self, v: &mut [f64]) {
+        self.halo.fill_scalars(self.comm, v);
+    }
+
+    fn vectors(&self, v: &mut [Vector<D>]) {
+        self.halo.fill_vectors(self.comm, v);
+    }
 }
 
 /// Distance from `x` to the box `[lo, hi]`, through the periodic images on periodic axes.

@@ -144,10 +144,6 @@ pub enum Error {
     /// The free-surface detection refused its parameters or inputs.
     #[error(transparent)]
     FreeSurface(#[from] free_surface::Error),
-    /// A distributed call ([`lniips_on_ranks`]) was asked for a treatment that does not yet
-    /// run on several ranks.
-    #[error("{0} does not yet run on several ranks")]
-    NotDistributed(&'static str),
 }
 
 /// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
@@ -211,8 +207,9 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
 /// halo after every step. `L∞`, the flagging counts and the stops are global, so every rank
 /// takes the same branches, and the result is the one-rank result to rounding (the sums over
 /// neighbours run in another order). The returned shift holds every row, the halo's from
-/// their owners (for the ACS). Free surfaces and symmetry planes are not yet distributed
-/// ([`Error::NotDistributed`]).
+/// their owners (for the ACS). With [`Params::free_surface`] the detection decides the owned
+/// rows and copies the halo's from their owners ([`crate::free_surface::Copies`]), and its
+/// counts are over all ranks. Symmetry planes are not distributed (the solver refuses them).
 #[allow(clippy::too_many_arguments)]
 pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     kernel: &K,
@@ -228,9 +225,6 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     scratch: &mut Pairs<D>,
     halo: &Halo,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
-    if params.free_surface.is_some() {
-        return Err(Error::NotDistributed("the free-surface treatment"));
-    }
     let (mut info, total) = lniips_rows(
         kernel,
         domain,
@@ -255,6 +249,22 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     info.matrix_bytes = m[0] as usize;
     info.matrix_blocks = m[1] as usize;
     info.clamped = m[2] as usize;
+    if let Some(fs) = info.free_surface.as_mut() {
+        // Counts of the owned rows, over all ranks.
+        let mut c = [
+            fs.particles as f64,
+            fs.candidates as f64,
+            fs.isolated as f64,
+            fs.surface as f64,
+            fs.second_layer as f64,
+        ];
+        comm.all_reduce_sum(&mut c);
+        fs.particles = c[0] as usize;
+        fs.candidates = c[1] as usize;
+        fs.isolated = c[2] as usize;
+        fs.surface = c[3] as usize;
+        fs.second_layer = c[4] as usize;
+    }
     Ok((info, total))
 }
 
@@ -324,9 +334,15 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             }
             if let Some(fp) = &params.free_surface {
                 // On the lists just built: no other neighbour search.
-                let s = match ghosts {
-                    None => Surface::build(nl, wl, kernel, vol, fp)?,
-                    Some(g) => crate::symmetry::surface_with_ghosts(nl, wl, kernel, vol, fp, g)?,
+                let s = match (ghosts, halo) {
+                    (None, None) => Surface::build(nl, wl, kernel, vol, fp)?,
+                    (Some(g), _) => {
+                        crate::symmetry::surface_with_ghosts(nl, wl, kernel, vol, fp, g)?
+                    }
+                    (None, Some(hl)) => {
+                        let copies = hl.copies(comm);
+                        Surface::build_with_copies(nl, wl, kernel, vol, fp, Some(&copies))?
+                    }
                 };
                 for (i, f) in frozen.iter_mut().enumerate() {
                     *f = *f || s.is_surface(i);
@@ -367,6 +383,9 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                 }
                 if let Some(g) = ghosts {
                     g.refresh_positions(pos);
+                }
+                if let Some(hl) = halo {
+                    hl.fill_vectors(comm, pos);
                 }
                 info.rejected_steps += 1;
                 continue;

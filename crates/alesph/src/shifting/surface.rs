@@ -89,9 +89,30 @@ impl<const D: usize> Surface<D> {
         vol: &[f64],
         params: &free_surface::Params,
     ) -> Result<Self, free_surface::Error> {
+        Self::build_with_copies(nl, walls, kernel, vol, params, None)
+    }
+
+    /// [`Self::build`] over `[owned | copies]` rows ([`free_surface::detect_with_copies`]):
+    /// the copies' constraint is their owners', the counts are of the owned rows.
+    pub fn build_with_copies<K: Kernel<D>>(
+        nl: &NeighborList<D>,
+        walls: Option<(&WallList<D>, &Walls<D>)>,
+        kernel: &K,
+        vol: &[f64],
+        params: &free_surface::Params,
+        copies: Option<&dyn free_surface::Copies<D>>,
+    ) -> Result<Self, free_surface::Error> {
         let mut det = Detection::default();
-        let info = free_surface::detect(nl, walls, kernel, vol, params, &mut det)?;
-        Ok(Self::from_detection(nl, &det, kernel, info))
+        let info =
+            free_surface::detect_with_copies(nl, walls, kernel, vol, params, copies, &mut det)?;
+        let mut s = Self::from_detection(nl, &det, kernel, info);
+        if let Some(c) = copies {
+            // The copies' own neighbourhoods may be cut: their owners' weights.
+            c.scalars(&mut s.theta);
+            c.scalars(&mut s.distance);
+            c.vectors(&mut s.normal);
+        }
+        Ok(s)
     }
 
     /// The constraint of a detection `det` made on the pairs `nl`, with the kernel of the
