@@ -486,7 +486,8 @@ fn probes_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) 
 /// Open flows and probes on 2 ranks are the one-rank flows: the coarse 2D jet with L-NIIPS,
 /// the ACS and the free-surface treatment (an inlet whose new particles each rank keeps in
 /// its part, an outlet box under the nozzle and the open faces of the box, the mass ledger
-/// over all ranks), and the still tank with its MLS probes, sampled on the gathered state.
+/// over all ranks), the same jet with the inlet's density from its face's Riemann problem
+/// (without shifting), and the still tank with its MLS probes, sampled on the gathered state.
 /// `series.csv` (the mass in, out and held among its columns) and `probes.csv` agree to
 /// 1e-9 of each column's scale, as the closed flows do (only the order of the sums differs).
 #[test]
@@ -502,6 +503,20 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
                 // Points in the jet (the plate's are dry this early).
                 "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }, { name = \"column\", at = [0.0, 0.072] }]",
                 "shifting.method=lniips",
+                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+            ],
+        ),
+        (
+            // The inlet's density from its face's Riemann problem: each face element's
+            // pressure sums every rank's wall pairs.
+            "cases/jet2d.toml",
+            vec![
+                "dx=0.005",
+                "t_end=0.0004",
+                "series_every=1",
+                "probes.every=5",
+                "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
+                "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
                 "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
             ],
         ),
@@ -527,9 +542,12 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
         if file.contains("jet") {
             let m = |s: &alesph::run::Summary, k: &str| s.metrics[k];
             assert!(m(&s1[0], "mass_in") > 0.0 && m(&s1[0], "mass_out") > 0.0);
-            for k in ["mass_in", "mass_out", "particle_count"] {
+            // Every rank emits what one rank emits; the removed mass is summed rank by rank.
+            for k in ["mass_in", "particle_count"] {
                 assert_eq!(m(&s1[0], k), m(&s2[0], k), "{k}");
             }
+            let out = m(&s1[0], "mass_out");
+            assert!((out - m(&s2[0], "mass_out")).abs() < 1e-13 * out, "mass out");
             assert!(m(&s2[0], "mass_balance_error") < 1e-13);
         }
     }
