@@ -1,8 +1,8 @@
 //! `mpirun -np 2 alesph run` (cargo feature `mpi`; `.ci/run` runs it): the walled cube of
 //! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
 //! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
-//! particle); the moving square and the coarse jet (inlet, outlets, free surface, probes)
-//! march on two as on one; `bench` reports each rank's
+//! particle); the moving square, the coarse jet (inlet, outlets, free surface, probes) and
+//! the Pelton bucket (STL walls, a symmetry plane) march on two as on one; `bench` reports each rank's
 //! compute, communication and waiting; other commands are refused with a clear error.
 
 use std::path::{Path, PathBuf};
@@ -228,6 +228,31 @@ fn the_jet_with_its_inlet_outlets_and_probes_runs_on_two_ranks_as_on_one() {
     }
     let s = json(&two.join("summary.json"));
     assert!(s["metrics"]["mass_out"].as_f64().unwrap() > 0.0, "{s}");
+}
+
+/// The Pelton bucket (STL walls, the half domain's symmetry plane, the half round nozzle)
+/// runs on two MPI processes as on one, its water started next to the bucket.
+#[test]
+fn the_pelton_bucket_runs_on_two_ranks_as_on_one() {
+    marches_alike(
+        "pelton",
+        "cases/pelton.toml",
+        &[
+            "t_end=0.0015",
+            "series_every=1",
+            "inlets=[{ name = \"nozzle\", centre = [0.0, 0.01, 0.035], direction = [0.0, 0.0, -1.0], width = 0.03, speed = 19.61, ramp = 0.00075 }]",
+            "initial.fill={ lo = [-0.015, -0.005, 0.02], hi = [0.015, 0.025, 0.035] }",
+        ],
+        &[
+            "t",
+            "dt",
+            "mass",
+            "kinetic_energy",
+            "mass_in",
+            "particle_count",
+            "force_z_bucket",
+        ],
+    );
 }
 
 /// `mpirun -np 2 alesph bench` prints one report (rank 0's) with both ranks' compute,

@@ -206,8 +206,8 @@ pub struct RunOptions {
     /// The ranks of a distributed run (`None`: one rank; `Simulation::distribute`). Rank 0
     /// writes the outputs, which are those of a run on one rank; a checkpoint holds the
     /// gathered state, so a run on any rank count continues it. Probes are sampled on the
-    /// gathered state in the steps they are due. Cases with symmetry planes do not yet run on
-    /// several ranks.
+    /// gathered state in the steps they are due. An inlet with the Riemann density in a case
+    /// with symmetry planes does not yet run on several ranks.
     pub comm: Option<Arc<dyn Communicator>>,
 }
 

@@ -210,10 +210,11 @@ struct Ranks<const D: usize> {
     halo: Option<parallel::Halo>,
     /// Re-balance at a rebinning when the largest rank holds more than this times the mean.
     imbalance: f64,
-    /// The shifting's halo (a candidate radius deep) and candidates over `[owned | halo]`,
+    /// The shifting's halo (a candidate radius deep), the ghosts of symmetry planes (if any)
+    /// and the candidates over `[owned | halo | ghost]`,
     /// kept from call to call while no particle has drifted by more than half the skin less
     /// the call's margin on any rank (`shift_on_ranks`).
-    shift: Option<(parallel::Halo, VerletList<D>)>,
+    shift: Option<(parallel::Halo, VerletList<D>, Option<Symmetry<D>>)>,
 }
 
 /// Re-balancing threshold of a distributed run: the largest rank over the mean count.
@@ -435,15 +436,20 @@ impl<const D: usize> Simulation<D> {
     /// The ledger stays that of every particle. One rank: nothing changes.
     ///
     /// # Errors
-    /// [`Error::NotDistributed`] with symmetry planes, which do not yet run on several ranks.
-    /// Before-step actions (inlets, outlets) run on every rank
+    /// [`Error::NotDistributed`] with symmetry planes and an inlet whose density comes from
+    /// its face's Riemann problem, which does not yet run on several ranks. With symmetry
+    /// planes a rank's ghosts are those of its `[owned | halo]` rows. Before-step actions (inlets, outlets) run on every rank
     /// ([`Self::apply_actions`]): one that appends particles must append the same ones on
     /// every rank, deciding from its own state and the time alone, as [`population::Inlet`]
     /// and [`population::Insert`] do.
     pub fn distribute(&mut self, comm: Arc<dyn Communicator>) -> Result<(), Error> {
         if comm.size() > 1 {
-            if self.symmetry.is_some() {
-                return Err(Error::NotDistributed("symmetry planes"));
+            let riemann_face = self.actions.iter().any(|a| a.reads_face_pressure());
+            if self.symmetry.is_some() && riemann_face {
+                // The face's pressure sums the owned rows' wall pairs, not the ghosts'.
+                return Err(Error::NotDistributed(
+                    "an inlet's Riemann density (inlets.density = \"riemann\") with symmetry planes",
+                ));
             }
             let p = &mut self.particles;
             let partition = parallel::Partition::build(&p.pos, &p.id, comm.size());
@@ -524,6 +530,10 @@ impl<const D: usize> Simulation<D> {
         all.ledger = self.ledger;
         // The actions' state (an inlet's faces), which every rank holds alike.
         all.actions = self.actions.iter().map(|a| a.clone_box()).collect();
+        if let Some(sym) = &self.symmetry {
+            // The planes (the ghosts are chosen anew from the gathered particles).
+            all = all.with_symmetry(sym.clone());
+        }
         all.wall_forces.clone_from(&self.wall_forces);
         all.hydrostatic = self.hydrostatic;
         all.last_shift.clone_from(&self.last_shift);
@@ -542,6 +552,31 @@ impl<const D: usize> Simulation<D> {
         let halo = parallel::Halo::build(&self.domain, &p.pos, self.support() + margin, comm);
         let (pos, vol) = self.rank_rows(&halo);
         (halo, pos, vol)
+    }
+
+    /// A distributed simulation's `[owned | halo | ghost]` positions and volumes for a
+    /// diagnostic (collective): the halo a kernel support deep, and with symmetry planes the
+    /// ghosts of the `[owned | halo]` rows within `layer` of a plane with the mirrored walls.
+    #[allow(clippy::type_complexity)]
+    fn rank_view(
+        &self,
+        layer: f64,
+    ) -> (
+        parallel::Halo,
+        Vec<Vector<D>>,
+        Vec<f64>,
+        Option<(Symmetry<D>, Walls<D>)>,
+    ) {
+        let (plan, mut pos, mut vol) = self.with_rank_halo(0.0);
+        let ghosts = self.symmetry.as_ref().map(|s| {
+            let mut g = s.clone();
+            g.select(&pos, layer);
+            g.push_positions(&mut pos);
+            g.push_scalars(&mut vol);
+            let walls = g.mirror_walls(&self.walls);
+            (g, walls)
+        });
+        (plan, pos, vol, ghosts)
     }
 
     /// `[owned | halo]` positions and volumes through the halo `plan` (collective).
@@ -581,28 +616,46 @@ impl<const D: usize> Simulation<D> {
             true => self.ranks.as_mut().and_then(|r| r.shift.take()),
             false => None,
         };
-        let reuse = kept.map(|(plan, verlet)| {
-            let (pos, vol) = self.rank_rows(&plan);
+        // With symmetry planes the rows are `[owned | halo | ghost]`, the ghosts those of the
+        // `[owned | halo]` rows within the candidates' radius and `h` of a plane (as the
+        // flow's), chosen with the halo and kept with it.
+        let with_ghosts =
+            |g: &Option<Symmetry<D>>, pos: &mut Vec<Vector<D>>, vol: &mut Vec<f64>| {
+                if let Some(g) = g {
+                    g.push_positions(pos);
+                    g.push_scalars(vol);
+                }
+            };
+        let reuse = kept.map(|(plan, verlet, ghosts)| {
+            let (mut pos, mut vol) = self.rank_rows(&plan);
+            with_ghosts(&ghosts, &mut pos, &mut vol);
             let stale = verlet.stale(&domain, &pos, skin_radius, support + margin);
             let any = self.comm.all_reduce_max(f64::from(u8::from(stale))) > 0.0;
-            (plan, verlet, pos, vol, any)
+            (plan, verlet, ghosts, pos, vol, any)
         });
-        let (halo, mut verlet, mut pos, vol) = match reuse {
-            Some((plan, verlet, pos, vol, false)) => (plan, verlet, pos, vol),
+        let (halo, mut verlet, ghosts, mut pos, vol) = match reuse {
+            Some((plan, verlet, ghosts, pos, vol, false)) => (plan, verlet, ghosts, pos, vol),
             _ => {
                 let radius = match skin_radius - support > margin {
                     true => skin_radius,
                     false => support + margin,
                 };
-                let (plan, pos, vol) = self.with_rank_halo(radius - support);
+                let (plan, mut pos, mut vol) = self.with_rank_halo(radius - support);
+                let ghosts = self.symmetry.as_ref().map(|s| {
+                    let mut g = s.clone();
+                    g.select(&pos, radius + self.params.h);
+                    g
+                });
+                with_ghosts(&ghosts, &mut pos, &mut vol);
                 let mut verlet = VerletList::default();
                 let built = verlet.rebuild(&domain, &pos, radius);
                 self.agree(built.map_err(Error::from))?;
-                (plan, verlet, pos, vol)
+                (plan, verlet, ghosts, pos, vol)
             }
         };
         let radius = verlet.binned_state().1;
-        let walls = &self.walls;
+        let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
+        let walls = mirrored.as_ref().unwrap_or(&self.walls);
         let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
             verlet.pairs(&domain, p, radius, support, out)?;
             *wout = WallList::build(&domain, p, &walls.pos, support)?;
@@ -623,11 +676,12 @@ impl<const D: usize> Simulation<D> {
             before,
             scratch,
             &halo,
+            ghosts.as_ref(),
         )?;
         let n = self.particles.len();
         if skin_radius - support > margin {
             if let Some(r) = self.ranks.as_mut() {
-                r.shift = Some((halo.clone(), verlet));
+                r.shift = Some((halo.clone(), verlet, ghosts.clone()));
             }
         }
         let comm = self.comm.as_ref();
@@ -642,11 +696,12 @@ impl<const D: usize> Simulation<D> {
         }
         let p = &mut self.particles;
         if acs {
-            // The pre-shift state over `[owned | halo]` (the lists in `before` are of it).
+            // The pre-shift state over `[owned | halo | ghost]` (the lists in `before` are of
+            // it): the halo's from their owners, then the ghosts' from their sources.
             let mut rho: Vec<f64> = (0..n).map(|i| p.rho(i)).collect();
             let mut vel: Vec<Vector<D>> = (0..n).map(|i| p.vel(i)).collect();
             let (mut mass, mut mom) = (p.mass.clone(), p.mom.clone());
-            let m = pos.len();
+            let m = n + halo.len();
             rho.resize(m, 0.0);
             vel.resize(m, Vector::ZERO);
             mass.resize(m, 0.0);
@@ -655,6 +710,12 @@ impl<const D: usize> Simulation<D> {
             halo.fill_vectors(comm, &mut vel);
             halo.fill_scalars(comm, &mut mass);
             halo.fill_vectors(comm, &mut mom);
+            if let Some(g) = &ghosts {
+                g.push_scalars(&mut rho);
+                g.push_vectors(&mut vel);
+                g.push_scalars(&mut mass);
+                g.push_vectors(&mut mom);
+            }
             let mut ext = Particles::from_conserved(pos.clone(), vol, mass, mom);
             let wall_terms =
                 (!walls.is_empty()).then_some((&before.wall, walls, self.params.acs_walls));
@@ -674,6 +735,9 @@ impl<const D: usize> Simulation<D> {
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
         p.pos.copy_from_slice(&pos[..n]);
+        if let Some(sym) = &self.symmetry {
+            sym.reflect_back(&mut p.pos, &mut p.mom);
+        }
         self.ws.lists_at = None;
         Ok(info)
     }
@@ -734,51 +798,89 @@ impl<const D: usize> Simulation<D> {
         })
     }
 
-    /// A distributed simulation's `[owned | halo]` positions and volumes (in `self.halo`)
-    /// from the current owned ones, the halo chosen anew when the Verlet candidates went
-    /// stale on some rank (collective). Returns whether that happened.
-    fn refresh_rank_halo(&mut self) -> Result<bool, Error> {
-        let (radius, support) = (self.candidate_radius(), self.support());
-        let Some(ranks) = &mut self.ranks else {
-            return Ok(false);
+    /// A distributed simulation's `[owned | halo | ghost]` positions and volumes in
+    /// `self.halo` from the current owned ones, through the flow's halo plan and, with
+    /// symmetry planes and `ghosts`, the ghosts of the `[owned | halo]` rows chosen at the
+    /// last rebinning (collective). False (nothing filled) before the first plan.
+    fn fill_rank_rows(&mut self, ghosts: bool) -> bool {
+        let Some(plan) = self.ranks.as_ref().and_then(|r| r.halo.as_ref()) else {
+            return false;
         };
         let comm = self.comm.as_ref();
         let p = &self.particles;
         let ext = &mut self.halo;
-        let fill = |plan: &parallel::Halo, ext: &mut Halo<D>| {
-            let m = p.len() + plan.len();
-            ext.pos.clear();
-            ext.pos.extend_from_slice(&p.pos);
-            ext.pos.resize(m, Vector::ZERO);
-            plan.fill_vectors(comm, &mut ext.pos);
-            ext.vol.clear();
-            ext.vol.extend_from_slice(&p.vol);
-            ext.vol.resize(m, 0.0);
-            plan.fill_scalars(comm, &mut ext.vol);
-        };
-        let stale = match &ranks.halo {
-            None => true,
-            Some(plan) => {
-                fill(plan, ext);
+        let m = p.len() + plan.len();
+        ext.pos.clear();
+        ext.pos.extend_from_slice(&p.pos);
+        ext.pos.resize(m, Vector::ZERO);
+        plan.fill_vectors(comm, &mut ext.pos);
+        ext.vol.clear();
+        ext.vol.extend_from_slice(&p.vol);
+        ext.vol.resize(m, 0.0);
+        plan.fill_scalars(comm, &mut ext.vol);
+        if let Some(sym) = self.symmetry.as_ref().filter(|_| ghosts) {
+            sym.push_positions(&mut ext.pos);
+            sym.push_scalars(&mut ext.vol);
+        }
+        true
+    }
+
+    /// A distributed simulation's `[owned | halo | ghost]` positions and volumes (in
+    /// `self.halo`) from the current owned ones, the halo (and the ghosts of its rows and the
+    /// owned) chosen anew when the Verlet candidates went stale on some rank (collective).
+    /// Returns whether that happened.
+    fn refresh_rank_halo(&mut self) -> Result<bool, Error> {
+        let (radius, support) = (self.candidate_radius(), self.support());
+        if self.ranks.is_none() {
+            return Ok(false);
+        }
+        let stale = match self.fill_rank_rows(true) {
+            false => true,
+            true => {
                 let mine = self
                     .ws
                     .verlet
-                    .stale(&self.domain, &ext.pos, radius, support);
-                comm.all_reduce_max(f64::from(u8::from(mine))) > 0.0
+                    .stale(&self.domain, &self.halo.pos, radius, support);
+                self.comm.all_reduce_max(f64::from(u8::from(mine))) > 0.0
             }
         };
         if stale {
+            let layer = self.ghost_layer();
+            let comm = self.comm.as_ref();
+            let p = &self.particles;
             let plan = parallel::Halo::build(&self.domain, &p.pos, radius, comm);
-            fill(&plan, ext);
-            ranks.halo = Some(plan);
-            // Rows for the owned particles only: a pair with a halo particle is an owned
-            // row's (the fluxes take each pair in its lower row), and the halo rows' own
-            // values come from their owners.
-            let built = self
-                .ws
-                .verlet
-                .rebuild_rows(&self.domain, &ext.pos, p.len(), radius);
+            if let Some(r) = self.ranks.as_mut() {
+                r.halo = Some(plan);
+            }
+            self.fill_rank_rows(false);
+            if let Some(sym) = self.symmetry.as_mut() {
+                // The ghosts of the new `[owned | halo]` rows.
+                let ext = &mut self.halo;
+                sym.select(&ext.pos, layer);
+                sym.push_positions(&mut ext.pos);
+                sym.push_scalars(&mut ext.vol);
+            }
+            // Rows for the owned particles only: a pair with a halo particle or a ghost is an
+            // owned row's (the fluxes take each pair in its lower row), and the other rows'
+            // own values come from their owners and sources.
+            let built = self.ws.verlet.rebuild_rows(
+                &self.domain,
+                &self.halo.pos,
+                self.particles.len(),
+                radius,
+            );
             self.agree(built.map_err(Error::from))?;
+        }
+        if let Some(sym) = &self.symmetry {
+            // The mirrored walls, placed.
+            let (halo, walls) = (&mut self.halo, &self.walls);
+            let images = walls.len() << sym.planes().len();
+            let groups = walls.groups.len() << sym.planes().len();
+            if halo.walls.len() != images || halo.walls.groups.len() != groups {
+                halo.walls = sym.mirror_walls(walls);
+            } else if walls.moving() {
+                sym.refresh_walls(walls, &mut halo.walls);
+            }
         }
         Ok(stale)
     }
@@ -789,30 +891,26 @@ impl<const D: usize> Simulation<D> {
     fn rebin_on_ranks(&mut self) -> Result<(), Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
         let comm = self.comm.clone();
-        let Some(ranks) = &mut self.ranks else {
+        if self.ranks.is_none() {
             return Ok(());
-        };
-        let stale = match &ranks.halo {
-            None => true,
-            Some(_) => {
-                // The halo's positions of now: the owners moved since the last stage.
-                let p = &self.particles;
-                let plan = ranks.halo.as_ref().expect("matched");
-                let ext = &mut self.halo;
-                ext.pos.clear();
-                ext.pos.extend_from_slice(&p.pos);
-                ext.pos.resize(p.len() + plan.len(), Vector::ZERO);
-                plan.fill_vectors(comm.as_ref(), &mut ext.pos);
+        }
+        // The halo's (and ghosts') positions of now: the owners moved since the last stage.
+        let stale = match self.fill_rank_rows(true) {
+            false => true,
+            true => {
                 let mine = self
                     .ws
                     .verlet
-                    .stale(&self.domain, &ext.pos, radius, support);
+                    .stale(&self.domain, &self.halo.pos, radius, support);
                 comm.all_reduce_max(f64::from(u8::from(mine))) > 0.0
             }
         };
         if !stale {
             return Ok(());
         }
+        let Some(ranks) = &mut self.ranks else {
+            return Ok(());
+        };
         let counts = comm.all_gather_count(self.particles.len());
         let mean = counts.iter().sum::<usize>() as f64 / counts.len() as f64;
         let largest = counts.iter().copied().max().unwrap_or(0) as f64;
@@ -1784,22 +1882,32 @@ impl<const D: usize> Simulation<D> {
         params: &free_surface::Params,
     ) -> Result<(Detection<D>, free_surface::Info), Error> {
         let support = self.support();
-        // With symmetry planes: ghosts chosen here, on a copy (a diagnostic changes nothing).
-        let ghosts = self.symmetry.as_ref().map(|s| {
-            let mut g = s.clone();
-            let p = &self.particles;
-            g.select(&p.pos, self.ghost_layer());
-            let (mut pos, mut vol) = (Vec::new(), p.vol.clone());
-            g.extend_positions(&p.pos, &mut pos);
-            g.push_scalars(&mut vol);
-            let walls = g.mirror_walls(&self.walls);
-            (g, pos, vol, walls)
-        });
-        // On ranks: `[owned | halo]`, the halo a support deep, its rows from their owners.
-        let on_ranks = self.ranks.is_some().then(|| self.with_rank_halo(0.0));
+        // On ranks: `[owned | halo | ghost]`, the halo a support deep, its rows from their
+        // owners, the ghosts' from their sources.
+        let on_ranks = self
+            .ranks
+            .is_some()
+            .then(|| self.rank_view(support + self.params.h));
+        // With symmetry planes on one rank: ghosts chosen here, on a copy (a diagnostic
+        // changes nothing).
+        let ghosts = match on_ranks {
+            Some(_) => None,
+            None => self.symmetry.as_ref().map(|s| {
+                let mut g = s.clone();
+                let p = &self.particles;
+                g.select(&p.pos, self.ghost_layer());
+                let (mut pos, mut vol) = (Vec::new(), p.vol.clone());
+                g.extend_positions(&p.pos, &mut pos);
+                g.push_scalars(&mut vol);
+                let walls = g.mirror_walls(&self.walls);
+                (g, pos, vol, walls)
+            }),
+        };
         let (pos, vol, all_walls) = match (&ghosts, &on_ranks) {
             (Some((_, pos, vol, walls)), _) => (pos, vol, walls),
-            (None, Some((_, pos, vol))) => (pos, vol, &self.walls),
+            (None, Some((_, pos, vol, g))) => {
+                (pos, vol, g.as_ref().map_or(&self.walls, |(_, w)| w))
+            }
             (None, None) => (&self.particles.pos, &self.particles.vol, &self.walls),
         };
         let grid = CellGrid::build(&self.domain, pos, support)?;
@@ -1810,7 +1918,9 @@ impl<const D: usize> Simulation<D> {
         let mut out = Detection::default();
         let g = ghosts.as_ref().map(|(g, ..)| g);
         let comm = self.comm.as_ref();
-        let copies = on_ranks.as_ref().map(|(plan, ..)| plan.copies(comm));
+        let copies = on_ranks
+            .as_ref()
+            .map(|(plan, _, _, g)| plan.copies(comm).with_ghosts(g.as_ref().map(|(g, _)| g)));
         let copies = copies.as_ref().map(|c| c as &dyn free_surface::Copies<D>);
         let mut info = match self.params.scheme.kernel {
             KernelChoice::WendlandC6 => {
@@ -1853,10 +1963,17 @@ impl<const D: usize> Simulation<D> {
     /// symmetry planes).
     pub fn concentration_gradients(&mut self) -> Result<Vec<Vector<D>>, Error> {
         let (radius, support) = (self.candidate_radius(), self.support());
-        self.refresh_halo()?;
-        let on_ranks = self.ranks.is_some().then(|| self.with_rank_halo(0.0));
+        let on_ranks = match self.ranks {
+            Some(_) => Some(self.rank_view(support)),
+            None => {
+                self.refresh_halo()?;
+                None
+            }
+        };
         let (pos, vol, all_walls) = match (&on_ranks, self.symmetry.is_some()) {
-            (Some((_, pos, vol)), _) => (pos, vol, &self.walls),
+            (Some((_, pos, vol, ghosts)), _) => {
+                (pos, vol, ghosts.as_ref().map_or(&self.walls, |(_, w)| w))
+            }
             (None, false) => (&self.particles.pos, &self.particles.vol, &self.walls),
             (None, true) => (&self.halo.pos, &self.halo.vol, &self.halo.walls),
         };
@@ -2014,16 +2131,18 @@ impl<const D: usize> Simulation<D> {
                 *r = p.rho(i);
                 *v = p.vel(i);
             });
+        // The halo's from their owners, then the ghosts' from their sources (owned or halo).
+        if let Some(plan) = plan {
+            ws.rho.resize(n + plan.len(), 0.0);
+            ws.vel.resize(n + plan.len(), Vector::ZERO);
+            plan.fill_scalars(comm, &mut ws.rho);
+            plan.fill_vectors(comm, &mut ws.vel);
+        }
         if let Some(g) = sym {
             g.push_scalars(&mut ws.rho);
             g.push_vectors(&mut ws.vel);
         }
-        if let Some(plan) = plan {
-            ws.rho.resize(next, 0.0);
-            ws.vel.resize(next, Vector::ZERO);
-            plan.fill_scalars(comm, &mut ws.rho);
-            plan.fill_vectors(comm, &mut ws.vel);
-        }
+        debug_assert_eq!(ws.rho.len(), next);
         ws.grad_rho.resize(next, Vector::ZERO);
         ws.grad_vel.resize(next, Matrix::ZERO);
         ws.l_inv.resize(next, Matrix::ZERO);
@@ -2167,19 +2286,20 @@ impl<const D: usize> Simulation<D> {
                 corrected.then_some(&mut ws.l_inv[..n]),
                 (!ws.wl.is_empty()).then_some(&ws.wl),
             );
-            if let Some(g) = sym {
-                g.fill_vectors(&mut ws.grad_rho);
-                g.fill_matrices(&mut ws.grad_vel);
-                if corrected {
-                    g.fill_matrices(&mut ws.l_inv);
-                }
-            }
             if let Some(plan) = plan {
                 // A halo row's are its owner's, whose support is whole.
                 plan.fill_vectors(comm, &mut ws.grad_rho);
                 plan.fill_matrices(comm, &mut ws.grad_vel);
                 if corrected {
                     plan.fill_matrices(comm, &mut ws.l_inv);
+                }
+            }
+            if let Some(g) = sym {
+                // Then a ghost's, its source's (owned or halo), reflected.
+                g.fill_vectors(&mut ws.grad_rho);
+                g.fill_matrices(&mut ws.grad_vel);
+                if corrected {
+                    g.fill_matrices(&mut ws.l_inv);
                 }
             }
         }

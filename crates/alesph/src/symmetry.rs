@@ -289,7 +289,9 @@ impl<const D: usize> Symmetry<D> {
         self.push_positions(out);
     }
 
-    fn push_positions(&self, out: &mut Vec<Vector<D>>) {
+    /// Appends the ghosts' positions to `out`, which holds the sources' (`[owned | ghost]`;
+    /// on several ranks the sources are a rank's `[owned | halo]` rows).
+    pub fn push_positions(&self, out: &mut Vec<Vector<D>>) {
         let n = out.len();
         debug_assert_eq!(n, self.owned);
         for g in 0..self.ghosts() {

@@ -12,7 +12,8 @@
 //! fields; a checkpoint of a 2-rank run restarts on 1 and 2 ranks as the uninterrupted run.
 //! Open flows: the coarse jet (inlet, outlets, L-NIIPS with the free-surface treatment) and
 //! the still tank with its probes write the one-rank `series.csv` and `probes.csv`, and the
-//! jet's 2-rank checkpoint restarts on 1 and 2 ranks; symmetry planes are refused.
+//! jet's 2-rank checkpoint restarts on 1 and 2 ranks; the same with a symmetry plane (the
+//! half jet, the Pelton bucket).
 
 mod support;
 
@@ -486,8 +487,10 @@ fn probes_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) 
 /// Open flows and probes on 2 ranks are the one-rank flows: the coarse 2D jet with L-NIIPS,
 /// the ACS and the free-surface treatment (an inlet whose new particles each rank keeps in
 /// its part, an outlet box under the nozzle and the open faces of the box, the mass ledger
-/// over all ranks), the same jet with the inlet's density from its face's Riemann problem
-/// (without shifting), and the still tank with its MLS probes, sampled on the gathered state.
+/// over all ranks), the same jet halved by a symmetry plane (a rank's ghosts are those of its
+/// owned and halo rows), the jet with the inlet's density from its face's Riemann problem
+/// (without shifting), the still tank with its MLS probes, sampled on the gathered state, and
+/// the static Pelton bucket (STL walls, the half domain's plane, the half round nozzle).
 /// `series.csv` (the mass in, out and held among its columns) and `probes.csv` agree to
 /// 1e-9 of each column's scale, as the closed flows do (only the order of the sums differs).
 #[test]
@@ -503,6 +506,21 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
                 // Points in the jet (the plate's are dry this early).
                 "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }, { name = \"column\", at = [0.0, 0.072] }]",
                 "shifting.method=lniips",
+                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+            ],
+        ),
+        (
+            // The half jet: a symmetry plane through the axis, the ghosts of a rank's owned
+            // and halo rows, the shifting and the free surface across plane and cut.
+            "cases/jet2d.toml",
+            vec![
+                "dx=0.005",
+                "t_end=0.0004",
+                "series_every=1",
+                "probes.every=5",
+                "probes.points=[{ name = \"axis\", at = [0.0, 0.09] }, { name = \"off\", at = [0.01, 0.075] }]",
+                "shifting.method=lniips",
+                "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]",
                 "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
             ],
         ),
@@ -523,6 +541,18 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
         (
             "cases/tank_hydrostatic.toml",
             vec!["dx=0.1", "t_end=0.08", "series_every=1", "probes.every=5"],
+        ),
+        (
+            // The static Pelton bucket (STL walls, the half domain's plane, the half round
+            // nozzle), its water started next to the bucket as in `tests/pelton.rs`.
+            "cases/pelton.toml",
+            vec![
+                "t_end=0.0015",
+                "series_every=1",
+                "probes.every=5",
+                "inlets=[{ name = \"nozzle\", centre = [0.0, 0.01, 0.035], direction = [0.0, 0.0, -1.0], width = 0.03, speed = 19.61, ramp = 0.00075 }]",
+                "initial.fill={ lo = [-0.015, -0.005, 0.02], hi = [0.015, 0.025, 0.035] }",
+            ],
         ),
     ] {
         let case = support::load_case(file, &sets);
@@ -553,32 +583,41 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
     }
 }
 
-/// A 2-rank checkpoint of the jet (an inlet and outlets running, the free surface shifted)
-/// restarts on 1 and 2 ranks, and both continue as the uninterrupted run (to 1e-9).
+/// A 2-rank checkpoint of the jet (an inlet and outlets running, the free surface shifted),
+/// full and halved by a symmetry plane, restarts on 1 and 2 ranks, and both continue as the
+/// uninterrupted run (to 1e-9).
 #[test]
 fn a_two_rank_jet_checkpoint_restarts_on_one_and_two_ranks() {
-    let sets = [
-        "dx=0.005",
-        "t_end=0.0004",
-        "series_every=1",
-        "shifting.method=lniips",
-        "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
-        "checkpoint.interval=0.0002",
-    ];
-    let case = support::load_case("cases/jet2d.toml", &sets);
-    let (two, s) = run_on_ranks(&case, "jet-ck", 2, None);
-    let ck = std::fs::read_dir(two[0].join("checkpoints"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .min()
-        .unwrap();
-    for size in [1, 2] {
-        let (outs, r) = run_on_ranks(&case, "jet-restart", size, Some((&two[0], &ck)));
-        assert_eq!(r[0].steps, s[0].steps);
-        assert_eq!(r[0].particles, s[0].particles);
-        let (d, col) = series_difference(&two[0], &outs[0]);
-        eprintln!("jet restart on {size} ranks from {ck}: {d:.1e} ({col})");
-        assert!(d < 1e-9, "restart on {size}: {col} differs by {d:e}");
+    for plane in [
+        None,
+        Some("symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]"),
+    ] {
+        let mut sets = vec![
+            "dx=0.005",
+            "t_end=0.0004",
+            "series_every=1",
+            "shifting.method=lniips",
+            "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+            "checkpoint.interval=0.0002",
+        ];
+        sets.extend(plane);
+        let name = if plane.is_some() { "half-jet" } else { "jet" };
+        let case = support::load_case("cases/jet2d.toml", &sets);
+        let (two, s) = run_on_ranks(&case, &format!("{name}-ck"), 2, None);
+        let ck = std::fs::read_dir(two[0].join("checkpoints"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .min()
+            .unwrap();
+        for size in [1, 2] {
+            let restarted = format!("{name}-restart");
+            let (outs, r) = run_on_ranks(&case, &restarted, size, Some((&two[0], &ck)));
+            assert_eq!(r[0].steps, s[0].steps);
+            assert_eq!(r[0].particles, s[0].particles);
+            let (d, col) = series_difference(&two[0], &outs[0]);
+            eprintln!("{name} restart on {size} ranks from {ck}: {d:.1e} ({col})");
+            assert!(d < 1e-9, "{name} restart on {size}: {col} differs by {d:e}");
+        }
     }
 }
 
@@ -652,21 +691,32 @@ fn free_surface_detection_on_ranks_is_the_one_rank_detection() {
     }
 }
 
-/// Symmetry planes do not yet run on ranks: refused on every rank with an error that names
-/// them (`Simulation::distribute`).
+/// An inlet whose density comes from its face's Riemann problem does not yet run on ranks
+/// with symmetry planes (the face's pressure would miss the ghosts' share): refused on every
+/// rank with an error that names it (`Simulation::distribute`).
 #[test]
-fn symmetry_planes_are_refused_on_ranks() {
-    use alesph::math::Vector;
-    use alesph::symmetry::{Plane, Symmetry};
-    let errors = on_shared_ranks(2, |_, comm| {
-        let sim = support::taylor_green(0.05, Default::default());
-        let plane = Plane::new(Vector([0.5, 0.0]), Vector([0.0, 1.0]));
-        let mut sim = sim.with_symmetry(Symmetry::new(vec![plane]).unwrap());
-        sim.distribute(comm).unwrap_err().to_string()
+fn a_riemann_inlet_with_a_symmetry_plane_is_refused_on_ranks() {
+    use alesph::run::{run, RunOptions};
+    let sets = [
+        "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
+        "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]",
+    ];
+    let case = support::load_case("cases/jet2d.toml", &sets);
+    let path = support::repo()
+        .join("cases/jet2d.toml")
+        .display()
+        .to_string();
+    let errors = on_shared_ranks(2, |r, comm| {
+        let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
+        opts.frames = false;
+        opts.comm = Some(comm);
+        run(&case, &path, &opts, &mut |_| {})
+            .unwrap_err()
+            .to_string()
     });
     for e in errors {
         assert!(
-            e.contains("symmetry planes does not yet run on several ranks"),
+            e.contains("Riemann density") && e.contains("does not yet run on several ranks"),
             "{e}"
         );
     }

@@ -13,6 +13,7 @@
 use super::Communicator;
 use crate::domain::Domain;
 use crate::math::{Matrix, Vector};
+use crate::symmetry::Symmetry;
 
 /// The exchange plan of one rank's halo.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -88,8 +89,8 @@ impl Halo {
         self.len() == 0
     }
 
-    /// Copies the owners' `values` of the halo rows into `values[owned..]` (of length
-    /// `owned + len()`). Collective; `width` numbers per row, appended by `pack` and read
+    /// Copies the owners' `values` of the halo rows into `values[owned..owned + len()]` (any
+    /// rows after them, a symmetry plane's ghosts, are left alone). Collective; `width` numbers per row, appended by `pack` and read
     /// back by `unpack`.
     fn fill<T>(
         &self,
@@ -99,9 +100,9 @@ impl Halo {
         pack: impl Fn(&T, &mut Vec<f64>),
         unpack: impl Fn(&[f64]) -> T,
     ) {
-        assert_eq!(
-            values.len(),
-            self.owned + self.len(),
+        // Rows past the halo (the ghosts of symmetry planes, after it) are left alone.
+        assert!(
+            values.len() >= self.owned + self.len(),
             "halo: [owned | halo] rows"
         );
         let packed: Vec<Vec<f64>> = self
@@ -169,28 +170,48 @@ impl Halo {
     }
 
     /// The halo as the copied rows of a free-surface detection over `[owned | halo]`.
-    pub fn copies<'a>(&'a self, comm: &'a dyn Communicator) -> Copies<'a> {
-        Copies { halo: self, comm }
+    pub fn copies<'a, const D: usize>(&'a self, comm: &'a dyn Communicator) -> Copies<'a, D> {
+        Copies {
+            halo: self,
+            comm,
+            ghosts: None,
+        }
     }
 }
 
-/// A rank's halo rows as [`crate::free_surface::Copies`]: filled from their owners.
-pub struct Copies<'a> {
+/// A rank's halo rows as [`crate::free_surface::Copies`], filled from their owners, and the
+/// mirror ghosts of symmetry planes after them, filled from their sources (owned or halo).
+pub struct Copies<'a, const D: usize> {
     halo: &'a Halo,
     comm: &'a dyn Communicator,
+    ghosts: Option<&'a Symmetry<D>>,
 }
 
-impl<const D: usize> crate::free_surface::Copies<D> for Copies<'_> {
+impl<'a, const D: usize> Copies<'a, D> {
+    /// The same copies followed by `ghosts` (`[owned | halo | ghost]`), if any.
+    pub fn with_ghosts(mut self, ghosts: Option<&'a Symmetry<D>>) -> Self {
+        self.ghosts = ghosts;
+        self
+    }
+}
+
+impl<const D: usize> crate::free_surface::Copies<D> for Copies<'_, D> {
     fn owned(&self) -> usize {
         self.halo.owned
     }
 
     fn scalars(&self, v: &mut [f64]) {
         self.halo.fill_scalars(self.comm, v);
+        if let Some(g) = self.ghosts {
+            g.fill_copies(v);
+        }
     }
 
     fn vectors(&self, v: &mut [Vector<D>]) {
         self.halo.fill_vectors(self.comm, v);
+        if let Some(g) = self.ghosts {
+            g.fill_vectors(v);
+        }
     }
 }
 

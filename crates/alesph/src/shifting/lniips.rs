@@ -209,7 +209,9 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
 /// neighbours run in another order). The returned shift holds every row, the halo's from
 /// their owners (for the ACS). With [`Params::free_surface`] the detection decides the owned
 /// rows and copies the halo's from their owners ([`crate::free_surface::Copies`]), and its
-/// counts are over all ranks. Symmetry planes are not distributed (the solver refuses them).
+/// counts are over all ranks. With `ghosts` (symmetry planes) the rows are
+/// `[owned | halo | ghost]`, the ghosts those of the `[owned | halo]` rows, filled after the
+/// halo from their sources.
 #[allow(clippy::too_many_arguments)]
 pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     kernel: &K,
@@ -224,20 +226,14 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     before: &mut Pairs<D>,
     scratch: &mut Pairs<D>,
     halo: &Halo,
+    ghosts: Option<&Symmetry<D>>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
+    let rows = match ghosts {
+        None => Rows::Halo(halo),
+        Some(g) => Rows::Both(g, halo),
+    };
     let (mut info, total) = lniips_rows(
-        kernel,
-        domain,
-        dx,
-        pos,
-        vol,
-        walls,
-        neighbors,
-        params,
-        comm,
-        before,
-        scratch,
-        Rows::Halo(halo),
+        kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, rows,
     )?;
     // The matrix and the clamped particles over all ranks (the other counts are global).
     let mut m = [
@@ -277,6 +273,8 @@ enum Rows<'a, const D: usize> {
     Mirror(&'a Symmetry<D>),
     /// Copies of other ranks' particles.
     Halo(&'a Halo),
+    /// Copies of other ranks' particles, then the mirror ghosts of `[owned | halo]`.
+    Both(&'a Symmetry<D>, &'a Halo),
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -298,6 +296,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         Rows::Owned => (None, None),
         Rows::Mirror(g) => (Some(g), None),
         Rows::Halo(hl) => (None, Some(hl)),
+        Rows::Both(g, hl) => (Some(g), Some(hl)),
     };
     let n = pos.len();
     let owned = n - ghosts.map_or(0, |g| g.ghosts()) - halo.map_or(0, |hl| hl.len());
@@ -336,11 +335,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                 // On the lists just built: no other neighbour search.
                 let s = match (ghosts, halo) {
                     (None, None) => Surface::build(nl, wl, kernel, vol, fp)?,
-                    (Some(g), _) => {
+                    (Some(g), None) => {
                         crate::symmetry::surface_with_ghosts(nl, wl, kernel, vol, fp, g)?
                     }
-                    (None, Some(hl)) => {
-                        let copies = hl.copies(comm);
+                    (g, Some(hl)) => {
+                        let copies = hl.copies(comm).with_ghosts(g);
                         Surface::build_with_copies(nl, wl, kernel, vol, fp, Some(&copies))?
                     }
                 };
@@ -359,12 +358,12 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             s.project_all(&mut grad_c);
         }
         release_held(&held, &mut grad_c);
-        if let Some(g) = ghosts {
-            g.fill_vectors(&mut grad_c);
-        }
         if let Some(hl) = halo {
             // The flagging reads the neighbours' ∇C.
             hl.fill_vectors(comm, &mut grad_c);
+        }
+        if let Some(g) = ghosts {
+            g.fill_vectors(&mut grad_c);
         }
         let l = comm.all_reduce_max(linf(h, &grad_c[..owned]));
         if let (Some(sf), Some(step)) = (&surface, last.as_mut()) {
@@ -381,11 +380,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                     restored = true;
                     last = None;
                 }
-                if let Some(g) = ghosts {
-                    g.refresh_positions(pos);
-                }
                 if let Some(hl) = halo {
                     hl.fill_vectors(comm, pos);
+                }
+                if let Some(g) = ghosts {
+                    g.refresh_positions(pos);
                 }
                 info.rejected_steps += 1;
                 continue;
@@ -504,11 +503,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             }
             reached
         };
-        if let Some(g) = ghosts {
-            g.refresh_positions(pos);
-        }
         if let Some(hl) = halo {
             hl.fill_vectors(comm, pos);
+        }
+        if let Some(g) = ghosts {
+            g.refresh_positions(pos);
         }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
             neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
@@ -529,11 +528,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         debug_assert!(index.len() == n);
     }
     before.surface = surface;
-    if let Some(g) = ghosts {
-        g.fill_vectors(&mut total);
-    }
     if let Some(hl) = halo {
         hl.fill_vectors(comm, &mut total);
+    }
+    if let Some(g) = ghosts {
+        g.fill_vectors(&mut total);
     }
     Ok((info, total))
 }

@@ -296,6 +296,7 @@ pub fn shift_walled_cube(
         &mut before,
         &mut scratch,
         &halo,
+        None,
     )
     .expect("L-NIIPS on the ranks");
     assert_eq!(info.failed_solves, 0, "{:?}", info.last_failure);
