@@ -2,7 +2,8 @@
 //! paper §5 on two MPI processes writes the files of a run on one (`series.csv` with the same
 //! L∞(∇C) history to the printed digits, the summary's metrics to 1e-10, one frame of every
 //! particle); the moving square, the coarse jet (inlet, outlets, free surface, probes) and
-//! the Pelton bucket (STL walls, a symmetry plane) march on two as on one; `bench` reports each rank's
+//! the Pelton bucket (STL walls, a symmetry plane) march on two as on one; a checkpoint of
+//! two processes (a file each) continues on one; `bench` reports each rank's
 //! compute, communication and waiting; other commands are refused with a clear error.
 
 use std::path::{Path, PathBuf};
@@ -253,6 +254,75 @@ fn the_pelton_bucket_runs_on_two_ranks_as_on_one() {
             "force_z_bucket",
         ],
     );
+}
+
+/// Two MPI processes write a checkpoint as a file each (`checkpoint-N` and
+/// `checkpoint-N.rank1`, into the shared output folder), and one process continues it as the
+/// uninterrupted run ends (`series.csv`'s last row to 1e-9 of each column's largest value).
+#[test]
+fn a_checkpoint_of_two_processes_continues_on_one() {
+    let (two, one) = (scratch("ck-two"), scratch("ck-one"));
+    let sets = [
+        "--set",
+        "dx=0.05",
+        "--set",
+        "t_end=0.1",
+        "--set",
+        "series_every=1",
+        "--set",
+        "checkpoint.interval=0.05",
+    ];
+    let mut args = vec!["run", "cases/tgv2d.toml"];
+    args.extend(sets);
+    args.extend(["--out", two.to_str().unwrap()]);
+    let o = alesph(2, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dir = two.join("checkpoints");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    let head = names.iter().find(|n| !n.contains(".rank")).unwrap().clone();
+    assert!(names.contains(&format!("{head}.rank1")), "{names:?}");
+    // The restart continues in a copy of the folder (the series is cut back to the
+    // checkpoint's rows there).
+    std::fs::create_dir_all(one.join("checkpoints")).unwrap();
+    for n in &names {
+        std::fs::copy(dir.join(n), one.join("checkpoints").join(n)).unwrap();
+    }
+    std::fs::copy(two.join("series.csv"), one.join("series.csv")).unwrap();
+    let ck = one.join("checkpoints").join(&head);
+    let mut args = vec!["run", "cases/tgv2d.toml"];
+    args.extend(sets);
+    args.extend([
+        "--out",
+        one.to_str().unwrap(),
+        "--restart",
+        ck.to_str().unwrap(),
+    ]);
+    let o = alesph(1, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (columns(&two), columns(&one));
+    assert_eq!(a.len(), b.len());
+    let last = |name: &str| *a.iter().find(|c| c.0 == name).unwrap().1.last().unwrap();
+    // The TGV's momentum is rounding noise: on the scale of √(2 M E), the fluid moving as one.
+    let momentum = (2.0 * last("mass") * last("kinetic_energy")).sqrt();
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert_eq!(x.len(), y.len(), "{name}: rows");
+        let mut scale = x.iter().fold(1e-300, |m: f64, v| m.max(v.abs()));
+        if name.starts_with("momentum_") {
+            scale = scale.max(momentum);
+        }
+        if name.ends_with("_pct") {
+            scale = scale.max(100.0);
+        }
+        let d = (x[x.len() - 1] - y[y.len() - 1]).abs();
+        assert!(
+            d <= 1e-9 * scale,
+            "{name}: differs by {d:e} (scale {scale:e})"
+        );
+    }
 }
 
 /// `mpirun -np 2 alesph bench` prints one report (rank 0's) with both ranks' compute,

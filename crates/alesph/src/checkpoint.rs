@@ -24,7 +24,14 @@
 //!
 //! Versions: 1, the first; 2 adds the next particle id at the end of `PART` and the section
 //! `POP ` (population changes: mass in and out, the before-step actions' state); 3 replaces an
-//! inlet's reservoirs in `POP ` by its faces' lags and exterior densities (the piston face).
+//! inlet's reservoirs in `POP ` by its faces' lags and exterior densities (the piston face);
+//! 4 adds the section `RNKS`, the ranks that wrote the checkpoint.
+//!
+//! A run on several ranks writes one file per rank: rank 0 the checkpoint itself (every
+//! section, its own particles in `PART`, and `RNKS` with the rank count), rank `k` the piece
+//! [`piece_path`] (`PART` of its particles alone). A run on any rank count reads the
+//! checkpoint and its pieces and merges the particles in id order
+//! ([`crate::solver::Simulation::load_checkpoint`]).
 
 use crate::math::Vector;
 use std::io::Write;
@@ -33,12 +40,12 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 8] = *b"ALESPHCK";
 /// Layout version this build writes.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// Oldest layout version this build reads.
 pub const OLDEST_READABLE: u32 = 1;
 /// Sections added after version 1, with the version that added them: [`Checkpoint::expect`]
 /// does not ask an older file for them.
-pub const ADDED_IN: [([u8; 4], u32); 1] = [(*b"POP ", 2)];
+pub const ADDED_IN: [([u8; 4], u32); 2] = [(*b"POP ", 2), (*b"RNKS", 4)];
 const HEADER: usize = 36;
 
 /// A checkpoint could not be written or used.
@@ -652,6 +659,14 @@ impl Checkpoint {
         Ok(x)
     }
 
+    /// The error of a section whose content, read whole, is inconsistent (`what`).
+    pub fn malformed(&self, tag: [u8; 4], what: String) -> Error {
+        self.fail(Problem::Malformed {
+            section: tag_name(tag),
+            what,
+        })
+    }
+
     /// True when the file has section `tag`.
     pub fn has_section(&self, tag: [u8; 4]) -> bool {
         self.sections.iter().any(|(t, _)| *t == tag)
@@ -676,24 +691,44 @@ pub fn path_for(dir: &Path, step: usize) -> PathBuf {
     dir.join(format!("checkpoint-{step:09}"))
 }
 
-/// Removes the oldest checkpoints in `dir` (by step in the name) beyond the newest `keep`.
+/// The piece of rank `rank` of the checkpoint at `head` (a run on several ranks: the file
+/// holds the rank's particles, `PART`, alone).
+pub fn piece_path(head: &Path, rank: usize) -> PathBuf {
+    let mut name = head.as_os_str().to_owned();
+    name.push(format!(".rank{rank}"));
+    PathBuf::from(name)
+}
+
+/// Removes the oldest checkpoints in `dir` (by step in the name) beyond the newest `keep`,
+/// with their pieces ([`piece_path`]).
 pub fn prune(dir: &Path, keep: usize) -> std::io::Result<()> {
-    let mut found: Vec<(u64, PathBuf)> = Vec::new();
+    // (step, is a piece, path)
+    let mut found: Vec<(u64, bool, PathBuf)> = Vec::new();
     for e in std::fs::read_dir(dir)? {
         let p = e?.path();
-        let step = p
+        let Some(rest) = p
             .file_name()
             .and_then(|n| n.to_str())
             .and_then(|n| n.strip_prefix("checkpoint-"))
-            .and_then(|s| s.parse::<u64>().ok());
-        if let Some(s) = step {
-            found.push((s, p));
+        else {
+            continue;
+        };
+        let (step, piece) = match rest.split_once(".rank") {
+            Some((s, k)) if k.parse::<u64>().is_ok() => (s, true),
+            Some(_) => continue,
+            None => (rest, false),
+        };
+        if let Ok(s) = step.parse::<u64>() {
+            found.push((s, piece, p));
         }
     }
-    found.sort();
-    let drop = found.len().saturating_sub(keep);
-    for (_, p) in &found[..drop] {
-        std::fs::remove_file(p)?;
+    let mut heads: Vec<u64> = found.iter().filter(|f| !f.1).map(|f| f.0).collect();
+    heads.sort_unstable();
+    let drop = &heads[..heads.len().saturating_sub(keep)];
+    for (s, _, p) in &found {
+        if drop.binary_search(s).is_ok() {
+            std::fs::remove_file(p)?;
+        }
     }
     Ok(())
 }

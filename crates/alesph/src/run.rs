@@ -450,12 +450,9 @@ impl Outputs {
     }
 }
 
-/// Checkpoints written by one process, for the summary.
+/// Checkpoints written by one process, for the summary (on several ranks, this rank's files).
 #[derive(Default)]
 struct CheckpointLog {
-    /// A rank that does not write (all but rank 0 of a distributed run): it only names the
-    /// checkpoint rank 0 writes.
-    silent: bool,
     written: usize,
     seconds: f64,
     bytes: u64,
@@ -463,8 +460,9 @@ struct CheckpointLog {
 }
 
 /// Writes a checkpoint of `sim` and the loop state after `sim.step` steps and prunes to the
-/// newest `keep` (on the writing rank; the others only name it). A distributed run writes
-/// its gathered state: one file, which a run on any rank count reads.
+/// newest `keep`; returns the checkpoint's path. On several ranks every rank writes its own
+/// particles (`Simulation::save_checkpoint`): rank 0 the checkpoint with the loop state, the
+/// others its pieces; a run on any rank count reads them all.
 fn write_checkpoint<const D: usize>(
     case: &Case,
     out: &Path,
@@ -476,24 +474,31 @@ fn write_checkpoint<const D: usize>(
 ) -> Result<PathBuf, Error> {
     let t0 = Instant::now();
     let dir = checkpoint_dir(out);
-    if log.silent {
-        return Ok(checkpoint::path_for(&dir, sim.step));
-    }
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let mut w = checkpoint::Writer::new(D, case.fingerprint());
     sim.save_checkpoint(&mut w);
-    w.section(OBSERVER_TAG, |s| obs.save(s));
-    w.add(st);
-    if let Some(p) = probes {
-        p.save(&mut w);
-    }
-    let path = checkpoint::path_for(&dir, sim.step);
+    let head = checkpoint::path_for(&dir, sim.step);
+    let rank = sim.comm().rank();
+    let path = match rank {
+        0 => {
+            w.section(OBSERVER_TAG, |s| obs.save(s));
+            w.add(st);
+            if let Some(p) = probes {
+                p.save(&mut w);
+            }
+            head.clone()
+        }
+        k => checkpoint::piece_path(&head, k),
+    };
     log.bytes = w.write(&path)?;
-    checkpoint::prune(&dir, case.checkpoint.keep).map_err(io_err(&dir))?;
+    if rank == 0 {
+        // The oldest checkpoints and their pieces (the ranks write the newest meanwhile).
+        checkpoint::prune(&dir, case.checkpoint.keep).map_err(io_err(&dir))?;
+    }
     log.written += 1;
     log.seconds += t0.elapsed().as_secs_f64();
-    log.last = Some(path.clone());
-    Ok(path)
+    log.last = Some(head.clone());
+    Ok(head)
 }
 
 /// The first multiple of `interval` after `t` (infinite without an interval).
@@ -637,10 +642,7 @@ fn drive<const D: usize>(
         st.frames = outs.pvd.frames().to_vec();
         st.wall = wall0 + start.elapsed().as_secs_f64();
     };
-    let mut log = CheckpointLog {
-        silent: !writer,
-        ..Default::default()
-    };
+    let mut log = CheckpointLog::default();
     let ck = &case.checkpoint;
     let mut next_checkpoint = next_multiple(sim.t, ck.interval);
     let mut last_wall_checkpoint = Instant::now();
@@ -725,7 +727,7 @@ fn drive<const D: usize>(
                         let path = write_checkpoint(
                             case,
                             out,
-                            view(&sim, &mut all),
+                            &sim,
                             obs.as_ref(),
                             &st,
                             probes.as_ref(),
@@ -762,7 +764,15 @@ fn drive<const D: usize>(
             let v = view(&sim, &mut all);
             let frame = shared(comm.as_ref(), outs.frame(v))?;
             snapshot(&mut st, &outs);
-            let path = write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log);
+            let path = write_checkpoint(
+                case,
+                out,
+                &sim,
+                obs.as_ref(),
+                &st,
+                probes.as_ref(),
+                &mut log,
+            );
             let path = shared(comm.as_ref(), path)?;
             return Err(Error::Guard {
                 source: Box::new(source),
@@ -786,7 +796,15 @@ fn drive<const D: usize>(
     if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
-        let path = write_checkpoint(case, out, v, obs.as_ref(), &st, probes.as_ref(), &mut log);
+        let path = write_checkpoint(
+            case,
+            out,
+            &sim,
+            obs.as_ref(),
+            &st,
+            probes.as_ref(),
+            &mut log,
+        );
         shared(comm.as_ref(), path)?;
     }
     metrics.extend(obs.final_metrics(v));

@@ -1203,13 +1203,25 @@ impl<const D: usize> Simulation<D> {
     /// the neighbour-list state (`VRLT`) and the population's ledger and actions (`POP `,
     /// from format version 2). Wall motion needs no section: it is a function of `t`
     /// (prescribed laws), re-evaluated on load. New per-step state adds a tag here and a
-    /// line in [`Self::save_checkpoint`] and [`Self::load_checkpoint`].
-    pub const CHECKPOINT_SECTIONS: [[u8; 4]; 4] = [*b"SIM ", *b"PART", *b"VRLT", *b"POP "];
+    /// line in [`Self::save_checkpoint`] and [`Self::load_checkpoint`]. `RNKS` (from format
+    /// version 4) holds the rank count that wrote the file.
+    pub const CHECKPOINT_SECTIONS: [[u8; 4]; 5] =
+        [*b"SIM ", *b"PART", *b"VRLT", *b"POP ", *b"RNKS"];
 
     /// Writes the state that decides the next steps: time, step count, the shifting
     /// counters, every particle array in storage order, and the positions the Verlet
     /// candidates were binned at (they decide when the next reorder happens).
+    ///
+    /// On several ranks (each rank writes its own file): rank 0 writes every section with
+    /// its own particles and the rank count, and no binning positions (a restart on any rank
+    /// count bins anew); rank `k` writes its particles alone, the piece
+    /// [`checkpoint::piece_path`] of rank 0's file.
     pub fn save_checkpoint(&self, w: &mut checkpoint::Writer) {
+        if self.comm.rank() > 0 {
+            w.add(&self.particles);
+            return;
+        }
+        w.section(*b"RNKS", |s| s.u64(self.comm.size() as u64));
         w.section(*b"SIM ", |s| {
             s.f64(self.t);
             s.u64(self.step as u64);
@@ -1221,6 +1233,7 @@ impl<const D: usize> Simulation<D> {
         // With symmetry planes the ghosts' binning positions follow from the owned ones.
         let n = self.particles.len();
         let at = match &self.symmetry {
+            _ if self.ranks.is_some() => &[],
             Some(_) if at.len() >= n => &at[..n],
             _ => at,
         };
@@ -1254,32 +1267,58 @@ impl<const D: usize> Simulation<D> {
         })?;
         let n_case = self.ledger.initial_count as usize;
         let fixed = !c.has_section(*b"POP ");
-        let mut p = Particles::default();
-        c.read_section(*b"PART", |r| {
-            checkpoint::Checkpointable::load(&mut p, r)?;
-            let n = p.len();
-            if fixed && n != n_case {
-                return Err(format!("{n} particles, the case sets up {n_case}"));
+        let read = |c: &Checkpoint| {
+            let mut p = Particles::<D>::default();
+            c.read_section(*b"PART", |r| {
+                checkpoint::Checkpointable::load(&mut p, r)?;
+                // The state was valid when written; a file that passes the checksum yet
+                // holds an impossible state was written by something else.
+                let bad = (0..p.len()).find(|&i| {
+                    !(p.pos[i].is_finite()
+                        && p.mom[i].is_finite()
+                        && p.vol[i].is_finite()
+                        && p.vol[i] > 0.0
+                        && p.mass[i].is_finite()
+                        && p.mass[i] > 0.0)
+                });
+                match bad {
+                    Some(i) => Err(format!(
+                        "particle {} (index {i}) has a non-finite or non-positive state",
+                        p.id[i]
+                    )),
+                    None => Ok(()),
+                }
+            })?;
+            Ok::<_, checkpoint::Error>(p)
+        };
+        let mut p = read(c)?;
+        // Written on several ranks: every other rank's particles from its piece, the whole
+        // in id order (as a gathered state is).
+        let ranks = match c.has_section(*b"RNKS") {
+            true => c.read_section(*b"RNKS", |r| r.u64())?,
+            false => 1,
+        };
+        if ranks > 1 {
+            for k in 1..ranks as usize {
+                let path = checkpoint::piece_path(std::path::Path::new(&c.path), k);
+                let piece = Checkpoint::read(&path)?;
+                piece.expect(D, c.fingerprint, &[*b"PART"])?;
+                p.adopt(&read(&piece)?);
             }
-            // The state was valid when written; a file that passes the checksum yet holds
-            // an impossible state was written by something else.
-            let bad = (0..n).find(|&i| {
-                !(p.pos[i].is_finite()
-                    && p.mom[i].is_finite()
-                    && p.vol[i].is_finite()
-                    && p.vol[i] > 0.0
-                    && p.mass[i].is_finite()
-                    && p.mass[i] > 0.0)
-            });
-            match bad {
-                Some(i) => Err(format!(
-                    "particle {} (index {i}) has a non-finite or non-positive state",
-                    p.id[i]
-                )),
-                None => Ok(()),
+            let mut order: Vec<u32> = (0..p.len() as u32).collect();
+            order.sort_by_key(|&k| p.id[k as usize]);
+            p.permute(&order);
+            if let Some(w) = p.id.windows(2).find(|w| w[0] == w[1]) {
+                return Err(c.malformed(*b"PART", format!("id {} is in two ranks' pieces", w[0])));
             }
-        })?;
+        }
         let n = p.len();
+        if fixed && n != n_case {
+            return Err(c.malformed(
+                *b"PART",
+                format!("{n} particles, the case sets up {n_case}"),
+            ));
+        }
         let ledger = if fixed {
             self.ledger
         } else {

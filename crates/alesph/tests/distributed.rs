@@ -81,7 +81,14 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     });
     let series = |d: &std::path::Path| std::fs::read_to_string(d.join("series.csv")).unwrap();
     assert_eq!(series(&one), series(&outs[0]));
-    assert!(!outs[1].exists(), "rank 1 writes nothing");
+    // Rank 1 writes only its checkpoint pieces.
+    let written: Vec<String> = walk(&outs[1]);
+    assert!(
+        written
+            .iter()
+            .all(|f| f.contains("checkpoints/") && f.ends_with(".rank1")),
+        "rank 1 wrote {written:?}"
+    );
     for s in &summaries {
         assert_eq!(s.ranks, 2);
         assert_eq!(s.particles, serial.particles);
@@ -98,9 +105,10 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     }
 }
 
-/// `run::run` of `case` on `size` thread ranks, each writing to its own folder (only rank 0
-/// may write), optionally restarting from checkpoint `restart.1` of the run in folder
-/// `restart.0` (copied into rank 0's folder, where a restart continues the series).
+/// `run::run` of `case` on `size` thread ranks writing to one folder, as MPI processes do
+/// (rank 0 the outputs, every rank its checkpoint pieces), optionally restarting from
+/// checkpoint `restart.1` of the run in folder `restart.0` (copied into the folder, where a
+/// restart continues the series). The folder is returned once per rank.
 fn run_on_ranks(
     case: &alesph::config::Case,
     name: &str,
@@ -108,9 +116,8 @@ fn run_on_ranks(
     restart: Option<(&std::path::Path, &str)>,
 ) -> (Vec<std::path::PathBuf>, Vec<alesph::run::Summary>) {
     use alesph::run::{run, RunOptions};
-    let outs: Vec<_> = (0..size)
-        .map(|r| support::scratch(&format!("{name}-{size}-rank{r}")))
-        .collect();
+    let dir = support::scratch(&format!("{name}-{size}"));
+    let outs = vec![dir; size];
     let restart = restart.map(|(from, ck)| {
         copy_dir(from, &outs[0]);
         outs[0].join("checkpoints").join(ck)
@@ -125,6 +132,24 @@ fn run_on_ranks(
         run(case, &file.display().to_string(), &opts, &mut |_| {}).unwrap()
     });
     (outs, summaries)
+}
+
+/// Every file under `dir` (none when it does not exist), relative to it.
+fn walk(dir: &std::path::Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return out;
+    };
+    for e in entries {
+        let e = e.unwrap();
+        let name = e.file_name().into_string().unwrap();
+        if e.file_type().unwrap().is_dir() {
+            out.extend(walk(&e.path()).into_iter().map(|f| format!("{name}/{f}")));
+        } else {
+            out.push(name);
+        }
+    }
+    out
 }
 
 fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
@@ -245,7 +270,6 @@ fn the_time_loop_on_two_ranks_is_the_one_rank_loop() {
         assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
         assert_eq!(s1[0].steps, s2[0].steps);
         assert_eq!(s2[0].particles, s1[0].particles);
-        assert!(!two[1].exists(), "rank 1 writes nothing");
         let (d, col) = series_difference(&one[0], &two[0]);
         eprintln!("{file}: 1 vs 2 ranks, largest difference {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
@@ -290,6 +314,63 @@ fn a_two_rank_checkpoint_restarts_on_one_and_two_ranks() {
         let (d, col) = series_difference(&two[0], &outs[0]);
         eprintln!("restart on {size} ranks from {ck}: {d:.1e} ({col})");
         assert!(d < 1e-9, "restart on {size}: {col} differs by {d:e}");
+    }
+}
+
+/// A 2-rank checkpoint is a file per rank: each checkpoint kept has rank 1's piece, pruning
+/// removes the pieces with their checkpoint, and a restart whose piece is missing stops on
+/// every rank with an error that names the piece's file.
+#[test]
+fn a_two_rank_checkpoint_is_one_file_per_rank() {
+    let sets = [
+        "dx=0.05",
+        "t_end=0.1",
+        "checkpoint.interval=0.02",
+        "checkpoint.keep=2",
+    ];
+    let case = support::load_case("cases/tgv2d.toml", &sets);
+    let (two, _) = run_on_ranks(&case, "tgv-pieces", 2, None);
+    let dir = two[0].join("checkpoints");
+    let mut files: Vec<String> = walk(&dir);
+    files.sort();
+    let heads: Vec<&String> = files.iter().filter(|f| !f.contains(".rank")).collect();
+    assert_eq!(heads.len(), 2, "{files:?}");
+    for h in &heads {
+        assert!(files.contains(&format!("{h}.rank1")), "{files:?}");
+    }
+    assert_eq!(
+        files.len(),
+        4,
+        "no piece outlives its checkpoint: {files:?}"
+    );
+    // Without rank 1's piece, a restart on 1 or 2 ranks names it.
+    let broken = support::scratch("tgv-pieces-broken");
+    copy_dir(&two[0], &broken);
+    std::fs::remove_file(
+        broken
+            .join("checkpoints")
+            .join(format!("{}.rank1", heads[0])),
+    )
+    .unwrap();
+    let ck = broken.join("checkpoints").join(heads[0]);
+    for size in [1, 2] {
+        let path = support::repo()
+            .join("cases/tgv2d.toml")
+            .display()
+            .to_string();
+        let errors = on_shared_ranks(size, |r, comm| {
+            let mut opts =
+                alesph::run::RunOptions::new(support::scratch(&format!("pieces-restart{r}")));
+            opts.frames = false;
+            opts.restart = Some(ck.clone());
+            opts.comm = Some(comm);
+            alesph::run::run(&case, &path, &opts, &mut |_| {})
+                .unwrap_err()
+                .to_string()
+        });
+        for e in errors {
+            assert!(e.contains(".rank1"), "{size} ranks: {e}");
+        }
     }
 }
 
@@ -562,7 +643,6 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
         assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
         assert_eq!(s1[0].steps, s2[0].steps);
         assert_eq!(s2[0].particles, s1[0].particles);
-        assert!(!two[1].exists(), "rank 1 writes nothing");
         let (d, col) = series_difference(&one[0], &two[0]);
         eprintln!("{file}: 1 vs 2 ranks, series differ by {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
