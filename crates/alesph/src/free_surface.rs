@@ -155,6 +155,30 @@ pub struct Info {
     pub second_layer: usize,
 }
 
+impl Info {
+    /// The counts over all ranks of a detection that counted each rank's owned rows
+    /// ([`detect_with_copies`]; collective).
+    pub fn summed(self, comm: &dyn crate::parallel::Communicator) -> Self {
+        let mut c = [
+            self.particles,
+            self.candidates,
+            self.isolated,
+            self.surface,
+            self.second_layer,
+        ]
+        .map(|k| k as f64);
+        comm.all_reduce_sum(&mut c);
+        let [particles, candidates, isolated, surface, second_layer] = c.map(|k| k as usize);
+        Self {
+            particles,
+            candidates,
+            isolated,
+            surface,
+            second_layer,
+        }
+    }
+}
+
 /// Why a detection was refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum Error {

@@ -1972,23 +1972,7 @@ impl<const D: usize> Simulation<D> {
             }
         };
         if on_ranks.is_some() {
-            let mut c = [
-                info.particles,
-                info.candidates,
-                info.isolated,
-                info.surface,
-                info.second_layer,
-            ]
-            .map(|k| k as f64);
-            comm.all_reduce_sum(&mut c);
-            let [particles, candidates, isolated, surface, second_layer] = c.map(|k| k as usize);
-            info = free_surface::Info {
-                particles,
-                candidates,
-                isolated,
-                surface,
-                second_layer,
-            };
+            info = info.summed(comm);
         }
         let n = self.particles.len();
         out.flag.truncate(n);

@@ -301,19 +301,27 @@ fn a_two_rank_checkpoint_restarts_on_one_and_two_ranks() {
         "checkpoint.interval=0.05",
     ];
     let case = support::load_case("cases/tgv2d.toml", &sets);
-    let (two, s) = run_on_ranks(&case, "tgv-ck", 2, None);
+    restarts_as_uninterrupted(&case, "tgv");
+}
+
+/// Runs `case` on 2 ranks, restarts its first checkpoint on 1 and on 2 ranks, and asks both
+/// for the uninterrupted run's steps, particles and `series.csv` (the checkpoint's rows and
+/// the restarted run's own after them) to 1e-9 of each column's scale.
+fn restarts_as_uninterrupted(case: &alesph::config::Case, name: &str) {
+    let (two, s) = run_on_ranks(case, &format!("{name}-ck"), 2, None);
     let ck = std::fs::read_dir(two[0].join("checkpoints"))
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .min()
         .unwrap();
     for size in [1, 2] {
-        let (outs, r) = run_on_ranks(&case, "tgv-restart", size, Some((&two[0], &ck)));
+        let restarted = format!("{name}-restart");
+        let (outs, r) = run_on_ranks(case, &restarted, size, Some((&two[0], &ck)));
         assert_eq!(r[0].steps, s[0].steps);
-        // The series of the restarted run is the checkpoint's rows and its own after them.
+        assert_eq!(r[0].particles, s[0].particles);
         let (d, col) = series_difference(&two[0], &outs[0]);
-        eprintln!("restart on {size} ranks from {ck}: {d:.1e} ({col})");
-        assert!(d < 1e-9, "restart on {size}: {col} differs by {d:e}");
+        eprintln!("{name} restart on {size} ranks from {ck}: {d:.1e} ({col})");
+        assert!(d < 1e-9, "{name} restart on {size}: {col} differs by {d:e}");
     }
 }
 
@@ -565,6 +573,18 @@ fn probes_difference(a: &std::path::Path, b: &std::path::Path) -> (f64, String) 
     worst
 }
 
+/// The coarse jet of the open-flow tests: H/Δ = 8 to tU/H = 1, with an outlet box under the
+/// nozzle (the column reaches it long before the plate, so particles leave).
+const JET: [&str; 4] = [
+    "dx=0.005",
+    "t_end=0.0004",
+    "series_every=1",
+    "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
+];
+
+/// The plane through the jet's axis (the half jet).
+const PLANE: &str = "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]";
+
 /// Open flows and probes on 2 ranks are the one-rank flows: the coarse 2D jet with L-NIIPS,
 /// the ACS and the free-surface treatment (an inlet whose new particles each rank keeps in
 /// its part, an outlet box under the nozzle and the open faces of the box, the mass ledger
@@ -579,45 +599,45 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
     for (file, sets) in [
         (
             "cases/jet2d.toml",
-            vec![
-                "dx=0.005",
-                "t_end=0.0004",
-                "series_every=1",
-                "probes.every=5",
-                // Points in the jet (the plate's are dry this early).
-                "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }, { name = \"column\", at = [0.0, 0.072] }]",
-                "shifting.method=lniips",
-                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
-            ],
+            [
+                &JET[..],
+                &[
+                    "probes.every=5",
+                    // Points in the jet (the plate's are dry this early).
+                    "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }, { name = \"column\", at = [0.0, 0.072] }]",
+                    "shifting.method=lniips",
+                ],
+            ]
+            .concat(),
         ),
         (
             // The half jet: a symmetry plane through the axis, the ghosts of a rank's owned
             // and halo rows, the shifting and the free surface across plane and cut.
             "cases/jet2d.toml",
-            vec![
-                "dx=0.005",
-                "t_end=0.0004",
-                "series_every=1",
-                "probes.every=5",
-                "probes.points=[{ name = \"axis\", at = [0.0, 0.09] }, { name = \"off\", at = [0.01, 0.075] }]",
-                "shifting.method=lniips",
-                "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]",
-                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
-            ],
+            [
+                &JET[..],
+                &[
+                    "probes.every=5",
+                    "probes.points=[{ name = \"axis\", at = [0.0, 0.09] }, { name = \"off\", at = [0.01, 0.075] }]",
+                    "shifting.method=lniips",
+                    PLANE,
+                ],
+            ]
+            .concat(),
         ),
         (
             // The inlet's density from its face's Riemann problem: each face element's
             // pressure sums every rank's wall pairs.
             "cases/jet2d.toml",
-            vec![
-                "dx=0.005",
-                "t_end=0.0004",
-                "series_every=1",
-                "probes.every=5",
-                "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
-                "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
-                "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
-            ],
+            [
+                &JET[..],
+                &[
+                    "probes.every=5",
+                    "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
+                    "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
+                ],
+            ]
+            .concat(),
         ),
         (
             "cases/tank_hydrostatic.toml",
@@ -668,36 +688,15 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
 /// uninterrupted run (to 1e-9).
 #[test]
 fn a_two_rank_jet_checkpoint_restarts_on_one_and_two_ranks() {
-    for plane in [
-        None,
-        Some("symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]"),
-    ] {
-        let mut sets = vec![
-            "dx=0.005",
-            "t_end=0.0004",
-            "series_every=1",
-            "shifting.method=lniips",
-            "outlets=[{ name = \"under\", lo = [-0.03, 0.0], hi = [0.03, 0.07] }]",
-            "checkpoint.interval=0.0002",
-        ];
+    for plane in [None, Some(PLANE)] {
+        let mut sets = [
+            &JET[..],
+            &["shifting.method=lniips", "checkpoint.interval=0.0002"],
+        ]
+        .concat();
         sets.extend(plane);
         let name = if plane.is_some() { "half-jet" } else { "jet" };
-        let case = support::load_case("cases/jet2d.toml", &sets);
-        let (two, s) = run_on_ranks(&case, &format!("{name}-ck"), 2, None);
-        let ck = std::fs::read_dir(two[0].join("checkpoints"))
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .min()
-            .unwrap();
-        for size in [1, 2] {
-            let restarted = format!("{name}-restart");
-            let (outs, r) = run_on_ranks(&case, &restarted, size, Some((&two[0], &ck)));
-            assert_eq!(r[0].steps, s[0].steps);
-            assert_eq!(r[0].particles, s[0].particles);
-            let (d, col) = series_difference(&two[0], &outs[0]);
-            eprintln!("{name} restart on {size} ranks from {ck}: {d:.1e} ({col})");
-            assert!(d < 1e-9, "{name} restart on {size}: {col} differs by {d:e}");
-        }
+        restarts_as_uninterrupted(&support::load_case("cases/jet2d.toml", &sets), name);
     }
 }
 

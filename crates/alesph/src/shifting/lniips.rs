@@ -245,22 +245,8 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     info.matrix_bytes = m[0] as usize;
     info.matrix_blocks = m[1] as usize;
     info.clamped = m[2] as usize;
-    if let Some(fs) = info.free_surface.as_mut() {
-        // Counts of the owned rows, over all ranks.
-        let mut c = [
-            fs.particles as f64,
-            fs.candidates as f64,
-            fs.isolated as f64,
-            fs.surface as f64,
-            fs.second_layer as f64,
-        ];
-        comm.all_reduce_sum(&mut c);
-        fs.particles = c[0] as usize;
-        fs.candidates = c[1] as usize;
-        fs.isolated = c[2] as usize;
-        fs.surface = c[3] as usize;
-        fs.second_layer = c[4] as usize;
-    }
+    // The detection counted the owned rows.
+    info.free_surface = info.free_surface.map(|fs| fs.summed(comm));
     Ok((info, total))
 }
 
