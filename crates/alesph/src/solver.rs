@@ -1068,7 +1068,8 @@ impl<const D: usize> Simulation<D> {
         };
         let me = self.comm.rank() as u32;
         let p = &self.particles;
-        if p.id.iter().all(|&id| id < issued) {
+        // Ids only grow: nothing was appended when none was issued since.
+        if p.next_id() == issued {
             return;
         }
         let keep: Vec<bool> = (0..p.len())
