@@ -88,13 +88,28 @@ fn the_walled_cube_on_two_ranks_writes_the_one_rank_files() {
         );
         assert!((a - b).abs() <= 1e-10 * a.abs(), "{m}: {a} vs {b}");
     }
-    let frame = |d: &Path| std::fs::read_to_string(d.join("frames/frame_00000.vtu")).unwrap();
-    let (f1, f2) = (frame(&one), frame(&two));
-    assert_eq!(
-        f1.len(),
-        f2.len(),
-        "the frame holds every particle, in id order"
-    );
+    // One process writes the frame whole, two processes a piece each, joined by the .pvtu.
+    let points = |f: &Path| -> usize {
+        let text = std::fs::read_to_string(f).unwrap();
+        let n = text.split("NumberOfPoints=\"").nth(1).unwrap();
+        n.split('"').next().unwrap().parse().unwrap()
+    };
+    assert_eq!(points(&one.join("frames/frame_00000.vtu")), 1000);
+    let pvtu = std::fs::read_to_string(two.join("frames/frame_00000.pvtu")).unwrap();
+    let pieces: Vec<&str> = pvtu
+        .split("Source=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert_eq!(pieces, ["frame_00000_r0.vtu", "frame_00000_r1.vtu"]);
+    let held: usize = pieces
+        .iter()
+        .map(|p| points(&two.join("frames").join(p)))
+        .sum();
+    assert_eq!(held, 1000, "the pieces hold every particle once");
+    assert!(std::fs::read_to_string(two.join("particles.pvd"))
+        .unwrap()
+        .contains("file=\"frames/frame_00000.pvtu\""));
 }
 
 /// `series.csv` as columns by name (the wall-clock seconds left out).

@@ -271,6 +271,11 @@ pub fn sample<const D: usize>(
     at: &[Vector<D>],
     how: &Interpolation,
 ) -> Result<Vec<Reading<D>>, neighbors::Error> {
+    if sim.comm().size() > 1 {
+        // A probe's moving least squares are not a sum over the ranks' parts: it reads the
+        // gathered particles (collective).
+        return sample(&sim.gathered(), at, how);
+    }
     // With symmetry planes, the mirror ghosts within a support of a plane count.
     let view = sim.sampling_view(sim.support());
     let p: Vec<f64> = view

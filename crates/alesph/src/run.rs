@@ -5,7 +5,8 @@ use crate::cases::{self, SetupError};
 use crate::checkpoint::{self, Checkpoint, Checkpointable, SectionReader, SectionWriter};
 use crate::config::{Case, CaseKind};
 use crate::dim::{dispatch, Dim, Dimension, ForDimension};
-use crate::io::{write_vtu, PvdWriter, SeriesWriter};
+use crate::io::{write_pvtu, write_vtu, PvdWriter, SeriesWriter};
+use crate::math::Vector;
 use crate::metrics::{Metric, Metrics};
 use crate::parallel::{self, Communicator, RankSeconds, Timed};
 use crate::probes::ProbeOutputs;
@@ -343,16 +344,14 @@ impl Checkpointable for RunState {
 }
 
 /// The wall elements of a frame: position, normal, area, velocity, group index and the wall
-/// pressure ([`crate::wall_pressure`], NaN on dry elements).
-fn write_walls<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
+/// pressure `p` ([`crate::wall_pressure`], NaN on dry elements).
+fn write_walls<const D: usize>(path: &Path, sim: &Simulation<D>, p: &[f64]) -> Result<(), Error> {
     let w = &sim.walls;
     let group: Vec<f64> = w.group.iter().map(|&g| g as f64).collect();
-    let p = crate::wall_pressure::element_pressures(sim, crate::probes::DEFAULT_MIN_FRACTION)
-        .map_err(|e| Error::Solver(crate::solver::Error::Neighbors(e)))?;
     write_vtu(
         path,
         &w.pos,
-        &[("area", &w.area), ("group", &group), ("wall_pressure", &p)],
+        &[("area", &w.area), ("group", &group), ("wall_pressure", p)],
         &[("normal", &w.normal), ("velocity", &w.vel)],
     )
     .map_err(io_err(path))
@@ -362,24 +361,48 @@ fn write_walls<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), E
 struct Outputs {
     dir: PathBuf,
     frames: bool,
+    /// Every rank books the frames (so that all number them alike); rank 0 writes it.
     pvd: PvdWriter,
     /// `None` on the ranks that do not write (all but rank 0).
     series: Option<SeriesWriter>,
     series_path: PathBuf,
     shifting: bool,
+    /// This process writes the run's files (rank 0); on several ranks every rank writes its
+    /// piece of each frame.
+    writer: bool,
 }
 
 impl Outputs {
     /// Writes a VTK frame of the current state; returns its path (`None` without frames).
+    ///
+    /// One rank: `frames/frame_K.vtu`. On several ranks (collective) every rank writes its own
+    /// particles to `frames/frame_K_rR.vtu` with a `rank` field, and rank 0 the
+    /// `frames/frame_K.pvtu` that joins them, which the collection lists: no rank gathers the
+    /// particles. The walls, which every rank holds, rank 0 writes whole, their pressures
+    /// summed over the ranks.
     fn frame<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<Option<PathBuf>, Error> {
-        if !self.frames || self.series.is_none() {
+        if !self.frames {
             return Ok(None);
         }
+        let (rank, ranks) = (sim.comm().rank(), sim.comm().size());
         let k = self.pvd.count();
-        let name = format!("frame_{k:05}.vtu");
+        let name = match ranks {
+            1 => format!("frame_{k:05}.vtu"),
+            _ => format!("frame_{k:05}.pvtu"),
+        };
+        let walls_name = (!sim.walls.is_empty()).then(|| format!("walls_{k:05}.vtu"));
+        let mut files = vec![format!("frames/{name}")];
+        files.extend(walls_name.iter().map(|w| format!("frames/{w}")));
+        let files: Vec<&str> = files.iter().map(String::as_str).collect();
         let frames_dir = self.dir.join("frames");
-        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
         let path = frames_dir.join(&name);
+        // Before a run is distributed every rank holds the whole state on one rank; only
+        // rank 0 writes it.
+        if ranks == 1 && !self.writer {
+            self.pvd.record(sim.t, &files);
+            return Ok(Some(path));
+        }
+        // The collective parts first, so that a rank whose write fails has joined them all.
         let (rho, vel, p) = sim.primitives();
         let id: Vec<f64> = sim.particles.id.iter().map(|&i| i as f64).collect();
         // The free-surface flag (0 interior, 1 second layer, 2 surface) with the shifting's
@@ -391,26 +414,46 @@ impl Outputs {
             .unwrap_or_default();
         let (detection, _) = sim.free_surface(&fs)?;
         let flag: Vec<f64> = detection.flag.iter().map(|&f| f as u8 as f64).collect();
-        write_vtu(
-            &path,
-            &sim.particles.pos,
-            &[
-                ("pressure", &p),
-                ("density", &rho),
-                ("volume", &sim.particles.vol),
-                ("id", &id),
-                ("free_surface", &flag),
-            ],
-            &[("velocity", &vel)],
-        )
-        .map_err(io_err(&path))?;
-        let mut files = vec![format!("frames/{name}")];
-        if !sim.walls.is_empty() {
-            let walls = frames_dir.join(format!("walls_{k:05}.vtu"));
-            write_walls(&walls, sim)?;
-            files.push(format!("frames/walls_{k:05}.vtu"));
+        let wall_p = match walls_name {
+            Some(_) => {
+                crate::wall_pressure::element_pressures(sim, crate::probes::DEFAULT_MIN_FRACTION)
+                    .map_err(|e| Error::Solver(crate::solver::Error::Neighbors(e)))?
+            }
+            None => Vec::new(),
+        };
+        let owner = vec![rank as f64; sim.particles.len()];
+        let mut scalars: Vec<(&str, &[f64])> = vec![
+            ("pressure", &p),
+            ("density", &rho),
+            ("volume", &sim.particles.vol),
+            ("id", &id),
+            ("free_surface", &flag),
+        ];
+        if ranks > 1 {
+            scalars.push(("rank", &owner));
         }
-        let files: Vec<&str> = files.iter().map(String::as_str).collect();
+        let vectors: [(&str, &[Vector<D>]); 1] = [("velocity", &vel)];
+        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
+        let piece = match ranks {
+            1 => path.clone(),
+            _ => frames_dir.join(format!("frame_{k:05}_r{rank}.vtu")),
+        };
+        write_vtu(&piece, &sim.particles.pos, &scalars, &vectors).map_err(io_err(&piece))?;
+        if !self.writer {
+            self.pvd.record(sim.t, &files);
+            return Ok(Some(path));
+        }
+        if ranks > 1 {
+            let pieces: Vec<String> = (0..ranks)
+                .map(|r| format!("frame_{k:05}_r{r}.vtu"))
+                .collect();
+            let s: Vec<&str> = scalars.iter().map(|(n, _)| *n).collect();
+            let v: Vec<&str> = vectors.iter().map(|(n, _)| *n).collect();
+            write_pvtu(&path, &pieces, &s, &v).map_err(io_err(&path))?;
+        }
+        if let Some(w) = &walls_name {
+            write_walls(&frames_dir.join(w), sim, &wall_p)?;
+        }
         self.pvd
             .add_parts(sim.t, &files)
             .map_err(io_err(&self.dir.join("particles.pvd")))?;
@@ -594,6 +637,7 @@ fn drive<const D: usize>(
                     series,
                     series_path,
                     shifting,
+                    writer,
                 };
                 let m = observe(obs.as_ref(), &sim);
                 (st, outs, m, probes)
@@ -613,6 +657,7 @@ fn drive<const D: usize>(
                     series,
                     series_path,
                     shifting,
+                    writer,
                 };
                 outs.row(&sim, 0.0, &m0)?;
                 outs.frame(&sim)?;
@@ -697,7 +742,7 @@ fn drive<const D: usize>(
                         shared(comm.as_ref(), r)?;
                     }
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
-                        let f = outs.frame(view(&sim, &mut all));
+                        let f = outs.frame(&sim);
                         shared(comm.as_ref(), f)?;
                         st.next_frame += case.output_interval;
                     }
@@ -749,7 +794,8 @@ fn drive<const D: usize>(
                 Err(e) => {
                     // Not a guard stop: the state may be part-way through the shifting, so it
                     // is kept for inspection only, not as a checkpoint (one rank: on several,
-                    // this rank may be the only one that failed, and a gather would wait).
+                    // this rank may be the only one that failed, and the frame's exchanges
+                    // would wait).
                     if ranks == 1 {
                         outs.frame(&sim)?;
                     }
@@ -760,9 +806,7 @@ fn drive<const D: usize>(
         if let Some(source) = failure {
             // `advance` restored the state before the failed step: the last good one (on
             // every rank: they fail together).
-            let mut all = None;
-            let v = view(&sim, &mut all);
-            let frame = shared(comm.as_ref(), outs.frame(v))?;
+            let frame = shared(comm.as_ref(), outs.frame(&sim))?;
             snapshot(&mut st, &outs);
             let path = write_checkpoint(
                 case,
@@ -788,11 +832,11 @@ fn drive<const D: usize>(
     // A restart from a checkpoint already at t_end has written nothing new: its end frame
     // and checkpoint exist.
     let stepped = sim.step > first_step || opts.restart.is_none();
+    if stepped {
+        shared(comm.as_ref(), outs.frame(&sim))?;
+    }
     let mut all = None;
     let v = view(&sim, &mut all);
-    if stepped {
-        shared(comm.as_ref(), outs.frame(v))?;
-    }
     if ck.enabled() && stepped {
         // The end state, so that a run can be extended (restart with a larger t_end).
         snapshot(&mut st, &outs);
@@ -933,6 +977,7 @@ fn solve<const D: usize>(
         sim.distribute(t.clone())?;
     }
     let comm0 = timed.as_ref().map(|t| t.times()).unwrap_or_default();
+    let comm = timed.clone().map(|t| t as Arc<dyn Communicator>);
     let (ranks, writer) = (sim.comm().size(), sim.comm().rank() == 0);
     let work = obs.solve(&mut sim)?;
     let history = obs.history();
@@ -949,8 +994,32 @@ fn solve<const D: usize>(
             .map(|t| t.rank_seconds(work.wall_seconds, comm0))
             .unwrap_or_default(),
     };
-    // The outputs of one rank: the frame from every rank's particles, written by rank 0.
-    let sim = if ranks > 1 { sim.gathered() } else { sim };
+    // Rank 0 writes the series; the frame every rank (its piece, on several ranks).
+    let series_path = out.join("series.csv");
+    let series = match writer {
+        true => (|| {
+            std::fs::create_dir_all(out).map_err(io_err(out))?;
+            let mut series = SeriesWriter::create(&series_path, &history.columns)
+                .map_err(io_err(&series_path))?;
+            for row in &history.rows {
+                series.row(row).map_err(io_err(&series_path))?;
+            }
+            Ok(Some(series))
+        })(),
+        false => Ok(None),
+    };
+    let series = shared(comm.as_ref(), series)?;
+    let mut outs = Outputs {
+        dir: out.clone(),
+        frames: opts.frames,
+        pvd: PvdWriter::new(out.join("particles.pvd")),
+        series,
+        series_path,
+        shifting: false,
+        writer,
+    };
+    let frame = outs.frame(&sim);
+    shared(comm.as_ref(), frame)?;
     if !writer {
         return Ok(summary(
             case,
@@ -961,24 +1030,6 @@ fn solve<const D: usize>(
             CheckpointLog::default(),
         ));
     }
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let series_path = out.join("series.csv");
-    let mut outs = Outputs {
-        dir: out.clone(),
-        frames: opts.frames,
-        pvd: PvdWriter::new(out.join("particles.pvd")),
-        series: Some(
-            SeriesWriter::create(&series_path, &history.columns).map_err(io_err(&series_path))?,
-        ),
-        series_path,
-        shifting: false,
-    };
-    if let Some(series) = &mut outs.series {
-        for row in &history.rows {
-            series.row(row).map_err(io_err(&outs.series_path))?;
-        }
-    }
-    outs.frame(&sim)?;
     write_summary(
         case,
         case_file,

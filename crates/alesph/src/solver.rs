@@ -310,6 +310,10 @@ pub struct SamplingView<const D: usize> {
     pub vel: Vec<Vector<D>>,
     /// Walls, then their mirror images.
     pub walls: Walls<D>,
+    /// On several ranks, the rows whose contributions this rank adds to a sum over the
+    /// particles (its owned rows and their ghosts; the halo rows are another rank's);
+    /// `None`: every row.
+    pub summed: Option<Vec<bool>>,
 }
 
 /// The `[owned | ghost]` arrays of the symmetry planes' mirror ghosts (`crate::symmetry`):
@@ -1416,32 +1420,61 @@ impl<const D: usize> Simulation<D> {
     /// their mirror ghosts within `layer` of a plane, built here from the current state (the
     /// solver's own halo is of its last stage), with the walls and their mirror images. A
     /// probe on or near a plane then reads a whole support, as the fluxes do.
+    ///
+    /// On several ranks (collective) the rows are `[owned | halo | ghost]`, the halo a support
+    /// and `layer` deep, so that every owned row and each of its ghosts within a support of a
+    /// plane has all its neighbours: a row whose ghost is within a support of an owned row
+    /// lies within √D supports of it (its offset below a support along each plane's normal and
+    /// along the planes), inside the halo for `layer` ≥ a support. The sums over the
+    /// [`SamplingView::summed`] rows added over the ranks are then those of one rank.
     pub fn sampling_view(&self, layer: f64) -> SamplingView<D> {
-        let p = &self.particles;
         let (rho, vel, _) = self.primitives();
+        let (mut pos, mut vol, mut rho, mut vel, mut summed) = match self.ranks {
+            None => {
+                let p = &self.particles;
+                (p.pos.clone(), p.vol.clone(), rho, vel, None)
+            }
+            Some(_) => {
+                let (plan, pos, vol) = self.with_rank_halo(layer);
+                let (owned, m) = (plan.owned(), pos.len());
+                let comm = self.comm.as_ref();
+                let (mut rho, mut vel) = (rho, vel);
+                rho.resize(m, 0.0);
+                vel.resize(m, Vector::ZERO);
+                plan.fill_scalars(comm, &mut rho);
+                plan.fill_vectors(comm, &mut vel);
+                let summed: Vec<bool> = (0..m).map(|i| i < owned).collect();
+                (pos, vol, rho, vel, Some(summed))
+            }
+        };
         let Some(sym) = &self.symmetry else {
             return SamplingView {
-                pos: p.pos.clone(),
-                vol: p.vol.clone(),
+                pos,
+                vol,
                 rho,
                 vel,
                 walls: self.walls.clone(),
+                summed,
             };
         };
         let mut sym = sym.clone();
-        sym.select(&p.pos, layer);
-        let mut pos = Vec::new();
-        sym.extend_positions(&p.pos, &mut pos);
-        let (mut vol, mut rho, mut vel) = (p.vol.clone(), rho, vel);
+        sym.select(&pos, layer);
+        sym.push_positions(&mut pos);
         sym.push_scalars(&mut vol);
         sym.push_scalars(&mut rho);
         sym.push_vectors(&mut vel);
+        if let Some(s) = &mut summed {
+            // A ghost counts where its source does.
+            let sources: Vec<bool> = (0..sym.ghosts()).map(|g| s[sym.source(g)]).collect();
+            s.extend(sources);
+        }
         SamplingView {
             pos,
             vol,
             rho,
             vel,
             walls: sym.mirror_walls(&self.walls),
+            summed,
         }
     }
 

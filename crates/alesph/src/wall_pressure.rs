@@ -61,7 +61,8 @@ pub fn nearest_element<const D: usize>(
 }
 
 /// The wall pressure and the fluid fraction `Γ` at each `(point, element)` of `points` (NaN
-/// where `Γ < min_fraction`). See the module docs.
+/// where `Γ < min_fraction`). See the module docs. On several ranks (collective, the same
+/// `points` on every rank) each rank sums over its own particles and the sums are added.
 pub fn sample<const D: usize>(
     sim: &Simulation<D>,
     points: &[(Vector<D>, usize)],
@@ -78,7 +79,8 @@ pub fn sample<const D: usize>(
     }
 }
 
-/// The wall pressure of every wall element, at its own position (for the VTK frames).
+/// The wall pressure of every wall element, at its own position (for the VTK frames;
+/// collective on several ranks).
 pub fn element_pressures<const D: usize>(
     sim: &Simulation<D>,
     min_fraction: f64,
@@ -184,12 +186,17 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     }
     let eos = sim.params.eos;
     let choice = sim.params.scheme.wall_pressure;
-    Ok(points
+    let summed = view.summed.as_deref();
+    // (Σ ω W p*, Σ ω W) at every point, over this rank's rows.
+    let mut sums: Vec<f64> = points
         .par_iter()
-        .map(|&(x0, k)| {
+        .flat_map_iter(|&(x0, k)| {
             let (nk, vk, rk) = (walls.normal[k], walls.vel[k], walls.pos[k]);
             let (mut num, mut gamma) = (0.0, 0.0);
             grid.for_each_candidate(&domain.wrap(x0), |i| {
+                if summed.is_some_and(|s| !s[i]) {
+                    return;
+                }
                 let w = vol[i] * kernel.w(domain.min_image(pos[i] - x0).norm());
                 if w <= 0.0 {
                     return;
@@ -219,6 +226,15 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
                 num += w * p;
                 gamma += w;
             });
+            [num, gamma]
+        })
+        .collect();
+    // On several ranks every rank's sums, added in rank order.
+    sim.comm().all_reduce_sum(&mut sums);
+    Ok(sums
+        .chunks_exact(2)
+        .map(|s| {
+            let (num, gamma) = (s[0], s[1]);
             if gamma >= min_fraction && gamma > 0.0 {
                 (num / gamma, gamma)
             } else {

@@ -13,7 +13,8 @@
 //! Open flows: the coarse jet (inlet, outlets, L-NIIPS with the free-surface treatment) and
 //! the still tank with its probes write the one-rank `series.csv` and `probes.csv`, and the
 //! jet's 2-rank checkpoint restarts on 1 and 2 ranks; the same with a symmetry plane (the
-//! half jet, the Pelton bucket).
+//! half jet, the Pelton bucket). Frames on ranks are one piece per rank joined by a `.pvtu`,
+//! and the pieces hold the one-rank frame's particles with their fields and wall pressures.
 
 mod support;
 
@@ -45,7 +46,7 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
 
 /// `run::run` of `cases/cube3d.toml` on 2 thread ranks (the path `mpirun -np 2 alesph run`
 /// takes): rank 0 writes the one-rank run's `series.csv` and the same metrics to 1e-10, and
-/// the other rank writes nothing.
+/// the other rank only its pieces of the checkpoints and frames.
 #[test]
 fn a_distributed_run_writes_the_one_rank_outputs() {
     use alesph::parallel::{Communicator, ThreadComm};
@@ -81,13 +82,18 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     });
     let series = |d: &std::path::Path| std::fs::read_to_string(d.join("series.csv")).unwrap();
     assert_eq!(series(&one), series(&outs[0]));
-    // Rank 1 writes only its checkpoint pieces.
+    // Rank 1 writes only its checkpoint pieces and its pieces of the frames.
     let written: Vec<String> = walk(&outs[1]);
     assert!(
         written
             .iter()
-            .all(|f| f.contains("checkpoints/") && f.ends_with(".rank1")),
+            .all(|f| (f.contains("checkpoints/") && f.ends_with(".rank1"))
+                || (f.contains("frames/frame_") && f.ends_with("_r1.vtu"))),
         "rank 1 wrote {written:?}"
+    );
+    assert!(
+        written.iter().any(|f| f.ends_with("_r1.vtu")),
+        "{written:?}"
     );
     for s in &summaries {
         assert_eq!(s.ranks, 2);
@@ -680,6 +686,133 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
             assert!((out - m(&s2[0], "mass_out")).abs() < 1e-13 * out, "mass out");
             assert!(m(&s2[0], "mass_balance_error") < 1e-13);
         }
+    }
+}
+
+/// Frames on ranks: every rank writes its own particles (`frames/frame_K_rR.vtu`, with a
+/// `rank` field) and rank 0 the `frame_K.pvtu` that joins them, which the collection lists,
+/// and the walls whole with their pressures summed over the ranks. The pieces hold every
+/// particle of the one-rank frame once, each id with its fields to 1e-9 of their scale (the
+/// free-surface flag exactly), and the wall pressures agree to 1e-9 (NaN on the same dry
+/// elements): the still tank, the half jet (a symmetry plane, the free surface) and the
+/// Pelton bucket (STL walls and the plane, wetted from the start).
+#[test]
+fn frames_on_two_ranks_are_pieces_of_the_one_rank_frames() {
+    use std::collections::HashMap;
+    for (file, sets) in [
+        (
+            "cases/tank_hydrostatic.toml",
+            vec!["dx=0.1", "t_end=0.08", "output_interval=0.02"],
+        ),
+        (
+            "cases/jet2d.toml",
+            [&JET[..], &["shifting.method=lniips", PLANE, "output_interval=0.0001"]].concat(),
+        ),
+        (
+            "cases/pelton.toml",
+            vec![
+                "t_end=0.0003",
+                "output_interval=0.0001",
+                "inlets=[{ name = \"nozzle\", centre = [0.0, 0.01, 0.035], direction = [0.0, 0.0, -1.0], width = 0.03, speed = 19.61, ramp = 0.00075 }]",
+                "initial.fill={ lo = [-0.015, -0.005, 0.02], hi = [0.015, 0.025, 0.035] }",
+            ],
+        ),
+    ] {
+        let case = support::load_case(file, &sets);
+        let name = file.trim_start_matches("cases/").trim_end_matches(".toml");
+        let path = support::repo().join(file).display().to_string();
+        let [one, two] = [1, 2].map(|size| {
+            let dir = support::scratch(&format!("{name}-frames-{size}"));
+            on_shared_ranks(size, |_, comm| {
+                let mut opts = alesph::run::RunOptions::new(dir.clone());
+                opts.comm = Some(comm);
+                alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
+            });
+            dir
+        });
+        let listed = |d: &std::path::Path| -> Vec<String> {
+            let pvd = std::fs::read_to_string(d.join("particles.pvd")).unwrap();
+            pvd.split("file=\"")
+                .skip(1)
+                .map(|f| f.split('"').next().unwrap().to_string())
+                .collect()
+        };
+        let (f1, f2) = (listed(&one), listed(&two));
+        assert_eq!(f1.len(), f2.len(), "{file}: {f1:?} vs {f2:?}");
+        assert!(f1.len() >= 6, "{file}: frames {f1:?}");
+        let (mut pieces_seen, mut wetted, mut worst) = (0, 0, 0.0f64);
+        for (a, b) in f1.iter().zip(&f2) {
+            let whole = support::read_vtu(&one.join(a));
+            let scale = |v: &[f64]| v.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+            if a.contains("walls_") {
+                assert_eq!(a, b);
+                let (p1, p2) = (&whole["wall_pressure"], &support::read_vtu(&two.join(b))["wall_pressure"]);
+                assert_eq!(p1.len(), p2.len());
+                let s = scale(&p1.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>());
+                for (x, y) in p1.iter().zip(p2) {
+                    assert_eq!(x.is_nan(), y.is_nan(), "{file}: {b}: dry elements");
+                    if x.is_finite() {
+                        wetted += 1;
+                        worst = worst.max((x - y).abs() / s);
+                        assert!((x - y).abs() <= 1e-9 * s, "{file}: {b}: wall pressure {x} vs {y}");
+                    }
+                }
+                continue;
+            }
+            // The first frame is written before the run is distributed, by rank 0 alone.
+            let pieces: Vec<(usize, std::path::PathBuf)> = match b.strip_suffix(".pvtu") {
+                None => vec![(0, two.join(b))],
+                Some(_) => {
+                    let pvtu = std::fs::read_to_string(two.join(b)).unwrap();
+                    let sources: Vec<&str> = pvtu
+                        .split("Source=\"")
+                        .skip(1)
+                        .map(|s| s.split('"').next().unwrap())
+                        .collect();
+                    assert_eq!(sources.len(), 2, "{file}: {b}: pieces");
+                    assert!(pvtu.contains("Name=\"pressure\"") && pvtu.contains("Name=\"rank\""));
+                    sources
+                        .iter()
+                        .enumerate()
+                        .map(|(r, s)| (r, two.join("frames").join(s)))
+                        .collect()
+                }
+            };
+            let at: HashMap<u64, usize> = whole["id"]
+                .iter()
+                .enumerate()
+                .map(|(k, &id)| (id as u64, k))
+                .collect();
+            let mut seen = vec![false; at.len()];
+            for (r, path) in &pieces {
+                let piece = support::read_vtu(path);
+                if pieces.len() > 1 {
+                    assert!(piece["rank"].iter().all(|&x| x == *r as f64), "{file}: rank field");
+                    pieces_seen += 1;
+                }
+                for (row, id) in piece["id"].iter().enumerate() {
+                    let k = at[&(*id as u64)];
+                    assert!(!seen[k], "{file}: {b}: id {id} twice");
+                    seen[k] = true;
+                    assert_eq!(piece["free_surface"][row], whole["free_surface"][k], "{file}: {b}: id {id}'s flag");
+                    for (field, comps) in [("pressure", 1), ("density", 1), ("volume", 1), ("velocity", 3), ("Points", 3)] {
+                        let s = scale(&whole[field]);
+                        for c in 0..comps {
+                            let (x, y) = (whole[field][comps * k + c], piece[field][comps * row + c]);
+                            worst = worst.max((x - y).abs() / s);
+                            assert!((x - y).abs() <= 1e-9 * s, "{file}: {b}: id {id}'s {field}: {x} vs {y}");
+                        }
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&s| s), "{file}: {b}: every particle in a piece");
+        }
+        eprintln!(
+            "{file}: {pieces_seen} pieces, {wetted} wetted wall elements, fields within \
+             {worst:.1e} of their scale"
+        );
+        assert!(pieces_seen >= 4, "{file}: frames in pieces");
+        assert!(wetted > 0 || file.contains("jet"), "{file}: wetted walls");
     }
 }
 

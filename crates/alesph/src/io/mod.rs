@@ -5,4 +5,4 @@ mod series;
 mod vtk;
 
 pub use series::SeriesWriter;
-pub use vtk::{write_vtu, PvdWriter};
+pub use vtk::{write_pvtu, write_vtu, PvdWriter};

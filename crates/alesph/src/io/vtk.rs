@@ -1,5 +1,6 @@
 //! VTK XML unstructured-grid files (`.vtu`, one vertex cell per particle, base64 binary
-//! data) and the `.pvd` collection that ParaView opens as a time series.
+//! data), the `.pvtu` file of a frame written in pieces (one per rank), and the `.pvd`
+//! collection that ParaView opens as a time series.
 //! Format: *VTK File Formats*, Kitware, "XML File Formats".
 
 use crate::math::Vector;
@@ -66,6 +67,42 @@ pub fn write_vtu<const D: usize>(
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     f.write_all(s.as_bytes())?;
     f.flush()
+}
+
+/// Writes the `.pvtu` file of a frame written in pieces, one `.vtu` per rank (`pieces`, paths
+/// relative to the `.pvtu`'s folder), each with the point fields `scalars` and `vectors` (their
+/// names) as [`write_vtu`] writes them. ParaView opens it as one dataset.
+pub fn write_pvtu(
+    path: &Path,
+    pieces: &[String],
+    scalars: &[&str],
+    vectors: &[&str],
+) -> std::io::Result<()> {
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n");
+    let array = |s: &mut String, name: &str, ty: &str, comps: usize| {
+        let _ = writeln!(
+            s,
+            "<PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\"/>"
+        );
+    };
+    for name in scalars {
+        array(&mut s, name, "Float64", 1);
+    }
+    for name in vectors {
+        array(&mut s, name, "Float64", 3);
+    }
+    s.push_str("</PPointData>\n<PPoints>\n");
+    array(&mut s, "Points", "Float64", 3);
+    s.push_str("</PPoints>\n<PCells>\n");
+    array(&mut s, "connectivity", "Int64", 1);
+    array(&mut s, "offsets", "Int64", 1);
+    array(&mut s, "types", "UInt8", 1);
+    s.push_str("</PCells>\n");
+    for piece in pieces {
+        let _ = writeln!(s, "<Piece Source=\"{piece}\"/>");
+    }
+    s.push_str("</PUnstructuredGrid>\n</VTKFile>\n");
+    std::fs::write(path, s)
 }
 
 fn pad3<const D: usize>(v: &Vector<D>) -> [f64; 3] {
@@ -152,10 +189,16 @@ impl PvdWriter {
         self.add_parts(t, &[file])
     }
 
+    /// Books the datasets of one frame at time `t` without writing the collection: what the
+    /// ranks that do not write it do, so that every rank numbers the frames alike.
+    pub fn record(&mut self, t: f64, files: &[&str]) {
+        self.frames.extend(files.iter().map(|f| (t, f.to_string())));
+    }
+
     /// Adds the datasets of one frame at time `t` (the particles, then the walls) and
     /// rewrites the collection.
     pub fn add_parts(&mut self, t: f64, files: &[&str]) -> std::io::Result<()> {
-        self.frames.extend(files.iter().map(|f| (t, f.to_string())));
+        self.record(t, files);
         let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
         for (t, f) in &self.frames {
             let part = part_of(f);
@@ -191,6 +234,33 @@ mod tests {
             text.contains("part=\"0\" file=\"frames/frame_00001.vtu\""),
             "{text}"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A `.pvtu` declares the arrays its pieces hold, as `write_vtu` writes them (three
+    /// components for a vector, Float64), and names every piece; a `.pvtu` counts as part 0
+    /// and a booked frame as written.
+    #[test]
+    fn a_pvtu_names_its_pieces_and_their_arrays() {
+        let dir = std::env::temp_dir().join(format!("alesph-pvtu-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pieces = ["f_r0.vtu".to_string(), "f_r1.vtu".to_string()];
+        write_pvtu(&dir.join("f.pvtu"), &pieces, &["pressure"], &["velocity"]).unwrap();
+        let text = std::fs::read_to_string(dir.join("f.pvtu")).unwrap();
+        for want in [
+            "type=\"PUnstructuredGrid\"",
+            "<PDataArray type=\"Float64\" Name=\"pressure\" NumberOfComponents=\"1\"/>",
+            "<PDataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\"/>",
+            "<PDataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\"/>",
+            "<Piece Source=\"f_r0.vtu\"/>\n<Piece Source=\"f_r1.vtu\"/>",
+        ] {
+            assert!(text.contains(want), "{want} in {text}");
+        }
+        assert_eq!(part_of("frames/frame_00003.pvtu"), 0);
+        let mut w = PvdWriter::new(dir.join("p.pvd"));
+        w.record(0.0, &["frames/frame_00000.pvtu", "frames/walls_00000.vtu"]);
+        assert_eq!(w.count(), 1);
+        assert!(!dir.join("p.pvd").exists(), "a booked frame writes nothing");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

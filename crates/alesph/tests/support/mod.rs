@@ -331,3 +331,53 @@ pub fn cube_difference(reference: &CubeShift, ranks: &[CubeShift], dx: f64) -> (
     }
     (dh, dp)
 }
+
+/// The `Float64` point data and points of a `.vtu` file as `io::write_vtu` writes it (base64
+/// binary blocks behind a `UInt64` byte count), by array name, each component flat.
+pub fn read_vtu(path: &Path) -> std::collections::HashMap<String, Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut out = std::collections::HashMap::new();
+    for chunk in text.split("<DataArray ").skip(1) {
+        let (head, rest) = chunk.split_once('>').unwrap();
+        if !head.contains("type=\"Float64\"") {
+            continue;
+        }
+        let name = head
+            .split("Name=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        let data = base64_decode(rest.split('<').next().unwrap());
+        let n = u64::from_le_bytes(data[..8].try_into().unwrap()) as usize;
+        assert_eq!(n, data.len() - 8, "{}: {name}: byte count", path.display());
+        let v = data[8..]
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        out.insert(name.to_string(), v);
+    }
+    out
+}
+
+fn base64_decode(s: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("base64: {c}"),
+    };
+    let mut out = Vec::new();
+    for q in s.trim().as_bytes().chunks(4) {
+        let pad = q.iter().filter(|&&c| c == b'=').count();
+        let v = q
+            .iter()
+            .map(|&c| if c == b'=' { 0 } else { value(c) as u32 })
+            .fold(0u32, |a, x| a << 6 | x);
+        out.extend_from_slice(&v.to_be_bytes()[1..4 - pad]);
+    }
+    out
+}
