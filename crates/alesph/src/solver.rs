@@ -154,10 +154,6 @@ pub enum Error {
     /// before the failing one left them, and the ledger has booked those).
     #[error(transparent)]
     Population(#[from] population::Error),
-    /// A distributed simulation was asked for something that does not yet run on several
-    /// ranks.
-    #[error("{0} does not yet run on several ranks")]
-    NotDistributed(&'static str),
     /// A particle of a distributed shifting call moved further than its halo allows; the
     /// positions are those before the call.
     #[error(
@@ -439,22 +435,13 @@ impl<const D: usize> Simulation<D> {
     ///
     /// The ledger stays that of every particle. One rank: nothing changes.
     ///
-    /// # Errors
-    /// [`Error::NotDistributed`] with symmetry planes and an inlet whose density comes from
-    /// its face's Riemann problem, which does not yet run on several ranks. With symmetry
-    /// planes a rank's ghosts are those of its `[owned | halo]` rows. Before-step actions (inlets, outlets) run on every rank
+    /// With symmetry planes a rank's ghosts are those of its `[owned | halo]` rows.
+    /// Before-step actions (inlets, outlets) run on every rank
     /// ([`Self::apply_actions`]): one that appends particles must append the same ones on
     /// every rank, deciding from its own state and the time alone, as [`population::Inlet`]
     /// and [`population::Insert`] do.
     pub fn distribute(&mut self, comm: Arc<dyn Communicator>) -> Result<(), Error> {
         if comm.size() > 1 {
-            let riemann_face = self.actions.iter().any(|a| a.reads_face_pressure());
-            if self.symmetry.is_some() && riemann_face {
-                // The face's pressure sums the owned rows' wall pairs, not the ghosts'.
-                return Err(Error::NotDistributed(
-                    "an inlet's Riemann density (inlets.density = \"riemann\") with symmetry planes",
-                ));
-            }
             let p = &mut self.particles;
             let partition = parallel::Partition::build(&p.pos, &p.id, comm.size());
             let keep: Vec<bool> = (0..p.len())
@@ -1171,15 +1158,46 @@ impl<const D: usize> Simulation<D> {
     /// the last stage's wall pairs and states ([`wall_pressure::element_pressures_from_pairs`]):
     /// part of the step, so a restart, which saves what the actions made of it, continues
     /// bit for bit.
-    fn report_wall_pressures(&mut self) {
+    fn report_wall_pressures(&mut self) -> Result<(), Error> {
         if !self.actions.iter().any(|a| a.reads_face_pressure()) {
-            return;
+            return Ok(());
         }
-        // The last stage's arrays: `[owned | ghost]` with symmetry planes.
+        // The last stage's arrays: `[owned | ghost]` with symmetry planes (`[owned | halo |
+        // ghost]` on ranks).
         let (walls, vol) = match self.symmetry {
             None => (&self.walls, &self.particles.vol),
             Some(_) => (&self.halo.walls, &self.halo.vol),
         };
+        // On ranks the stage's wall pairs are the owned rows' only; with symmetry planes the
+        // ghosts of the owned rows count too, as on one rank, the halo rows' are their
+        // owners'. Their pairs are found here (rarely needed: an inlet with the Riemann
+        // density on a plane).
+        let ghost_rows: Vec<usize> = match (&self.symmetry, &self.ranks) {
+            (Some(sym), Some(_)) => {
+                let start = self.halo.pos.len() - sym.ghosts();
+                let owned = self.particles.len();
+                (0..sym.ghosts())
+                    .filter(|&g| sym.source(g) < owned)
+                    .map(|g| start + g)
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        let ghost_list = match (&self.symmetry, &self.ranks) {
+            (Some(_), Some(_)) => {
+                let pos: Vec<Vector<D>> = ghost_rows.iter().map(|&r| self.halo.pos[r]).collect();
+                let built = WallList::build(&self.domain, &pos, &walls.pos, self.support());
+                // A failure on one rank fails them all before the sums' reduction.
+                let (list, r) = match built {
+                    Ok(l) => (Some(l), Ok(())),
+                    Err(e) => (None, Err(Error::from(e))),
+                };
+                self.agree(r)?;
+                list
+            }
+            _ => None,
+        };
+        let more = ghost_list.as_ref().map(|l| (l, &ghost_rows[..]));
         let ws = &self.ws;
         let watched: Vec<Vec<(f64, f64)>> = self
             .actions
@@ -1188,6 +1206,7 @@ impl<const D: usize> Simulation<D> {
                 Some(g) if a.reads_face_pressure() => wall_pressure::element_pressures_from_pairs(
                     self,
                     &ws.wl,
+                    more,
                     walls,
                     vol,
                     &ws.rho,
@@ -1202,6 +1221,7 @@ impl<const D: usize> Simulation<D> {
                 a.end_step(w);
             }
         }
+        Ok(())
     }
 
     /// The checkpoint sections of a simulation: its scalars (`SIM `), the particles (`PART`),
@@ -1742,7 +1762,10 @@ impl<const D: usize> Simulation<D> {
             sym.reflect_back(&mut p.pos, &mut p.mom);
         }
         self.timings.update += t2.elapsed().as_secs_f64();
-        self.report_wall_pressures();
+        if let Err(err) = self.report_wall_pressures() {
+            self.restore();
+            return Err(err);
+        }
         self.wall_forces = forces;
         if self.walls.moving() {
             self.walls.set_time(self.t + dt);

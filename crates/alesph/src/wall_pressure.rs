@@ -252,10 +252,14 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
 /// of every step (`crate::population::Inlet`): no neighbour search of its own, so it costs a
 /// pass over the wall pairs. Sums run in particle order on one thread, so the result does not
 /// depend on the thread count; on several ranks (collective) each rank's sums are added in
-/// rank order.
+/// rank order. `more` adds the pairs of a second list whose row `j` is particle `rows[j]`
+/// (on ranks with symmetry planes: the ghosts of the owned rows, which the stage's list,
+/// of the owned rows only, does not hold).
+#[allow(clippy::too_many_arguments)]
 pub fn element_pressures_from_pairs<const D: usize>(
     sim: &Simulation<D>,
     wl: &WallList<D>,
+    more: Option<(&WallList<D>, &[usize])>,
     walls: &Walls<D>,
     vol: &[f64],
     rho: &[f64],
@@ -268,7 +272,7 @@ pub fn element_pressures_from_pairs<const D: usize>(
         beta_min: s.beta_min,
     };
     let w = s.wall_pressure;
-    let args = (wl, walls, vol, rho, vel, elements, sim.comm());
+    let args = (wl, more, walls, vol, rho, vel, elements, sim.comm());
     match (s.kernel, s.riemann) {
         (KernelChoice::WendlandC6, RiemannChoice::Pvrs) => {
             from_pairs(&WendlandC6::<D>::new(h), &Pvrs, w, eos, args)
@@ -289,6 +293,7 @@ pub fn element_pressures_from_pairs<const D: usize>(
 /// [`element_pressures_from_pairs`].
 type PairArgs<'a, const D: usize> = (
     &'a WallList<D>,
+    Option<(&'a WallList<D>, &'a [usize])>,
     &'a Walls<D>,
     &'a [f64],
     &'a [f64],
@@ -302,7 +307,7 @@ fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
     riemann: &R,
     choice: crate::fluxes::WallPressure,
     eos: &crate::eos::Tait,
-    (wl, walls, vol, rho, vel, elements, comm): PairArgs<D>,
+    (wl, more, walls, vol, rho, vel, elements, comm): PairArgs<D>,
 ) -> Vec<(f64, f64)> {
     let mut slot = vec![usize::MAX; walls.len()];
     for (s, &k) in elements.iter().enumerate() {
@@ -310,8 +315,13 @@ fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
     }
     let (mut num, mut gamma) = (vec![0.0; elements.len()], vec![0.0; elements.len()]);
     let rows = wl.start.len().saturating_sub(1).min(vol.len());
-    for i in 0..rows {
-        for e in wl.start[i]..wl.start[i + 1] {
+    // (list, its row, the particle) in row order: the stage's list, then `more`'s.
+    let own = (0..rows).map(|i| (wl, i, i));
+    let extra = more
+        .into_iter()
+        .flat_map(|(l, r)| r.iter().enumerate().map(move |(j, &i)| (l, j, i)));
+    for (wl, row, i) in own.chain(extra) {
+        for e in wl.start[row]..wl.start[row + 1] {
             let k = wl.k[e] as usize;
             let s = slot[k];
             if s == usize::MAX {

@@ -596,7 +596,7 @@ const PLANE: &str = "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]";
 /// its part, an outlet box under the nozzle and the open faces of the box, the mass ledger
 /// over all ranks), the same jet halved by a symmetry plane (a rank's ghosts are those of its
 /// owned and halo rows), the jet with the inlet's density from its face's Riemann problem
-/// (without shifting), the still tank with its MLS probes, sampled on the gathered state, and
+/// (without shifting), full and halved, the still tank with its MLS probes, sampled on the gathered state, and
 /// the static Pelton bucket (STL walls, the half domain's plane, the half round nozzle).
 /// `series.csv` (the mass in, out and held among its columns) and `probes.csv` agree to
 /// 1e-9 of each column's scale, as the closed flows do (only the order of the sums differs).
@@ -641,6 +641,21 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
                     "probes.every=5",
                     "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
                     "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
+                ],
+            ]
+            .concat(),
+        ),
+        (
+            // The same with a symmetry plane: the face's pressure sums the pairs of every
+            // rank's owned rows and their ghosts.
+            "cases/jet2d.toml",
+            [
+                &JET[..],
+                &[
+                    "probes.every=5",
+                    "probes.points=[{ name = \"nozzle\", at = [0.0, 0.09] }]",
+                    "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
+                    PLANE,
                 ],
             ]
             .concat(),
@@ -900,37 +915,6 @@ fn free_surface_detection_on_ranks_is_the_one_rank_detection() {
             }
         }
         assert_eq!(seen, one.flag.len());
-    }
-}
-
-/// An inlet whose density comes from its face's Riemann problem does not yet run on ranks
-/// with symmetry planes (the face's pressure would miss the ghosts' share): refused on every
-/// rank with an error that names it (`Simulation::distribute`).
-#[test]
-fn a_riemann_inlet_with_a_symmetry_plane_is_refused_on_ranks() {
-    use alesph::run::{run, RunOptions};
-    let sets = [
-        "inlets=[{ name = \"nozzle\", centre = [0.0, 0.12], direction = [0.0, -1.0], width = 0.04, speed = 100.0, ramp = 0.0002, density = \"riemann\" }]",
-        "symmetry=[{ point = [0.0, 0.0], normal = [1.0, 0.0] }]",
-    ];
-    let case = support::load_case("cases/jet2d.toml", &sets);
-    let path = support::repo()
-        .join("cases/jet2d.toml")
-        .display()
-        .to_string();
-    let errors = on_shared_ranks(2, |r, comm| {
-        let mut opts = RunOptions::new(support::scratch(&format!("refused{r}")));
-        opts.frames = false;
-        opts.comm = Some(comm);
-        run(&case, &path, &opts, &mut |_| {})
-            .unwrap_err()
-            .to_string()
-    });
-    for e in errors {
-        assert!(
-            e.contains("Riemann density") && e.contains("does not yet run on several ranks"),
-            "{e}"
-        );
     }
 }
 
