@@ -155,11 +155,12 @@ pub enum Error {
     #[error(transparent)]
     Population(#[from] population::Error),
     /// A particle of a distributed shifting call moved further than its halo allows; the
-    /// positions are those before the call.
+    /// positions are those before the call. Without a shift limit [`Simulation::shift`] takes
+    /// such a call again over a deeper halo; with one the halo covers the limit, so this is a
+    /// guard that should not fire.
     #[error(
-        "a particle shifted by {shift:.3} Δ in one call on several ranks; the halo allows \
-         {allowed:.3} Δ without a shift limit (set shifting.max_shift: the halo then reaches \
-         twice the limit beyond the kernel support)"
+        "a particle shifted by {shift:.3} Δ in one call on several ranks, where its halo \
+         allows {allowed:.3} Δ (twice the shift beyond the kernel support)"
     )]
     HaloTooShallow {
         /// Largest shift, in units of the spacing.
@@ -195,8 +196,9 @@ pub enum Error {
 #[derive(Clone, Debug)]
 struct Ranks<const D: usize> {
     /// Depth of the shifting's halo beyond the kernel support without a shift limit (one
-    /// spacing): a shifting call may then move a particle by half of it. With a limit the
-    /// halo reaches twice the limit beyond the support.
+    /// spacing at first, deepened by a call that shifted further): a shifting call may then
+    /// move a particle by half of it. With a limit the halo reaches twice the limit beyond
+    /// the support.
     margin: f64,
     /// The cuts particles migrate by at a rebinning, set at the last (re-)balancing.
     partition: parallel::Partition<D>,
@@ -215,6 +217,11 @@ struct Ranks<const D: usize> {
 
 /// Re-balancing threshold of a distributed run: the largest rank over the mean count.
 const IMBALANCE: f64 = 1.1;
+
+/// A shifting call without a limit refused for a shallow halo is taken again with a halo
+/// this many times deeper than the shifts it made need (twice the largest shift beyond the
+/// support), as the shifts over the deeper halo may differ.
+const UNLIMITED_HEADROOM: f64 = 1.25;
 
 /// Whole-domain diagnostics (reduced over ranks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -430,8 +437,9 @@ impl<const D: usize> Simulation<D> {
     ///   candidates went stale on some rank), where the particles that crossed a cut also
     ///   migrate and, past an imbalance of 10 %, the cuts are drawn anew;
     /// - the shifting's halo is built at every call, a kernel support deep plus twice the
-    ///   shift limit, or one spacing without a limit (a call that shifts a particle further
-    ///   than half of it is refused: [`Error::HaloTooShallow`]).
+    ///   shift limit, or one spacing without a limit; a call that shifts a particle further
+    ///   than half of that is taken again over a halo deep enough for it, kept for the calls
+    ///   after it.
     ///
     /// The ledger stays that of every particle. One rank: nothing changes.
     ///
@@ -1802,7 +1810,21 @@ impl<const D: usize> Simulation<D> {
         acs: bool,
     ) -> Result<shifting::Info, Error> {
         if let Some(r) = &self.ranks {
-            return self.shift_on_ranks(k, sp, acs, r.margin);
+            let margin = r.margin;
+            return match self.shift_on_ranks(k, sp, acs, margin) {
+                // Without a shift limit a call may move a particle further than its halo
+                // covers: refused on every rank with the positions untouched, it is taken
+                // again over a halo deep enough for the shifts it made (at least twice as
+                // deep), which the calls after it keep.
+                Err(Error::HaloTooShallow { shift, .. }) if sp.max_shift.is_none() => {
+                    let dx = self.params.h / self.params.h_over_dx;
+                    if let Some(r) = self.ranks.as_mut() {
+                        r.margin = (2.0 * UNLIMITED_HEADROOM * shift * dx).max(2.0 * margin);
+                    }
+                    self.shift_with(k, sp, acs)
+                }
+                r => r,
+            };
         }
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;

@@ -46,14 +46,16 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
 
 /// `run::run` of `cases/cube3d.toml` on 2 thread ranks (the path `mpirun -np 2 alesph run`
 /// takes): rank 0 writes the one-rank run's `series.csv` and the same metrics to 1e-10, and
-/// the other rank only its pieces of the checkpoints and frames.
+/// the other rank only its pieces of the checkpoints and frames. The case's one call of 250
+/// Newton iterations without a shift limit moves particles by more than its first halo
+/// covers (2.3 Δ against 0.5 Δ): it is taken again over a deeper one.
 #[test]
 fn a_distributed_run_writes_the_one_rank_outputs() {
     use alesph::parallel::{Communicator, ThreadComm};
     use alesph::run::{run, RunOptions};
     use std::sync::Arc;
 
-    let case = support::load_case("cases/cube3d.toml", &["dx=0.1", "shifting.max_newton=8"]);
+    let case = support::load_case("cases/cube3d.toml", &["dx=0.1"]);
     let one = support::scratch("distributed-one");
     let serial = run(
         &case,
@@ -80,8 +82,21 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
-    let series = |d: &std::path::Path| std::fs::read_to_string(d.join("series.csv")).unwrap();
-    assert_eq!(series(&one), series(&outs[0]));
+    // The L∞(∇C) history of the whole call, 250 Newton iterations, to 1e-10 (the file's
+    // ten digits, as the sums over neighbours run in another order).
+    let (h1, h2) = (series(&one).1, series(&outs[0]).1);
+    assert_eq!(h1.len(), 251);
+    assert_eq!(h1.len(), h2.len());
+    for (a, b) in h1.iter().zip(&h2) {
+        assert_eq!(a[0], b[0]);
+        assert!(
+            (a[1] - b[1]).abs() <= 1e-10 * a[1],
+            "iteration {}: {} vs {}",
+            a[0],
+            a[1],
+            b[1]
+        );
+    }
     // Rank 1 writes only its checkpoint pieces and its pieces of the frames.
     let written: Vec<String> = walk(&outs[1]);
     assert!(
