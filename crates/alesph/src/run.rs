@@ -467,10 +467,11 @@ impl Outputs {
         dt: f64,
         m: &Metrics,
     ) -> Result<(), Error> {
+        // Collective on a rank's part: every rank reduces, rank 0 writes.
+        let d = sim.diagnostics();
         let Some(series) = &mut self.series else {
             return Ok(());
         };
-        let d = sim.diagnostics();
         let mut row = vec![sim.t, dt, d.mass, d.volume, d.kinetic_energy, d.max_speed];
         row.extend_from_slice(&d.momentum.0);
         row.extend([d.volume_min, d.volume_max]);
@@ -567,10 +568,11 @@ fn drive<const D: usize>(
     if !obs.marches() {
         return solve(case, case_file, opts, sim, obs);
     }
-    // On several ranks every rank marches its part, the metrics and outputs see the gathered
-    // state (`Simulation::gathered`, in the steps that write), `after_step` the rank's own
-    // (it reads only what is global: the time and the wall forces), and rank 0 writes every
-    // file.
+    // On several ranks every rank marches its part; the series rows of a case whose metrics
+    // are reductions see the rank's own part, those of the others and the probes the
+    // gathered state (`Simulation::gathered`, in the steps that write), `after_step` the
+    // rank's own (it reads only what is global: the time and the wall forces); every rank
+    // writes its piece of a frame, and rank 0 every other file.
     let timed = opts
         .comm
         .clone()
@@ -732,7 +734,10 @@ fn drive<const D: usize>(
                     // The gathered state, when an output of this step needs it.
                     let mut all = None;
                     if due {
-                        let v = view(&sim, &mut all);
+                        let v = match obs.metrics_are_reductions() {
+                            true => &sim,
+                            false => view(&sim, &mut all),
+                        };
                         metrics = observe(obs.as_ref(), v);
                         shared(comm.as_ref(), outs.row(v, dt, &metrics))?;
                     }
@@ -942,7 +947,7 @@ fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Met
         m.extend([
             (Metric::MassIn, b.mass_in),
             (Metric::MassOut, b.mass_out),
-            (Metric::ParticleCount, sim.particles.len() as f64),
+            (Metric::ParticleCount, sim.particle_count() as f64),
             (Metric::MassBalanceError, b.error().abs() / scale),
         ]);
     }

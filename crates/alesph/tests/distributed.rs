@@ -719,6 +719,58 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
     }
 }
 
+/// The series rows of a case whose metrics are reductions (the jets, the Pelton bucket, the
+/// moving square) gather no particle on ranks: the coarse jet on 2 ranks sends with a row
+/// every step only the 16 bytes a row of the writes' markers more than with one row at the
+/// end, while the still tank under gravity, whose still-water profile reads every particle,
+/// sends them with every row.
+#[test]
+fn series_rows_gather_only_where_the_metrics_read_every_particle() {
+    let sent = |file: &str, sets: &[&str], every: usize| -> (u64, usize) {
+        // The probes (sampled every `series_every` steps unless told) once, at the end.
+        let every = format!("series_every={every}");
+        let sets: Vec<&str> = sets
+            .iter()
+            .copied()
+            .filter(|s| !s.starts_with("series_every"))
+            .chain([every.as_str(), "probes.every=100000"])
+            .collect();
+        let case = support::load_case(file, &sets);
+        let name = file.trim_start_matches("cases/").trim_end_matches(".toml");
+        // A folder of its own: the other tests run theirs at the same time.
+        let dir = support::scratch(&format!("{name}-rows-2"));
+        let path = support::repo().join(file).display().to_string();
+        let s = on_shared_ranks(2, |_, comm| {
+            let mut opts = alesph::run::RunOptions::new(dir.clone());
+            opts.frames = false;
+            opts.comm = Some(comm);
+            alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
+        });
+        let bytes = s[0].rank_seconds.iter().map(|r| r.bytes_sent).sum();
+        (bytes, s[0].steps)
+    };
+    let ((jet_1, steps), (jet_all, _)) = (
+        sent("cases/jet2d.toml", &JET, 1),
+        sent("cases/jet2d.toml", &JET, 100_000),
+    );
+    eprintln!("jet, {steps} steps: {jet_1} bytes with a row every step, {jet_all} with one");
+    assert!(steps >= 50);
+    // A row's only bytes: the marker each rank all-gathers with the result of rank 0's write
+    // (`run::shared`), 8 bytes a rank.
+    assert!(
+        jet_1 <= jet_all + 16 * steps as u64,
+        "the jet's rows gathered: {jet_1} against {jet_all} bytes"
+    );
+    let tank = ["dx=0.1", "t_end=0.08"];
+    let (tank_1, steps) = sent("cases/tank_hydrostatic.toml", &tank, 1);
+    let (tank_all, _) = sent("cases/tank_hydrostatic.toml", &tank, 100_000);
+    eprintln!("tank, {steps} steps: {tank_1} bytes with a row every step, {tank_all} with one");
+    assert!(
+        tank_1 > tank_all + steps as u64 * 100,
+        "the tank's rows gather its particles"
+    );
+}
+
 /// Frames on ranks: every rank writes its own particles (`frames/frame_K_rR.vtu`, with a
 /// `rank` field) and rank 0 the `frame_K.pvtu` that joins them, which the collection lists,
 /// and the walls whole with their pressures summed over the ranks. The pieces hold every

@@ -267,6 +267,11 @@ impl<const D: usize> JetCase<D> {
 }
 
 impl<const D: usize> Case<D> for JetCase<D> {
+    fn metrics_are_reductions(&self) -> bool {
+        // The wall forces and their ratio to the jet's momentum flux.
+        true
+    }
+
     fn metrics(&self, sim: &Simulation<D>) -> Metrics {
         let mut m = wall_forces(sim);
         if let Some(r) = self.ratio(sim) {

@@ -78,6 +78,14 @@ pub trait Case<const D: usize> {
     /// summary's at the end. The same metrics, in the same order, at every call.
     fn metrics(&self, sim: &Simulation<D>) -> Metrics;
 
+    /// True when [`Case::metrics`] reads only what every rank holds alike or reduces over
+    /// the ranks (the time, the wall forces, `Simulation::diagnostics`): on several ranks
+    /// the `series.csv` rows are then taken on each rank's own part, with no gather of the
+    /// particles. False (the default): the rows read the gathered particles.
+    fn metrics_are_reductions(&self) -> bool {
+        false
+    }
+
     /// Called after every step (histories that the series rows would miss). On several ranks
     /// `sim` is the rank's own part: read only what is the same on every rank (the time,
     /// the step, the wall forces, the reductions of `Simulation::diagnostics`).

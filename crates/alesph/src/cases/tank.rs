@@ -516,6 +516,12 @@ impl TankCase {
 }
 
 impl<const D: usize> CaseTrait<D> for TankCase {
+    fn metrics_are_reductions(&self) -> bool {
+        // The diagnostics, the wall forces and the drag; under gravity the still-water
+        // profile reads every particle.
+        self.gravity.is_none()
+    }
+
     fn metrics(&self, sim: &Simulation<D>) -> Metrics {
         let d = sim.diagnostics();
         let mut m = vec![

@@ -27,7 +27,9 @@ pub struct CommTimes {
     pub communication: f64,
     /// Collectives called.
     pub calls: u64,
-    /// Bytes this rank sent in personalised exchanges (halo rows, migrations).
+    /// Bytes this rank sent to the others: personalised exchanges (halo rows, migrations)
+    /// and its part of every all-gather (outputs that gather the particles), once per other
+    /// rank.
     pub bytes_sent: u64,
 }
 
@@ -92,9 +94,11 @@ impl Communicator for Timed {
         self.timed(|c| c.all_reduce_max(x))
     }
     fn all_gather(&self, local: &[f64], global: &mut Vec<f64>) {
+        self.sent(8 * local.len() * (self.size() - 1));
         self.timed(|c| c.all_gather(local, global))
     }
     fn all_gather_count(&self, count: usize) -> Vec<usize> {
+        self.sent(8 * (self.size() - 1));
         self.timed(|c| c.all_gather_count(count))
     }
     fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
@@ -122,7 +126,7 @@ pub struct RankSeconds {
     pub wait: f64,
     /// Collectives called.
     pub collectives: u64,
-    /// Bytes sent to other ranks in personalised exchanges.
+    /// Bytes sent to other ranks in personalised exchanges and all-gathers.
     pub bytes_sent: u64,
 }
 
@@ -198,5 +202,22 @@ mod tests {
         }
         assert_eq!(got[0].2.bytes_sent, 8 * 5, "rank 0 sends 5 numbers away");
         assert_eq!(got[1].2.bytes_sent, 8 * 4, "rank 1 sends 4 numbers away");
+        // An all-gather sends a rank's part to every other rank.
+        let sent: Vec<u64> = std::thread::scope(|scope| {
+            let handles: Vec<_> = ThreadComm::group(3)
+                .into_iter()
+                .map(|c| {
+                    scope.spawn(move || {
+                        let t = Timed::new(Arc::new(c));
+                        let mut all = Vec::new();
+                        t.all_gather(&vec![1.0; 1 + t.rank()], &mut all);
+                        assert_eq!(all.len(), 6);
+                        t.times().bytes_sent
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(sent, [16, 32, 48], "its part to each of the two others");
     }
 }
