@@ -205,10 +205,10 @@ pub struct RunOptions {
     /// speed, density), for maps and post-processing without a VTK reader.
     pub final_state: bool,
     /// The ranks of a distributed run (`None`: one rank; `Simulation::distribute`). Rank 0
-    /// writes the outputs, which are those of a run on one rank; a checkpoint holds the
-    /// gathered state, so a run on any rank count continues it. Probes are sampled on the
-    /// gathered state in the steps they are due. An inlet with the Riemann density in a case
-    /// with symmetry planes does not yet run on several ranks.
+    /// writes the outputs, which are those of a run on one rank, but for the frames, of which
+    /// every rank writes its piece (a `.pvtu` joins them), and the checkpoints, one file per
+    /// rank that a run on any rank count continues. Probes are sampled on the gathered state
+    /// in the steps they are due. `opts.out` must be a folder every rank reaches.
     pub comm: Option<Arc<dyn Communicator>>,
 }
 

@@ -198,7 +198,8 @@ struct Ranks<const D: usize> {
     /// Depth of the shifting's halo beyond the kernel support without a shift limit (one
     /// spacing at first, deepened by a call that shifted further): a shifting call may then
     /// move a particle by half of it. With a limit the halo reaches twice the limit beyond
-    /// the support.
+    /// the support. Not saved in a checkpoint: a restarted run starts again from one
+    /// spacing, and may repeat one refused call (the result is the same to rounding).
     margin: f64,
     /// The cuts particles migrate by at a rebinning, set at the last (re-)balancing.
     partition: parallel::Partition<D>,

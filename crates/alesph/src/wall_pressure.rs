@@ -69,14 +69,29 @@ pub fn sample<const D: usize>(
     min_fraction: f64,
 ) -> Result<Vec<(f64, f64)>, neighbors::Error> {
     let h = sim.params.h;
-    match sim.params.scheme.kernel {
-        KernelChoice::WendlandC6 => {
-            with_kernel(sim, &WendlandC6::<D>::new(h), points, min_fraction)
-        }
-        KernelChoice::WendlandC2 => {
-            with_kernel(sim, &WendlandC2::<D>::new(h), points, min_fraction)
-        }
-    }
+    let local = match sim.params.scheme.kernel {
+        KernelChoice::WendlandC6 => with_kernel(sim, &WendlandC6::<D>::new(h), points),
+        KernelChoice::WendlandC2 => with_kernel(sim, &WendlandC2::<D>::new(h), points),
+    };
+    // On several ranks every rank's sums, added in rank order; a rank whose search failed
+    // joins with zeros and returns its error after (the caller fails every rank with it).
+    let mut sums = match &local {
+        Ok(s) => s.clone(),
+        Err(_) => vec![0.0; 2 * points.len()],
+    };
+    sim.comm().all_reduce_sum(&mut sums);
+    local?;
+    Ok(sums
+        .chunks_exact(2)
+        .map(|s| {
+            let (num, gamma) = (s[0], s[1]);
+            if gamma >= min_fraction && gamma > 0.0 {
+                (num / gamma, gamma)
+            } else {
+                (f64::NAN, gamma)
+            }
+        })
+        .collect())
 }
 
 /// The wall pressure of every wall element, at its own position (for the VTK frames;
@@ -96,11 +111,10 @@ fn with_kernel<const D: usize, K: Kernel<D>>(
     sim: &Simulation<D>,
     k: &K,
     points: &[(Vector<D>, usize)],
-    min_fraction: f64,
-) -> Result<Vec<(f64, f64)>, neighbors::Error> {
+) -> Result<Vec<f64>, neighbors::Error> {
     let s = sim.params.scheme;
     match s.riemann {
-        RiemannChoice::Pvrs => with_riemann(sim, k, &Pvrs, points, min_fraction),
+        RiemannChoice::Pvrs => with_riemann(sim, k, &Pvrs, points),
         RiemannChoice::LowDissipation => with_riemann(
             sim,
             k,
@@ -109,7 +123,6 @@ fn with_kernel<const D: usize, K: Kernel<D>>(
                 beta_min: s.beta_min,
             },
             points,
-            min_fraction,
         ),
     }
 }
@@ -119,24 +132,23 @@ fn with_riemann<const D: usize, K: Kernel<D>, R: RiemannSolver>(
     k: &K,
     r: &R,
     points: &[(Vector<D>, usize)],
-    min_fraction: f64,
-) -> Result<Vec<(f64, f64)>, neighbors::Error> {
+) -> Result<Vec<f64>, neighbors::Error> {
     match sim.params.scheme.limiter {
-        LimiterChoice::Minmod => at_points(sim, k, r, &Minmod, points, min_fraction),
-        LimiterChoice::VanAlbada => at_points(sim, k, r, &VanAlbada, points, min_fraction),
-        LimiterChoice::None => at_points(sim, k, r, &Unlimited, points, min_fraction),
-        LimiterChoice::FirstOrder => at_points(sim, k, r, &FirstOrder, points, min_fraction),
+        LimiterChoice::Minmod => at_points(sim, k, r, &Minmod, points),
+        LimiterChoice::VanAlbada => at_points(sim, k, r, &VanAlbada, points),
+        LimiterChoice::None => at_points(sim, k, r, &Unlimited, points),
+        LimiterChoice::FirstOrder => at_points(sim, k, r, &FirstOrder, points),
     }
 }
 
+/// This rank's `(Σ ω W p*, Σ ω W)` at every point, flat.
 fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     sim: &Simulation<D>,
     kernel: &K,
     riemann: &R,
     limiter: &L,
     points: &[(Vector<D>, usize)],
-    min_fraction: f64,
-) -> Result<Vec<(f64, f64)>, neighbors::Error> {
+) -> Result<Vec<f64>, neighbors::Error> {
     // With symmetry planes the mirror ghosts count, two supports deep, so that the ghosts
     // within a support of a probe have whole supports for their gradients.
     let support = sim.support();
@@ -188,7 +200,7 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     let choice = sim.params.scheme.wall_pressure;
     let summed = view.summed.as_deref();
     // (Σ ω W p*, Σ ω W) at every point, over this rank's rows.
-    let mut sums: Vec<f64> = points
+    let sums: Vec<f64> = points
         .par_iter()
         .flat_map_iter(|&(x0, k)| {
             let (nk, vk, rk) = (walls.normal[k], walls.vel[k], walls.pos[k]);
@@ -229,19 +241,7 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
             [num, gamma]
         })
         .collect();
-    // On several ranks every rank's sums, added in rank order.
-    sim.comm().all_reduce_sum(&mut sums);
-    Ok(sums
-        .chunks_exact(2)
-        .map(|s| {
-            let (num, gamma) = (s[0], s[1]);
-            if gamma >= min_fraction && gamma > 0.0 {
-                (num / gamma, gamma)
-            } else {
-                (f64::NAN, gamma)
-            }
-        })
-        .collect())
+    Ok(sums)
 }
 
 /// The wall pressure and fluid fraction `Γ` at the wall elements `elements` (indices into

@@ -93,11 +93,8 @@ pub fn write_pvtu(
     }
     s.push_str("</PPointData>\n<PPoints>\n");
     array(&mut s, "Points", "Float64", 3);
-    s.push_str("</PPoints>\n<PCells>\n");
-    array(&mut s, "connectivity", "Int64", 1);
-    array(&mut s, "offsets", "Int64", 1);
-    array(&mut s, "types", "UInt8", 1);
-    s.push_str("</PCells>\n");
+    // The cells are the pieces' own (one vertex per point); the format declares none here.
+    s.push_str("</PPoints>\n");
     for piece in pieces {
         let _ = writeln!(s, "<Piece Source=\"{piece}\"/>");
     }

@@ -28,8 +28,8 @@ pub struct CommTimes {
     /// Collectives called.
     pub calls: u64,
     /// Bytes this rank sent to the others: personalised exchanges (halo rows, migrations)
-    /// and its part of every all-gather (outputs that gather the particles), once per other
-    /// rank.
+    /// and its part of every all-gather (the halo's boxes, the unknowns' counts, the
+    /// gathered particles of an output), once per other rank.
     pub bytes_sent: u64,
 }
 
