@@ -1181,20 +1181,15 @@ impl<const D: usize> Simulation<D> {
         // ghosts of the owned rows count too, as on one rank, the halo rows' are their
         // owners'. Their pairs are found here (rarely needed: an inlet with the Riemann
         // density on a plane).
-        let ghost_rows: Vec<usize> = match (&self.symmetry, &self.ranks) {
+        let (ghost_rows, ghost_list) = match (&self.symmetry, &self.ranks) {
             (Some(sym), Some(_)) => {
                 let start = self.halo.pos.len() - sym.ghosts();
                 let owned = self.particles.len();
-                (0..sym.ghosts())
+                let rows: Vec<usize> = (0..sym.ghosts())
                     .filter(|&g| sym.source(g) < owned)
                     .map(|g| start + g)
-                    .collect()
-            }
-            _ => Vec::new(),
-        };
-        let ghost_list = match (&self.symmetry, &self.ranks) {
-            (Some(_), Some(_)) => {
-                let pos: Vec<Vector<D>> = ghost_rows.iter().map(|&r| self.halo.pos[r]).collect();
+                    .collect();
+                let pos: Vec<Vector<D>> = rows.iter().map(|&r| self.halo.pos[r]).collect();
                 let built = WallList::build(&self.domain, &pos, &walls.pos, self.support());
                 // A failure on one rank fails them all before the sums' reduction.
                 let (list, r) = match built {
@@ -1202,9 +1197,9 @@ impl<const D: usize> Simulation<D> {
                     Err(e) => (None, Err(Error::from(e))),
                 };
                 self.agree(r)?;
-                list
+                (rows, list)
             }
-            _ => None,
+            _ => (Vec::new(), None),
         };
         let more = ghost_list.as_ref().map(|l| (l, &ghost_rows[..]));
         let ws = &self.ws;

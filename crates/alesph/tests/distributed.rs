@@ -126,6 +126,23 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     }
 }
 
+/// `run::run` of `case` (from `file`) on `size` thread ranks, all writing to `dir`, with or
+/// without frames; the summaries in rank order.
+fn run_in(
+    case: &alesph::config::Case,
+    file: &str,
+    dir: &std::path::Path,
+    size: usize,
+    frames: bool,
+) -> Vec<alesph::run::Summary> {
+    on_shared_ranks(size, |_, comm| {
+        let mut opts = alesph::run::RunOptions::new(dir.to_path_buf());
+        opts.frames = frames;
+        opts.comm = Some(comm);
+        alesph::run::run(case, file, &opts, &mut |_| {}).unwrap()
+    })
+}
+
 /// `run::run` of `case` on `size` thread ranks writing to one folder, as MPI processes do
 /// (rank 0 the outputs, every rank its checkpoint pieces), optionally restarting from
 /// checkpoint `restart.1` of the run in folder `restart.0` (copied into the folder, where a
@@ -740,12 +757,7 @@ fn series_rows_gather_only_where_the_metrics_read_every_particle() {
         // A folder of its own: the other tests run theirs at the same time.
         let dir = support::scratch(&format!("{name}-rows-2"));
         let path = support::repo().join(file).display().to_string();
-        let s = on_shared_ranks(2, |_, comm| {
-            let mut opts = alesph::run::RunOptions::new(dir.clone());
-            opts.frames = false;
-            opts.comm = Some(comm);
-            alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
-        });
+        let s = run_in(&case, &path, &dir, 2, false);
         let bytes = s[0].rank_seconds.iter().map(|r| r.bytes_sent).sum();
         (bytes, s[0].steps)
     };
@@ -805,11 +817,7 @@ fn frames_on_two_ranks_are_pieces_of_the_one_rank_frames() {
         let path = support::repo().join(file).display().to_string();
         let [one, two] = [1, 2].map(|size| {
             let dir = support::scratch(&format!("{name}-frames-{size}"));
-            on_shared_ranks(size, |_, comm| {
-                let mut opts = alesph::run::RunOptions::new(dir.clone());
-                opts.comm = Some(comm);
-                alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
-            });
+            run_in(&case, &path, &dir, size, true);
             dir
         });
         let listed = |d: &std::path::Path| -> Vec<String> {
