@@ -490,7 +490,9 @@ pub fn detect<const D: usize, K: Kernel<D>>(
 
 /// [`detect`] over `[owned | copies]` rows: the owned rows decided from their supports, the
 /// copies' taken from their owners ([`Copies`]); the counts are of the owned rows. Every pair
-/// of an owned row within the support must be in `nl` (copies a support deep at least).
+/// of an owned row within the support must be in `nl` (copies a support deep at least). `nl`
+/// and the wall list may have rows for the owned particles only (their neighbours among every
+/// row, as a rank builds them): the copies' rows are never read.
 pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
     walls: Option<(&WallList<D>, &Walls<D>)>,
@@ -500,22 +502,24 @@ pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
     copies: Option<&dyn Copies<D>>,
     out: &mut Detection<D>,
 ) -> Result<Info, Error> {
-    let n = nl.len();
+    let n = vol.len();
     let owned = copies.map_or(n, |c| c.owned());
     let h = kernel.h();
     check(params, h, kernel.support())?;
-    if vol.len() != n {
+    // Lists with a row for every particle, or (with copies) for the owned ones only.
+    let rows = nl.len();
+    if rows != n && rows != owned {
         return Err(Error::LengthMismatch {
             what: "vol",
-            expected: n,
-            got: vol.len(),
+            expected: rows,
+            got: n,
         });
     }
     if let Some((wl, _)) = walls {
-        if wl.start.len() != n + 1 {
+        if wl.start.len() != rows + 1 {
             return Err(Error::LengthMismatch {
                 what: "the fluid–wall list",
-                expected: n,
+                expected: rows,
                 got: wl.start.len().saturating_sub(1),
             });
         }

@@ -647,8 +647,10 @@ impl<const D: usize> Simulation<D> {
                     g
                 });
                 with_ghosts(&ghosts, &mut pos, &mut vol);
+                // Rows for the owned particles only: a halo or ghost row's ∇C, detection
+                // and ACS are its owner's, so its own neighbours are never needed.
                 let mut verlet = VerletList::default();
-                let built = verlet.rebuild(&domain, &pos, radius);
+                let built = verlet.rebuild_rows(&domain, &pos, self.particles.len(), radius);
                 self.agree(built.map_err(Error::from))?;
                 (plan, verlet, ghosts, pos, vol)
             }
@@ -656,9 +658,10 @@ impl<const D: usize> Simulation<D> {
         let radius = verlet.binned_state().1;
         let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
         let walls = mirrored.as_ref().unwrap_or(&self.walls);
+        let owned = self.particles.len();
         let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
             verlet.pairs(&domain, p, radius, support, out)?;
-            *wout = WallList::build(&domain, p, &walls.pos, support)?;
+            *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
             Ok(())
         };
         let comm = self.comm.as_ref();
@@ -2024,9 +2027,28 @@ impl<const D: usize> Simulation<D> {
             }
             (None, None) => (&self.particles.pos, &self.particles.vol, &self.walls),
         };
-        let grid = CellGrid::build(&self.domain, pos, support)?;
-        let nl = NeighborList::build(&grid, &self.domain, pos, support);
-        let wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
+        // On ranks the lists have rows for the owned particles only: the copies' rows are
+        // their owners'.
+        let rows = match on_ranks {
+            Some(_) => self.particles.len(),
+            None => pos.len(),
+        };
+        let domain = &self.domain;
+        let mut lists = None;
+        let built = CellGrid::build(domain, pos, support)
+            .and_then(|grid| {
+                let nl = NeighborList::build_rows(&grid, domain, pos, rows, support);
+                Ok((
+                    nl,
+                    WallList::build(domain, &pos[..rows], &all_walls.pos, support)?,
+                ))
+            })
+            .map(|l| lists = Some(l))
+            .map_err(Error::from);
+        // Every rank learns of a failed search before the detection's exchanges, which a
+        // rank that stopped here would leave the others waiting in.
+        self.agree(built)?;
+        let (nl, wl) = lists.expect("every rank built its lists");
         let walls = (!all_walls.is_empty()).then_some((&wl, all_walls));
         let h = self.params.h;
         let mut out = Detection::default();

@@ -398,3 +398,51 @@ fn consistent_acs_volume_keeps_uniform_density_on_irregular_lattices() {
         worst[0]
     );
 }
+
+/// A rank's lists have rows for its owned particles only ([`NeighborList::build_rows`]): ∇C
+/// and the ACS then give those rows bit for bit what lists over every row give, and leave the
+/// other rows (the halo, filled from their owners) as they were.
+#[test]
+fn lists_of_the_first_rows_give_those_rows_and_leave_the_rest() {
+    let dx = 0.1;
+    let (domain, pos, vol) = perturbed::<2>(16, dx, 0.1, 5);
+    let k = WendlandC6::<2>::new(2.0 * dx);
+    let grid = alesph::neighbors::CellGrid::build(&domain, &pos, k.support()).unwrap();
+    let all = NeighborList::build(&grid, &domain, &pos, k.support());
+    let owned = 100;
+    let first = NeighborList::build_rows(&grid, &domain, &pos, owned, k.support());
+    assert_eq!(first.len(), owned);
+    let mark = Vector([7.0, -7.0]);
+    let (mut g_all, mut g_first) = (vec![Vector::ZERO; pos.len()], vec![mark; pos.len()]);
+    concentration_gradient(&all, None, &k, &vol, &mut g_all);
+    concentration_gradient(&first, None, &k, &vol, &mut g_first);
+    assert_eq!(g_first[..owned], g_all[..owned]);
+    assert!(g_first[owned..].iter().all(|&g| g == mark));
+    assert!(
+        g_all[..owned].iter().any(|g| k.h() * g.norm() > 1e-3),
+        "a perturbed lattice has ∇C"
+    );
+
+    let mut rng = XorShift64(2);
+    let n = pos.len();
+    let rho: Vec<f64> = (0..n).map(|_| 1.0 + 0.01 * rng.uniform()).collect();
+    let vel: Vec<Vector<2>> = (0..n).map(|_| Vector::splat(rng.uniform() - 0.5)).collect();
+    let shift: Vec<Vector<2>> = (0..n)
+        .map(|_| Vector::splat(0.02 * dx * rng.uniform()))
+        .collect();
+    let m: Vec<f64> = (0..n).map(|i| vol[i] * rho[i]).collect();
+    let q: Vec<Vector<2>> = (0..n).map(|i| vel[i] * m[i]).collect();
+    let start = Particles::from_conserved(pos.clone(), vol.clone(), m, q);
+    let (mut p_all, mut p_first) = (start.clone(), start.clone());
+    for (nl, p) in [(&all, &mut p_all), (&first, &mut p_first)] {
+        let volume = AcsVolume::Consistent;
+        advection_correction(nl, None, &k, &shift, &rho, &vel, volume, p);
+    }
+    assert_eq!(p_first.vol[..owned], p_all.vol[..owned]);
+    assert_eq!(p_first.mass[..owned], p_all.mass[..owned]);
+    assert_eq!(p_first.mom[..owned], p_all.mom[..owned]);
+    assert_eq!(p_first.vol[owned..], start.vol[owned..]);
+    assert_eq!(p_first.mass[owned..], start.mass[owned..]);
+    assert_eq!(p_first.mom[owned..], start.mom[owned..]);
+    assert_ne!(p_all.vol[owned..], start.vol[owned..]);
+}

@@ -141,10 +141,12 @@ pub fn advection_correction_at<const D: usize, K: Kernel<D>>(
     });
     let vol0 = particles.vol.clone();
     let p = particles;
-    p.vol
+    // Rows past the list's (a rank's halo and ghosts, which their owners correct) are kept.
+    let rows = nl.len();
+    p.vol[..rows]
         .par_iter_mut()
-        .zip(p.mass.par_iter_mut())
-        .zip(p.mom.par_iter_mut())
+        .zip(p.mass[..rows].par_iter_mut())
+        .zip(p.mom[..rows].par_iter_mut())
         .enumerate()
         .for_each(|(i, ((w, m), q))| {
             let (di, ri, vi) = (shift[i], rho[i], vel[i]);

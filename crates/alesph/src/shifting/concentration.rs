@@ -8,7 +8,9 @@ use crate::neighbors::{NeighborList, WallList};
 use crate::walls::Walls;
 use rayon::prelude::*;
 
-/// `∇C_i` of every particle into `out`; `walls` adds the wall elements near each particle.
+/// `∇C_i` of every particle of `nl` into `out`; `walls` adds the wall elements near each
+/// particle. Rows of `out` past the list's (a rank's halo and ghosts, filled from their owners)
+/// are left as they are.
 pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
     nl: &NeighborList<D>,
     walls: Option<(&WallList<D>, &Walls<D>)>,
@@ -16,19 +18,22 @@ pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
     vol: &[f64],
     out: &mut [Vector<D>],
 ) {
-    out.par_iter_mut().enumerate().for_each(|(i, g)| {
-        let mut s = Vector::ZERO;
-        for p in nl.range(i) {
-            s += nl.dr[p] * (vol[nl.j[p] as usize] * kernel.dw_over_r(nl.r[p]));
-        }
-        if let Some((wl, w)) = walls {
-            for p in wl.range(i) {
-                let k = wl.k[p] as usize;
-                s += w.normal[k] * (w.area[k] * kernel.w(wl.r[p]));
+    out[..nl.len()]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, g)| {
+            let mut s = Vector::ZERO;
+            for p in nl.range(i) {
+                s += nl.dr[p] * (vol[nl.j[p] as usize] * kernel.dw_over_r(nl.r[p]));
             }
-        }
-        *g = s;
-    });
+            if let Some((wl, w)) = walls {
+                for p in wl.range(i) {
+                    let k = wl.k[p] as usize;
+                    s += w.normal[k] * (w.area[k] * kernel.w(wl.r[p]));
+                }
+            }
+            *g = s;
+        });
 }
 
 /// `L∞(∇C) = max_i h|∇C_i|` over this rank's particles (reduce over ranks separately).

@@ -211,7 +211,9 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
 /// rows and copies the halo's from their owners ([`crate::free_surface::Copies`]), and its
 /// counts are over all ranks. With `ghosts` (symmetry planes) the rows are
 /// `[owned | halo | ghost]`, the ghosts those of the `[owned | halo]` rows, filled after the
-/// halo from their sources.
+/// halo from their sources. `neighbors` may build rows for the owned particles only (their
+/// neighbours among every row): nothing reads a halo or ghost row's own list, since those rows'
+/// `∇C`, detection and ACS are their owners'.
 #[allow(clippy::too_many_arguments)]
 pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     kernel: &K,
@@ -312,7 +314,8 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         if first {
             // Particles whose support reaches an inlet face are held (`inlet_band`).
             if let Some((wl, walls)) = wl {
-                for (i, f) in held.iter_mut().enumerate() {
+                let listed = wl.start.len() - 1;
+                for (i, f) in held.iter_mut().enumerate().take(listed) {
                     *f = inlet_band(wl, walls, i);
                 }
                 frozen.clone_from(&held);

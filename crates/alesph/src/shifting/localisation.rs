@@ -25,7 +25,10 @@ pub fn flag<const D: usize>(
         .collect();
     let mark: Vec<bool> = (0..grad_c.len())
         .into_par_iter()
-        .map(|i| !frozen[i] && (above[i] || nl.range(i).any(|p| above[nl.j[p] as usize])))
+        .map(|i| {
+            // Rows without a list (a rank's halo and ghosts) are frozen: never unknowns.
+            i < nl.len() && !frozen[i] && (above[i] || nl.range(i).any(|p| above[nl.j[p] as usize]))
+        })
         .collect();
     let mut index = vec![NOT_FLAGGED; grad_c.len()];
     let mut flagged = Vec::new();

@@ -125,9 +125,15 @@ impl<const D: usize> Surface<D> {
     ) -> Self {
         let n = det.flag.len();
         let radius = kernel.support();
+        // Rows past the list's (a rank's copies, whose owners' values the caller takes) get
+        // no weight here.
+        let listed = nl.len();
         let rows: Vec<(f64, Vector<D>, f64)> = (0..n)
             .into_par_iter()
             .map(|i| {
+                if i >= listed {
+                    return (0.0, Vector::ZERO, f64::INFINITY);
+                }
                 if det.flag[i] == Flag::Surface {
                     return (1.0, det.normal[i], 0.0);
                 }
