@@ -176,6 +176,11 @@ metrics! {
     /// Perturbed lattice: matrix bytes streamed per product over the solve time (a lower
     /// bound on the bandwidth the product reached).
     MatvecBandwidthGbPerS => "matvec_bandwidth_gb_per_s",
+    /// Perturbed lattice on MPI ranks: the largest rank's fluid pairs over the mean (1 is a
+    /// perfect balance of the shifting's work).
+    RankPairImbalance => "rank_pair_imbalance",
+    /// Perturbed lattice on MPI ranks: halo rows over owned rows, summed over the ranks.
+    HaloOverOwned => "halo_over_owned",
 }
 
 impl fmt::Display for Metric {

@@ -37,6 +37,17 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
         let owned: usize = ranks.iter().map(|r| r.ids.len()).sum();
         assert_eq!(owned, n * n * n, "every particle owned once");
         assert!(ranks.iter().all(|r| r.halo > 0 && r.halo < n * n * n));
+        // Every rank reports the same loads; a pair is in its owner's row alone, so the
+        // ranks' pairs add up to the one rank's.
+        let load = &ranks[0].load;
+        assert_eq!(load.len(), size);
+        assert!(ranks.iter().all(|r| &r.load == load));
+        for (l, r) in load.iter().zip(&ranks) {
+            assert_eq!((l.owned, l.halo, l.pairs), (r.ids.len(), r.halo, r.pairs));
+        }
+        let pairs: usize = load.iter().map(|l| l.pairs).sum();
+        assert_eq!(pairs, serial.pairs, "{size} ranks");
+        assert_eq!(serial.load.len(), 1);
         let (dh, dp) = cube_difference(&serial, &ranks, 1.0 / n as f64);
         eprintln!("{size} ranks: L∞ history {dh:.1e} (relative), positions {dp:.1e} Δ");
         assert!(dh < 1e-10, "{size} ranks: L∞ history differs by {dh:e}");

@@ -138,7 +138,12 @@ impl<const D: usize> Case<D> for PerturbedLatticeCase {
         };
         let its = info.newton_iterations.max(1) as f64;
         let [sg, sa, ss] = info.seconds;
-        vec![
+        let on_ranks = [
+            info.pair_imbalance()
+                .map(|v| (Metric::RankPairImbalance, v)),
+            info.halo_over_owned().map(|v| (Metric::HaloOverOwned, v)),
+        ];
+        let mut m = vec![
             (Metric::LinfGradcInitial, info.linf_before),
             (Metric::LinfGradc, info.linf_after),
             (Metric::LinfGradcWorstCheck, *worst),
@@ -164,6 +169,8 @@ impl<const D: usize> Case<D> for PerturbedLatticeCase {
                 Metric::MatvecBandwidthGbPerS,
                 info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9,
             ),
-        ]
+        ];
+        m.extend(on_ranks.into_iter().flatten());
+        m
     }
 }

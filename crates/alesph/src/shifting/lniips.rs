@@ -130,6 +130,34 @@ pub struct Info {
     pub seconds: [f64; 3],
     /// Counts of the free-surface detection, when it ran.
     pub free_surface: Option<free_surface::Info>,
+    /// On ranks, each rank's load at the call's start, in rank order.
+    pub load: Vec<RankLoad>,
+}
+
+/// One rank's share of a distributed call ([`lniips_on_ranks`]): what its compute scales with.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RankLoad {
+    /// Particles it owns (its unknowns, at most).
+    pub owned: usize,
+    /// Other ranks' particles it holds as halo.
+    pub halo: usize,
+    /// Fluid pairs of its owned rows within the support (∇C, the matrix rows' blocks).
+    pub pairs: usize,
+}
+
+impl Info {
+    /// The largest rank's pairs over the mean (1 is a perfect balance; `None` on one rank).
+    pub fn pair_imbalance(&self) -> Option<f64> {
+        let pairs = self.load.iter().map(|l| l.pairs as f64);
+        let mean = pairs.clone().sum::<f64>() / self.load.len().max(1) as f64;
+        (!self.load.is_empty() && mean > 0.0).then(|| pairs.fold(0.0, f64::max) / mean)
+    }
+
+    /// The halo rows over the owned ones, summed over the ranks (`None` on one rank).
+    pub fn halo_over_owned(&self) -> Option<f64> {
+        let owned: usize = self.load.iter().map(|l| l.owned).sum();
+        (owned > 0).then(|| self.load.iter().map(|l| l.halo).sum::<usize>() as f64 / owned as f64)
+    }
 }
 
 /// Why shifting failed.
@@ -237,6 +265,19 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     let (mut info, total) = lniips_rows(
         kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, rows,
     )?;
+    let owned = pos.len() - halo.len() - ghosts.map_or(0, |g| g.ghosts());
+    // `before` holds the lists of the call's start, rows for the owned particles.
+    let mine = [owned, halo.len(), before.fluid.pairs()].map(|c| c as f64);
+    let mut all = Vec::new();
+    comm.all_gather(&mine, &mut all);
+    info.load = all
+        .chunks_exact(3)
+        .map(|c| RankLoad {
+            owned: c[0] as usize,
+            halo: c[1] as usize,
+            pairs: c[2] as usize,
+        })
+        .collect();
     // The matrix and the clamped particles over all ranks (the other counts are global).
     let mut m = [
         info.matrix_bytes as f64,

@@ -229,20 +229,24 @@ pub fn lift<const D: usize>(p: &[f64], n: &[f64], area: f64) -> walls::Element<D
     }
 }
 
-/// What one rank returns from [`shift_walled_cube`]: the L∞(∇C) history, and the global index
-/// and final position of each particle it owns.
+/// What one rank returns from [`shift_walled_cube`]: the L∞(∇C) history, the global index
+/// and final position of each particle it owns, and every rank's load (empty on one rank).
 pub struct CubeShift {
     pub history: Vec<f64>,
     pub ids: Vec<usize>,
     pub pos: Vec<Vector<3>>,
     pub halo: usize,
     pub newton: usize,
+    pub load: Vec<alesph::shifting::RankLoad>,
+    /// Fluid pairs of this rank's rows at the start.
+    pub pairs: usize,
 }
 
 /// The walled cube of paper §5 (`n³` particles, perturbed by ±0.1Δ per component), shifted by
 /// `iterations` Newton–Raphson iterations of L-NIIPS on the ranks of `comm`: every rank builds
 /// the same lattice, keeps its part by [`alesph::parallel::bisect`] and adds the halo, a
-/// kernel support and the shift limit deep. One rank is the serial reference.
+/// kernel support and the shift limit deep, with lists for its owned rows only (as
+/// `Simulation` builds them). One rank is the serial reference.
 pub fn shift_walled_cube(
     comm: &dyn alesph::parallel::Communicator,
     n: usize,
@@ -277,9 +281,11 @@ pub fn shift_walled_cube(
     halo.fill_vectors(comm, &mut ext);
     let vol = vec![vol; ext.len()];
     let support = k.support();
+    let owned = ids.len();
     let mut refresh = |p: &[Vector<3>], out: &mut NeighborList<3>, w: &mut WallList<3>| {
-        *out = neighbours(&domain, p, support);
-        *w = WallList::build(&domain, p, &walls.pos, support)?;
+        let grid = alesph::neighbors::CellGrid::build(&domain, p, support)?;
+        *out = NeighborList::build_rows(&grid, &domain, p, owned, support);
+        *w = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
         Ok(())
     };
     let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
@@ -307,6 +313,8 @@ pub fn shift_walled_cube(
         pos: ext,
         halo: halo.len(),
         newton: info.newton_iterations,
+        load: info.load,
+        pairs: before.fluid.pairs(),
     }
 }
 
