@@ -181,6 +181,9 @@ metrics! {
     RankPairImbalance => "rank_pair_imbalance",
     /// Perturbed lattice on MPI ranks: halo rows over owned rows, summed over the ranks.
     HaloOverOwned => "halo_over_owned",
+    /// Perturbed lattice on MPI ranks: the shifting's halo built anew within the call (a
+    /// call without a shift limit, as its particles moved).
+    HaloRebuilds => "halo_rebuilds",
 }
 
 impl fmt::Display for Metric {

@@ -154,10 +154,10 @@ pub enum Error {
     /// before the failing one left them, and the ledger has booked those).
     #[error(transparent)]
     Population(#[from] population::Error),
-    /// A particle of a distributed shifting call moved further than its halo allows; the
-    /// positions are those before the call. Without a shift limit [`Simulation::shift`] takes
-    /// such a call again over a deeper halo; with one the halo covers the limit, so this is a
-    /// guard that should not fire.
+    /// A particle of a distributed shifting call with a shift limit moved further than its
+    /// halo allows; the positions are those before the call. The halo covers the limit, so
+    /// this is a guard that should not fire (without a limit a call builds its halo anew
+    /// as the particles move).
     #[error(
         "a particle shifted by {shift:.3} Δ in one call on several ranks, where its halo \
          allows {allowed:.3} Δ (twice the shift beyond the kernel support)"
@@ -196,10 +196,9 @@ pub enum Error {
 #[derive(Clone, Debug)]
 struct Ranks<const D: usize> {
     /// Depth of the shifting's halo beyond the kernel support without a shift limit (one
-    /// spacing at first, deepened by a call that shifted further): a shifting call may then
-    /// move a particle by half of it. With a limit the halo reaches twice the limit beyond
-    /// the support. Not saved in a checkpoint: a restarted run starts again from one
-    /// spacing, and may repeat one refused call (the result is the same to rounding).
+    /// spacing): a call pauses where a particle has moved by half of it and goes on over a
+    /// halo built anew (`shifting::lniips_resumable`). With a limit the halo reaches twice
+    /// the limit beyond the support.
     margin: f64,
     /// The cuts particles migrate by at a rebinning, set at the last (re-)balancing.
     partition: parallel::Partition<D>,
@@ -218,11 +217,6 @@ struct Ranks<const D: usize> {
 
 /// Re-balancing threshold of a distributed run: the largest rank over the mean count.
 const IMBALANCE: f64 = 1.1;
-
-/// A shifting call without a limit refused for a shallow halo is taken again with a halo
-/// this many times deeper than the shifts it made need (twice the largest shift beyond the
-/// support), as the shifts over the deeper halo may differ.
-const UNLIMITED_HEADROOM: f64 = 1.25;
 
 /// Whole-domain diagnostics (reduced over ranks).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -656,31 +650,67 @@ impl<const D: usize> Simulation<D> {
             }
         };
         let radius = verlet.binned_state().1;
-        let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
-        let walls = mirrored.as_ref().unwrap_or(&self.walls);
         let owned = self.particles.len();
-        let mut refresh = |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
-            verlet.pairs(&domain, p, radius, support, out)?;
-            *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
-            Ok(())
+        // Without a limit the call pauses where a particle has moved by half the margin from
+        // where its halo was built, and goes on over a halo built around the new positions
+        // (`lniips_resumable`). The ACS then reads the start's rows: its lists are of them.
+        let reach = sp.max_shift.is_none().then_some(0.5 * margin);
+        let start = (halo.clone(), ghosts.clone(), pos.len(), vol.clone());
+        let (mut halo, mut ghosts, mut vol) = (halo, ghosts, vol);
+        let mut progress = shifting::Progress::default();
+        let (info, total) = loop {
+            let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
+            let walls = mirrored.as_ref().unwrap_or(&self.walls);
+            let mut refresh =
+                |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
+                    verlet.pairs(&domain, p, radius, support, out)?;
+                    *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
+                    Ok(())
+                };
+            let comm = self.comm.as_ref();
+            let (before, scratch) = (&mut self.ws.before_shift, &mut self.ws.shift_scratch);
+            let call = shifting::Call {
+                halo: &halo,
+                ghosts: ghosts.as_ref(),
+                reach,
+            };
+            let done = shifting::lniips_resumable(
+                k,
+                &domain,
+                dx,
+                &mut pos,
+                &vol,
+                walls,
+                &mut refresh,
+                sp,
+                comm,
+                before,
+                scratch,
+                call,
+                &mut progress,
+            )?;
+            if let Some(done) = done {
+                break done;
+            }
+            // Paused: the halo, ghosts and candidates anew around the owned rows' positions.
+            pos.truncate(owned);
+            let plan = parallel::Halo::build(&domain, &pos, radius, comm);
+            let m = owned + plan.len();
+            pos.resize(m, Vector::ZERO);
+            plan.fill_vectors(comm, &mut pos);
+            vol.truncate(owned);
+            vol.resize(m, 0.0);
+            plan.fill_scalars(comm, &mut vol);
+            ghosts = self.symmetry.as_ref().map(|s| {
+                let mut g = s.clone();
+                g.select(&pos, radius + self.params.h);
+                g
+            });
+            with_ghosts(&ghosts, &mut pos, &mut vol);
+            let built = verlet.rebuild_rows(&domain, &pos, owned, radius);
+            self.agree(built.map_err(Error::from))?;
+            halo = plan;
         };
-        let comm = self.comm.as_ref();
-        let (before, scratch) = (&mut self.ws.before_shift, &mut self.ws.shift_scratch);
-        let (info, total) = shifting::lniips_on_ranks(
-            k,
-            &domain,
-            dx,
-            &mut pos,
-            &vol,
-            walls,
-            &mut refresh,
-            sp,
-            comm,
-            before,
-            scratch,
-            &halo,
-            ghosts.as_ref(),
-        )?;
         let n = self.particles.len();
         if skin_radius - support > margin {
             if let Some(r) = self.ranks.as_mut() {
@@ -688,15 +718,40 @@ impl<const D: usize> Simulation<D> {
             }
         }
         let comm = self.comm.as_ref();
-        let largest = comm.all_reduce_max(total[..n].iter().map(|s| s.norm()).fold(0.0, f64::max));
-        // A particle that moved by more than half the margin may have met one beyond the
-        // halo: refuse the result rather than return one that missed a neighbour.
-        if largest > 0.5 * margin * (1.0 + 1e-12) {
-            return Err(Error::HaloTooShallow {
-                shift: largest / dx,
-                allowed: 0.5 * margin / dx,
-            });
+        if sp.max_shift.is_some() {
+            // A particle that moved by more than half the margin may have met one beyond
+            // the halo: refuse the result rather than return one that missed a neighbour.
+            let largest =
+                comm.all_reduce_max(total[..n].iter().map(|s| s.norm()).fold(0.0, f64::max));
+            if largest > 0.5 * margin * (1.0 + 1e-12) {
+                return Err(Error::HaloTooShallow {
+                    shift: largest / dx,
+                    allowed: 0.5 * margin / dx,
+                });
+            }
         }
+        // The ACS reads the rows of the call's start (its lists are of them): after a pause,
+        // the shifts and positions over those rows, from their owners.
+        let (halo, ghosts, start_len, vol) = start;
+        let (total, pos) = match progress.pauses() {
+            0 => (total, pos),
+            _ => {
+                let (mut t, mut x) = (total, pos);
+                for v in [&mut t, &mut x] {
+                    v.truncate(n);
+                    v.resize(start_len, Vector::ZERO);
+                    halo.fill_vectors(comm, v);
+                }
+                if let Some(g) = &ghosts {
+                    g.fill_vectors(&mut t);
+                    g.refresh_positions(&mut x);
+                }
+                (t, x)
+            }
+        };
+        let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
+        let walls = mirrored.as_ref().unwrap_or(&self.walls);
+        let before = &self.ws.before_shift;
         let p = &mut self.particles;
         if acs {
             // The pre-shift state over `[owned | halo | ghost]` (the lists in `before` are of
@@ -1810,20 +1865,7 @@ impl<const D: usize> Simulation<D> {
     ) -> Result<shifting::Info, Error> {
         if let Some(r) = &self.ranks {
             let margin = r.margin;
-            return match self.shift_on_ranks(k, sp, acs, margin) {
-                // Without a shift limit a call may move a particle further than its halo
-                // covers: refused on every rank with the positions untouched, it is taken
-                // again over a halo deep enough for the shifts it made (at least twice as
-                // deep), which the calls after it keep.
-                Err(Error::HaloTooShallow { shift, .. }) if sp.max_shift.is_none() => {
-                    let dx = self.params.h / self.params.h_over_dx;
-                    if let Some(r) = self.ranks.as_mut() {
-                        r.margin = (2.0 * UNLIMITED_HEADROOM * shift * dx).max(2.0 * margin);
-                    }
-                    self.shift_with(k, sp, acs)
-                }
-                r => r,
-            };
+            return self.shift_on_ranks(k, sp, acs, margin);
         }
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;

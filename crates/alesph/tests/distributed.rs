@@ -59,7 +59,7 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
 /// takes): rank 0 writes the one-rank run's `series.csv` and the same metrics to 1e-10, and
 /// the other rank only its pieces of the checkpoints and frames. The case's one call of 250
 /// Newton iterations without a shift limit moves particles by more than its first halo
-/// covers (2.3 Δ against 0.5 Δ): it is taken again over a deeper one.
+/// covers (2.3 Δ against 0.5 Δ): it pauses and goes on over halos built anew.
 #[test]
 fn a_distributed_run_writes_the_one_rank_outputs() {
     use alesph::parallel::{Communicator, ThreadComm};
@@ -124,6 +124,8 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     for s in &summaries {
         assert_eq!(s.ranks, 2);
         assert_eq!(s.particles, serial.particles);
+        let rebuilds = s.metrics["halo_rebuilds"];
+        assert!(rebuilds >= 2.0, "the halo was built anew {rebuilds} times");
         for (k, v) in &serial.metrics {
             if k.starts_with("seconds") || k.starts_with("matrix") || k.starts_with("matvec") {
                 continue;

@@ -215,7 +215,10 @@ fn distributed_lniips(comm: &MpiComm) {
     };
     assert_eq!(gathered.ids.len(), n * n * n, "every particle owned once");
     let pairs: usize = mine.load.iter().map(|l| l.pairs).sum();
-    assert_eq!(pairs, serial.pairs, "the ranks' pairs add up to the one rank's");
+    assert_eq!(
+        pairs, serial.pairs,
+        "the ranks' pairs add up to the one rank's"
+    );
     let (dh, dp) = cube_difference(&serial, &[gathered], 1.0 / n as f64);
     assert!(dh < 1e-10, "L∞ history differs by {dh:e}");
     assert!(dp < 1e-10, "positions differ by {dp:e} Δ");

@@ -142,6 +142,7 @@ impl<const D: usize> Case<D> for PerturbedLatticeCase {
             info.pair_imbalance()
                 .map(|v| (Metric::RankPairImbalance, v)),
             info.halo_over_owned().map(|v| (Metric::HaloOverOwned, v)),
+            (!info.load.is_empty()).then_some((Metric::HaloRebuilds, info.halo_rebuilds as f64)),
         ];
         let mut m = vec![
             (Metric::LinfGradcInitial, info.linf_before),

@@ -130,8 +130,11 @@ pub struct Info {
     pub seconds: [f64; 3],
     /// Counts of the free-surface detection, when it ran.
     pub free_surface: Option<free_surface::Info>,
-    /// On ranks, each rank's load at the call's start, in rank order.
+    /// On ranks, each rank's load, in rank order.
     pub load: Vec<RankLoad>,
+    /// On ranks without a shift limit, the halo rebuilds within the call
+    /// ([`lniips_resumable`]).
+    pub halo_rebuilds: usize,
 }
 
 /// One rank's share of a distributed call ([`lniips_on_ranks`]): what its compute scales with.
@@ -139,7 +142,7 @@ pub struct Info {
 pub struct RankLoad {
     /// Particles it owns (its unknowns, at most).
     pub owned: usize,
-    /// Other ranks' particles it holds as halo.
+    /// Other ranks' particles it holds as halo (the last halo of a resumed call).
     pub halo: usize,
     /// Fluid pairs of its owned rows within the support (∇C, the matrix rows' blocks).
     pub pairs: usize,
@@ -222,9 +225,26 @@ pub fn lniips_with_ghosts<const D: usize, K: Kernel<D>>(
     ghosts: Option<&Symmetry<D>>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
     let rows = ghosts.map_or(Rows::Owned, Rows::Mirror);
-    lniips_rows(
-        kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, rows,
-    )
+    let mut progress = Progress::default();
+    match lniips_rows(
+        kernel,
+        domain,
+        dx,
+        pos,
+        vol,
+        walls,
+        neighbors,
+        params,
+        comm,
+        before,
+        scratch,
+        rows,
+        &mut progress,
+        None,
+    )? {
+        Some(done) => Ok(done),
+        None => unreachable!("a call without a reach never pauses"),
+    }
 }
 
 /// [`lniips`] on one rank of a distributed run: `pos` and `vol` are `[owned | halo]`
@@ -258,13 +278,120 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
     halo: &Halo,
     ghosts: Option<&Symmetry<D>>,
 ) -> Result<(Info, Vec<Vector<D>>), Error> {
+    let mut progress = Progress::default();
+    let call = Call {
+        halo,
+        ghosts,
+        reach: None,
+    };
+    match lniips_resumable(
+        kernel,
+        domain,
+        dx,
+        pos,
+        vol,
+        walls,
+        neighbors,
+        params,
+        comm,
+        before,
+        scratch,
+        call,
+        &mut progress,
+    )? {
+        Some(done) => Ok(done),
+        None => unreachable!("a call without a reach never pauses"),
+    }
+}
+
+/// The rows of one [`lniips_resumable`] call on a rank: its halo, its mirror ghosts, and how
+/// far a particle may move from where the halo was built before the call pauses.
+#[derive(Clone, Copy)]
+pub struct Call<'a, const D: usize> {
+    /// The other ranks' particles (`[owned | halo]`).
+    pub halo: &'a Halo,
+    /// The mirror ghosts of `[owned | halo]` (symmetry planes), after the halo.
+    pub ghosts: Option<&'a Symmetry<D>>,
+    /// The largest distance a particle may move from its position at the call's start before
+    /// the call pauses (half of the halo's depth beyond the support); `None`: never pauses
+    /// (the caller's halo covers every shift the call can make, as with a shift limit).
+    pub reach: Option<f64>,
+}
+
+/// What a paused [`lniips_resumable`] carries over to the call that resumes it: the
+/// iteration's state on the owned rows (accumulated shifts, frozen and held particles, the
+/// free-surface constraint of the start, the last step for the backtracking, the counts).
+/// The halo rows are never part of it, so the resuming call may bring other ones.
+#[derive(Default)]
+pub struct Progress<const D: usize> {
+    info: Info,
+    total: Vec<Vector<D>>,
+    frozen: Vec<bool>,
+    held: Vec<bool>,
+    surface: Option<Surface<D>>,
+    last: Option<Step<D>>,
+    restored: bool,
+    it: usize,
+    started: bool,
+}
+
+impl<const D: usize> Progress<D> {
+    /// Halo rebuilds so far (the pauses).
+    pub fn pauses(&self) -> usize {
+        self.info.halo_rebuilds
+    }
+}
+
+/// [`lniips_on_ranks`] that may pause: where a particle has moved from its position at the
+/// call's start by more than `call.reach` (checked before each iteration's neighbour search,
+/// over all ranks), it returns `None` with the state in `progress`, the positions as they are.
+/// The caller then builds a halo around the owned rows' new positions and calls again with
+/// the same `progress` (and the same `before`, whose lists stay those of the first call's
+/// start, for the ACS, with that call's rows). Without a shift limit a call can move a
+/// particle by several spacings; a halo deep enough for that from the start would hold most
+/// of the other ranks' particles. `Some` is the finished call: the shift of every row of the
+/// last call's layout and the counts of the whole iteration.
+#[allow(clippy::too_many_arguments)]
+pub fn lniips_resumable<const D: usize, K: Kernel<D>>(
+    kernel: &K,
+    domain: &Domain<D>,
+    dx: f64,
+    pos: &mut [Vector<D>],
+    vol: &[f64],
+    walls: &Walls<D>,
+    neighbors: &mut NeighborFn<D>,
+    params: &Params,
+    comm: &dyn Communicator,
+    before: &mut Pairs<D>,
+    scratch: &mut Pairs<D>,
+    call: Call<D>,
+    progress: &mut Progress<D>,
+) -> Result<Option<(Info, Vec<Vector<D>>)>, Error> {
+    let (halo, ghosts) = (call.halo, call.ghosts);
     let rows = match ghosts {
         None => Rows::Halo(halo),
         Some(g) => Rows::Both(g, halo),
     };
-    let (mut info, total) = lniips_rows(
+    let reach = call.reach;
+    let Some((mut info, total)) = lniips_rows(
         kernel, domain, dx, pos, vol, walls, neighbors, params, comm, before, scratch, rows,
-    )?;
+        progress, reach,
+    )?
+    else {
+        return Ok(None);
+    };
+    // The matrix and the clamped particles over all ranks (the other counts are global).
+    let mut m = [
+        info.matrix_bytes as f64,
+        info.matrix_blocks as f64,
+        info.clamped as f64,
+    ];
+    comm.all_reduce_sum(&mut m);
+    info.matrix_bytes = m[0] as usize;
+    info.matrix_blocks = m[1] as usize;
+    info.clamped = m[2] as usize;
+    // The detection counted the owned rows.
+    info.free_surface = info.free_surface.map(|fs| fs.summed(comm));
     let owned = pos.len() - halo.len() - ghosts.map_or(0, |g| g.ghosts());
     // `before` holds the lists of the call's start, rows for the owned particles.
     let mine = [owned, halo.len(), before.fluid.pairs()].map(|c| c as f64);
@@ -278,19 +405,7 @@ pub fn lniips_on_ranks<const D: usize, K: Kernel<D>>(
             pairs: c[2] as usize,
         })
         .collect();
-    // The matrix and the clamped particles over all ranks (the other counts are global).
-    let mut m = [
-        info.matrix_bytes as f64,
-        info.matrix_blocks as f64,
-        info.clamped as f64,
-    ];
-    comm.all_reduce_sum(&mut m);
-    info.matrix_bytes = m[0] as usize;
-    info.matrix_blocks = m[1] as usize;
-    info.clamped = m[2] as usize;
-    // The detection counted the owned rows.
-    info.free_surface = info.free_surface.map(|fs| fs.summed(comm));
-    Ok((info, total))
+    Ok(Some((info, total)))
 }
 
 /// The rows after the owned ones in the arrays of a call.
@@ -320,7 +435,9 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     before: &mut Pairs<D>,
     scratch: &mut Pairs<D>,
     rows: Rows<D>,
-) -> Result<(Info, Vec<Vector<D>>), Error> {
+    progress: &mut Progress<D>,
+    reach: Option<f64>,
+) -> Result<Option<(Info, Vec<Vector<D>>)>, Error> {
     let (ghosts, halo) = match rows {
         Rows::Owned => (None, None),
         Rows::Mirror(g) => (Some(g), None),
@@ -331,19 +448,60 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     let owned = n - ghosts.map_or(0, |g| g.ghosts()) - halo.map_or(0, |hl| hl.len());
     let h = kernel.h();
     let limit = params.max_shift.map(|f| f * dx);
-    let mut info = Info::default();
-    let mut total = vec![Vector::<D>::ZERO; n];
-    let mut frozen = vec![false; n];
-    // Held for the whole call (inlet band), unlike particles frozen on reaching the limit.
-    let mut held = vec![false; n];
+    // `held`: for the whole call (inlet band), unlike particles frozen on reaching the limit.
+    // `surface`: the constraint of the call's start. `last`: the last iteration's step, kept
+    // for the backtracking of the constrained iteration. `restored`: set once a rejected step
+    // was undone for good (evaluate the restored arrangement, stop). A resumed call brings
+    // them for its owned rows; its new halo rows are frozen and never held.
+    let Progress {
+        mut info,
+        mut total,
+        mut frozen,
+        mut held,
+        mut surface,
+        mut last,
+        mut restored,
+        mut it,
+        started,
+    } = std::mem::take(progress);
+    if started {
+        total.truncate(owned);
+        total.resize(n, Vector::ZERO);
+        frozen.truncate(owned);
+        frozen.resize(n, true);
+        held.truncate(owned);
+        held.resize(n, false);
+    } else {
+        total = vec![Vector::<D>::ZERO; n];
+        frozen = vec![false; n];
+        held = vec![false; n];
+    }
     let mut grad_c = vec![Vector::<D>::ZERO; n];
-    let mut surface: Option<Surface<D>> = None;
-    // The last iteration's step, kept for the backtracking of the constrained iteration.
-    let mut last: Option<Step<D>> = None;
-    // Set once a rejected step was undone for good: evaluate the restored arrangement, stop.
-    let mut restored = false;
-    let mut it = 0;
+    // Where this call's halo was built around the owned rows.
+    let anchor = reach.map(|_| pos[..owned].to_vec());
     loop {
+        if let (Some(reach), Some(anchor)) = (reach, &anchor) {
+            let moved = pos[..owned]
+                .par_iter()
+                .zip(anchor)
+                .map(|(p, a)| domain.min_image(*p - *a).norm())
+                .reduce(|| 0.0, f64::max);
+            if comm.all_reduce_max(moved) > reach {
+                info.halo_rebuilds += 1;
+                *progress = Progress {
+                    info,
+                    total,
+                    frozen,
+                    held,
+                    surface,
+                    last,
+                    restored,
+                    it,
+                    started: true,
+                };
+                return Ok(None);
+            }
+        }
         let t0 = Instant::now();
         let first = info.history.is_empty();
         let pairs: &mut Pairs<D> = if first { &mut *before } else { &mut *scratch };
@@ -384,8 +542,9 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         }
         concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
         if let Some(s) = &surface {
-            // The residual of the constrained problem (zero on surface particles).
-            s.project_all(&mut grad_c);
+            // The residual of the constrained problem (zero on surface particles); the halo
+            // and ghost rows take their owners' after.
+            s.project_all(&mut grad_c[..owned]);
         }
         release_held(&held, &mut grad_c);
         if let Some(hl) = halo {
@@ -544,7 +703,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
             concentration_gradient(&scratch.fluid, wl, kernel, vol, &mut grad_c);
             if let Some(s) = &surface {
-                s.project_all(&mut grad_c);
+                s.project_all(&mut grad_c[..owned]);
             }
             release_held(&held, &mut grad_c);
             if let Some(g) = ghosts {
@@ -564,7 +723,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     if let Some(g) = ghosts {
         g.fill_vectors(&mut total);
     }
-    Ok((info, total))
+    Ok(Some((info, total)))
 }
 
 /// True when particle `i`'s kernel support reaches an element of an inlet face

@@ -22,8 +22,8 @@ pub use acs::{advection_correction, advection_correction_at, AcsVolume, AcsWalls
 pub use concentration::{concentration_gradient, linf};
 pub use jacobian::{assemble, assemble_with_ghosts, right_hand_side, MatrixChoice};
 pub use lniips::{
-    inlet_band, lniips, lniips_on_ranks, lniips_with_ghosts, Error, Info, NeighborFn, Pairs,
-    Params, RankLoad,
+    inlet_band, lniips, lniips_on_ranks, lniips_resumable, lniips_with_ghosts, Call, Error, Info,
+    NeighborFn, Pairs, Params, Progress, RankLoad,
 };
 pub use localisation::{flag, NOT_FLAGGED};
 pub use surface::{ramp, Surface};
