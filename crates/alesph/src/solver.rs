@@ -431,10 +431,11 @@ impl<const D: usize> Simulation<D> {
     /// - the flow's halo is a candidate radius deep, chosen at every rebinning (when the
     ///   candidates went stale on some rank), where the particles that crossed a cut also
     ///   migrate and, past an imbalance of 10 %, the cuts are drawn anew;
-    /// - the shifting's halo is built at every call, a kernel support deep plus twice the
-    ///   shift limit, or one spacing without a limit; a call that shifts a particle further
-    ///   than half of that is taken again over a halo deep enough for it, kept for the calls
-    ///   after it.
+    /// - the shifting's halo is a kernel support deep plus twice the shift limit, or one
+    ///   spacing without a limit (a candidate radius where the skin is thicker), kept from
+    ///   call to call while the particles stay within its skin; without a limit a call
+    ///   pauses where a particle has moved by half a spacing and goes on over a halo built
+    ///   anew ([`shifting::lniips_resumable`]).
     ///
     /// The ledger stays that of every particle. One rank: nothing changes.
     ///
@@ -586,8 +587,9 @@ impl<const D: usize> Simulation<D> {
         (pos, vol)
     }
 
-    /// L-NIIPS over the ranks ([`shifting::lniips_on_ranks`]), then, with `acs`, the advection
-    /// correction over the same `[owned | halo]` rows, of which the owned are kept.
+    /// L-NIIPS over the ranks ([`shifting::lniips_resumable`]), then, with `acs`, the advection
+    /// correction over the `[owned | halo]` rows of the call's start (those of its lists), of
+    /// which the owned are kept.
     fn shift_on_ranks<K: Kernel<D>>(
         &mut self,
         k: &K,
@@ -602,7 +604,8 @@ impl<const D: usize> Simulation<D> {
         let domain = self.domain;
         // Where the skin exceeds the margin, the halo and candidates of the last call serve
         // while every particle has drifted since by less than half the skin less the margin
-        // (the call moves each by at most half the margin, or is refused): no pair within
+        // (the call moves each by at most half the margin from the halo it works on: with a
+        // limit by construction, else it pauses and builds the halo anew): no pair within
         // the support can then be missing. Otherwise both are built anew, a candidate radius
         // deep (or the support and the margin, where the skin is thinner than the margin).
         let skin_radius = self.candidate_radius();
@@ -655,7 +658,9 @@ impl<const D: usize> Simulation<D> {
         // where its halo was built, and goes on over a halo built around the new positions
         // (`lniips_resumable`). The ACS then reads the start's rows: its lists are of them.
         let reach = sp.max_shift.is_none().then_some(0.5 * margin);
-        let start = (halo.clone(), ghosts.clone(), pos.len(), vol.clone());
+        // Kept for the ACS only where the call may pause.
+        let start = reach.map(|_| (halo.clone(), ghosts.clone(), vol.clone()));
+        let start_len = pos.len();
         let (mut halo, mut ghosts, mut vol) = (halo, ghosts, vol);
         let mut progress = shifting::Progress::default();
         let (info, total) = loop {
@@ -732,10 +737,8 @@ impl<const D: usize> Simulation<D> {
         }
         // The ACS reads the rows of the call's start (its lists are of them): after a pause,
         // the shifts and positions over those rows, from their owners.
-        let (halo, ghosts, start_len, vol) = start;
-        let (total, pos) = match progress.pauses() {
-            0 => (total, pos),
-            _ => {
+        let (halo, ghosts, vol, total, pos) = match start {
+            Some((halo, ghosts, vol)) if info.halo_rebuilds > 0 => {
                 let (mut t, mut x) = (total, pos);
                 for v in [&mut t, &mut x] {
                     v.truncate(n);
@@ -746,8 +749,9 @@ impl<const D: usize> Simulation<D> {
                     g.fill_vectors(&mut t);
                     g.refresh_positions(&mut x);
                 }
-                (t, x)
+                (halo, ghosts, vol, t, x)
             }
+            _ => (halo, ghosts, vol, total, pos),
         };
         let mirrored = ghosts.as_ref().map(|g| g.mirror_walls(&self.walls));
         let walls = mirrored.as_ref().unwrap_or(&self.walls);

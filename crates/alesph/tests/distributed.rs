@@ -1022,3 +1022,114 @@ fn on_shared_ranks<T: Send>(
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     })
 }
+
+/// An unlimited shifting call on ranks that moves particles by more than its first halo
+/// covers, with a free surface and a symmetry plane: the patch on a floor of the detection
+/// test above, its left side on a plane, perturbed by ±0.25Δ and shifted by up to 60 Newton
+/// iterations without a limit (it stops after 4, a rejected step undone), with the ACS. The call moves a particle by 1.03 Δ, pauses
+/// and goes on over halos (and ghosts) built anew (4 times); positions, volumes, masses and
+/// the L∞ history are the one-rank call's to the solver's tolerance.
+#[test]
+fn an_unlimited_shift_with_a_surface_and_a_plane_on_ranks_is_the_one_rank_shift() {
+    use alesph::domain::Domain;
+    use alesph::math::Vector;
+    use alesph::particles::Particles;
+    use alesph::solver::{Scheme, Simulation};
+    use alesph::symmetry::{Plane, Symmetry};
+    use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
+    let dx = 1.0 / 16.0;
+    let build = || {
+        let side = Domain {
+            lo: Vector::ZERO,
+            hi: Vector::splat(24.0 * dx),
+            periodic: [false; 2],
+        };
+        let (mut pos, vol) = alesph::cases::lattice(&side, dx).unwrap();
+        let mut rng = support::XorShift64Star::new(9);
+        for x in pos.iter_mut() {
+            for a in 0..2 {
+                x.0[a] += 0.25 * dx * rng.symmetric();
+            }
+            x.0[0] = x.0[0].max(0.05 * dx);
+        }
+        let mut w = Walls::default();
+        let floor = walls::polyline_2d(&[Vector([0.0, 0.0]), Vector([24.0 * dx, 0.0])], false, dx);
+        let group = WallGroup {
+            name: "floor".into(),
+            motion: Motion::Fixed,
+            slip: Slip::FreeSlip,
+        };
+        w.add_group(group, &floor);
+        let domain = Domain {
+            lo: Vector::splat(-5.0),
+            hi: Vector::splat(5.0),
+            periodic: [false; 2],
+        };
+        let n = pos.len();
+        let p = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
+        let params = support::flow_params(support::tait(), dx, Scheme::default());
+        let plane = Plane::new(Vector([0.0, 0.0]), Vector([1.0, 0.0]));
+        Simulation::new(domain, p, params)
+            .with_walls(w)
+            .with_symmetry(Symmetry::new(vec![plane]).unwrap())
+    };
+    let sp = alesph::shifting::Params {
+        max_shift: None,
+        max_newton: 60,
+        // Solved to rounding, so that the ranks' solves stop where the one rank's does (at
+        // the paper's 1e-2 one more or one fewer iteration parts the runs at 1e-3).
+        solver: alesph::linalg::Params {
+            tol: 1e-12,
+            max_iter: 2000,
+        },
+        threshold: 0.0,
+        min_decrease: 0.0,
+        free_surface: Some(alesph::free_surface::Params::default()),
+        ..alesph::shifting::Params::default()
+    };
+    let mut one = build();
+    let start = one.particles.pos.clone();
+    let info = one.shift(&sp, true).unwrap();
+    let moved = one
+        .particles
+        .pos
+        .iter()
+        .zip(&start)
+        .map(|(a, b)| (*a - *b).norm() / dx)
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 0.5,
+        "the call moves a particle by {moved} Δ, past the first halo"
+    );
+    let parts = on_shared_ranks(2, |_, comm| {
+        let mut sim = build();
+        sim.distribute(comm).unwrap();
+        let i = sim.shift(&sp, true).unwrap();
+        (sim.particles, i)
+    });
+    let mut seen = 0;
+    for (p, i) in &parts {
+        assert!(i.halo_rebuilds > 0, "the halo was built anew");
+        assert_eq!(i.history.len(), info.history.len());
+        for (a, b) in i.history.iter().zip(&info.history) {
+            assert!((a - b).abs() <= 1e-10 * b, "L∞ {a} against {b}");
+        }
+        let (mut dp, mut dv, mut dm) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..p.len() {
+            let j = p.id[k] as usize;
+            let q = &one.particles;
+            dp = dp.max((p.pos[k] - q.pos[j]).norm() / dx);
+            dv = dv.max((p.vol[k] - q.vol[j]).abs() / q.vol[j]);
+            dm = dm.max((p.mass[k] - q.mass[j]).abs() / q.mass[j]);
+            seen += 1;
+        }
+        eprintln!("differences: positions {dp:.1e} Δ, volumes {dv:.1e}, masses {dm:.1e}");
+        // Measured: 1.3e-10 Δ, 6.6e-12 and 5.0e-12 (the solves stop at 1e-12 of ‖b‖).
+        assert!(dp < 1e-9 && dv < 1e-10 && dm < 1e-10);
+    }
+    assert_eq!(seen, one.particles.len());
+    eprintln!(
+        "unlimited shift with a surface and a plane: {moved:.2} Δ, {} rebuilds, L∞ {:.4} -> {:.4}",
+        parts[0].1.halo_rebuilds, info.history[0], info.linf_after
+    );
+}

@@ -149,14 +149,15 @@ pub struct RankLoad {
 }
 
 impl Info {
-    /// The largest rank's pairs over the mean (1 is a perfect balance; `None` on one rank).
+    /// The largest rank's pairs over the mean (1 is a perfect balance; `None` where `load` is
+    /// empty: a call that did not run on ranks).
     pub fn pair_imbalance(&self) -> Option<f64> {
         let pairs = self.load.iter().map(|l| l.pairs as f64);
         let mean = pairs.clone().sum::<f64>() / self.load.len().max(1) as f64;
         (!self.load.is_empty() && mean > 0.0).then(|| pairs.fold(0.0, f64::max) / mean)
     }
 
-    /// The halo rows over the owned ones, summed over the ranks (`None` on one rank).
+    /// The halo rows over the owned ones, summed over the ranks (`None` where `load` is empty).
     pub fn halo_over_owned(&self) -> Option<f64> {
         let owned: usize = self.load.iter().map(|l| l.owned).sum();
         (owned > 0).then(|| self.load.iter().map(|l| l.halo).sum::<usize>() as f64 / owned as f64)
@@ -175,6 +176,9 @@ pub enum Error {
     /// The free-surface detection refused its parameters or inputs.
     #[error(transparent)]
     FreeSurface(#[from] free_surface::Error),
+    /// On ranks: another rank's neighbour search failed (it reports why).
+    #[error("the neighbour search of another rank failed")]
+    OtherRank,
 }
 
 /// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
@@ -312,9 +316,10 @@ pub struct Call<'a, const D: usize> {
     pub halo: &'a Halo,
     /// The mirror ghosts of `[owned | halo]` (symmetry planes), after the halo.
     pub ghosts: Option<&'a Symmetry<D>>,
-    /// The largest distance a particle may move from its position at the call's start before
-    /// the call pauses (half of the halo's depth beyond the support); `None`: never pauses
-    /// (the caller's halo covers every shift the call can make, as with a shift limit).
+    /// The largest distance a particle may move from its position at this call's start
+    /// before the call pauses (what the caller's halo and candidates leave for the call);
+    /// `None`: never pauses (the halo covers every shift the call can make, as with a shift
+    /// limit).
     pub reach: Option<f64>,
 }
 
@@ -333,13 +338,6 @@ pub struct Progress<const D: usize> {
     restored: bool,
     it: usize,
     started: bool,
-}
-
-impl<const D: usize> Progress<D> {
-    /// Halo rebuilds so far (the pauses).
-    pub fn pauses(&self) -> usize {
-        self.info.halo_rebuilds
-    }
 }
 
 /// [`lniips_on_ranks`] that may pause: where a particle has moved from its position at the
@@ -505,7 +503,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         let t0 = Instant::now();
         let first = info.history.is_empty();
         let pairs: &mut Pairs<D> = if first { &mut *before } else { &mut *scratch };
-        neighbors(pos, &mut pairs.fluid, &mut pairs.wall)?;
+        searched(
+            comm,
+            halo,
+            neighbors(pos, &mut pairs.fluid, &mut pairs.wall),
+        )?;
         let (nl, wl) = (
             &pairs.fluid,
             (!walls.is_empty()).then_some((&pairs.wall, walls)),
@@ -699,7 +701,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             g.refresh_positions(pos);
         }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
-            neighbors(pos, &mut scratch.fluid, &mut scratch.wall)?;
+            searched(
+                comm,
+                halo,
+                neighbors(pos, &mut scratch.fluid, &mut scratch.wall),
+            )?;
             let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
             concentration_gradient(&scratch.fluid, wl, kernel, vol, &mut grad_c);
             if let Some(s) = &surface {
@@ -724,6 +730,25 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         g.fill_vectors(&mut total);
     }
     Ok(Some((info, total)))
+}
+
+/// The result of a neighbour search, which on ranks (`halo`) every rank learns of before the
+/// next collective (one reduction): a rank whose search failed returns its error, the others
+/// [`Error::OtherRank`], so that none is left waiting.
+fn searched(
+    comm: &dyn Communicator,
+    halo: Option<&Halo>,
+    r: Result<(), neighbors::Error>,
+) -> Result<(), Error> {
+    if halo.is_none() {
+        return Ok(r?);
+    }
+    let failed = comm.all_reduce_max(f64::from(u8::from(r.is_err()))) > 0.0;
+    match r {
+        Err(e) => Err(e.into()),
+        Ok(()) if failed => Err(Error::OtherRank),
+        Ok(()) => Ok(()),
+    }
 }
 
 /// True when particle `i`'s kernel support reaches an element of an inlet face
