@@ -944,44 +944,8 @@ fn a_two_rank_jet_checkpoint_restarts_on_one_and_two_ranks() {
 /// one-rank counts.
 #[test]
 fn free_surface_detection_on_ranks_is_the_one_rank_detection() {
-    use alesph::domain::Domain;
     use alesph::free_surface::Params;
-    use alesph::math::Vector;
-    use alesph::particles::Particles;
-    use alesph::solver::{Scheme, Simulation};
-    use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
-    let dx = 1.0 / 16.0;
-    let build = || {
-        let side = Domain {
-            lo: Vector::ZERO,
-            hi: Vector::splat(24.0 * dx),
-            periodic: [false; 2],
-        };
-        let (mut pos, vol) = alesph::cases::lattice(&side, dx).unwrap();
-        let mut rng = support::XorShift64Star::new(5);
-        for x in pos.iter_mut() {
-            for a in 0..2 {
-                x.0[a] += 0.1 * dx * rng.symmetric();
-            }
-        }
-        let mut w = Walls::default();
-        let floor = walls::polyline_2d(&[Vector([0.0, 0.0]), Vector([24.0 * dx, 0.0])], false, dx);
-        let group = WallGroup {
-            name: "floor".into(),
-            motion: Motion::Fixed,
-            slip: Slip::FreeSlip,
-        };
-        w.add_group(group, &floor);
-        let domain = Domain {
-            lo: Vector::splat(-5.0),
-            hi: Vector::splat(5.0),
-            periodic: [false; 2],
-        };
-        let n = pos.len();
-        let p = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
-        let params = support::flow_params(support::tait(), dx, Scheme::default());
-        Simulation::new(domain, p, params).with_walls(w)
-    };
+    let build = || patch_on_floor(0.1, 5);
     let (one, info) = build().free_surface(&Params::default()).unwrap();
     assert!(info.surface > 0 && info.second_layer > 0);
     for size in [2, 3] {
@@ -1004,6 +968,49 @@ fn free_surface_detection_on_ranks_is_the_one_rank_detection() {
         }
         assert_eq!(seen, one.flag.len());
     }
+}
+
+/// Spacing of [`patch_on_floor`].
+const PATCH_DX: f64 = 1.0 / 16.0;
+
+/// A 24 × 24 lattice of spacing [`PATCH_DX`] on a free-slip floor in a large open box, at rest,
+/// each coordinate perturbed by up to `amp` spacings (seed `seed`): surface on three sides.
+fn patch_on_floor(amp: f64, seed: u64) -> alesph::solver::Simulation<2> {
+    use alesph::domain::Domain;
+    use alesph::math::Vector;
+    use alesph::particles::Particles;
+    use alesph::solver::{Scheme, Simulation};
+    use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
+    let dx = PATCH_DX;
+    let side = Domain {
+        lo: Vector::ZERO,
+        hi: Vector::splat(24.0 * dx),
+        periodic: [false; 2],
+    };
+    let (mut pos, vol) = alesph::cases::lattice(&side, dx).unwrap();
+    let mut rng = support::XorShift64Star::new(seed);
+    for x in pos.iter_mut() {
+        for a in 0..2 {
+            x.0[a] += amp * dx * rng.symmetric();
+        }
+    }
+    let mut w = Walls::default();
+    let floor = walls::polyline_2d(&[Vector([0.0, 0.0]), Vector([24.0 * dx, 0.0])], false, dx);
+    let group = WallGroup {
+        name: "floor".into(),
+        motion: Motion::Fixed,
+        slip: Slip::FreeSlip,
+    };
+    w.add_group(group, &floor);
+    let domain = Domain {
+        lo: Vector::splat(-5.0),
+        hi: Vector::splat(5.0),
+        periodic: [false; 2],
+    };
+    let n = pos.len();
+    let p = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
+    let params = support::flow_params(support::tait(), dx, Scheme::default());
+    Simulation::new(domain, p, params).with_walls(w)
 }
 
 /// `f(rank, comm)` on `size` thread ranks, each handed its communicator as the shared one a
@@ -1031,47 +1038,17 @@ fn on_shared_ranks<T: Send>(
 /// the L∞ history are the one-rank call's to the solver's tolerance.
 #[test]
 fn an_unlimited_shift_with_a_surface_and_a_plane_on_ranks_is_the_one_rank_shift() {
-    use alesph::domain::Domain;
     use alesph::math::Vector;
-    use alesph::particles::Particles;
-    use alesph::solver::{Scheme, Simulation};
     use alesph::symmetry::{Plane, Symmetry};
-    use alesph::walls::{self, Motion, Slip, WallGroup, Walls};
-    let dx = 1.0 / 16.0;
+    let dx = PATCH_DX;
     let build = || {
-        let side = Domain {
-            lo: Vector::ZERO,
-            hi: Vector::splat(24.0 * dx),
-            periodic: [false; 2],
-        };
-        let (mut pos, vol) = alesph::cases::lattice(&side, dx).unwrap();
-        let mut rng = support::XorShift64Star::new(9);
-        for x in pos.iter_mut() {
-            for a in 0..2 {
-                x.0[a] += 0.25 * dx * rng.symmetric();
-            }
+        let mut sim = patch_on_floor(0.25, 9);
+        // The left side on the plane x = 0, none of it behind.
+        for x in sim.particles.pos.iter_mut() {
             x.0[0] = x.0[0].max(0.05 * dx);
         }
-        let mut w = Walls::default();
-        let floor = walls::polyline_2d(&[Vector([0.0, 0.0]), Vector([24.0 * dx, 0.0])], false, dx);
-        let group = WallGroup {
-            name: "floor".into(),
-            motion: Motion::Fixed,
-            slip: Slip::FreeSlip,
-        };
-        w.add_group(group, &floor);
-        let domain = Domain {
-            lo: Vector::splat(-5.0),
-            hi: Vector::splat(5.0),
-            periodic: [false; 2],
-        };
-        let n = pos.len();
-        let p = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
-        let params = support::flow_params(support::tait(), dx, Scheme::default());
         let plane = Plane::new(Vector([0.0, 0.0]), Vector([1.0, 0.0]));
-        Simulation::new(domain, p, params)
-            .with_walls(w)
-            .with_symmetry(Symmetry::new(vec![plane]).unwrap())
+        sim.with_symmetry(Symmetry::new(vec![plane]).unwrap())
     };
     let sp = alesph::shifting::Params {
         max_shift: None,
