@@ -195,11 +195,6 @@ pub enum Error {
 /// What a distributed simulation keeps besides its particles.
 #[derive(Clone, Debug)]
 struct Ranks<const D: usize> {
-    /// Depth of the shifting's halo beyond the kernel support without a shift limit (one
-    /// spacing): a call pauses where a particle has moved by half of it and goes on over a
-    /// halo built anew (`shifting::lniips_resumable`). With a limit the halo reaches twice
-    /// the limit beyond the support.
-    margin: f64,
     /// The cuts particles migrate by at a rebinning, set at the last (re-)balancing.
     partition: parallel::Partition<D>,
     /// The flow's halo: other ranks' particles within the candidate radius of this rank's
@@ -454,7 +449,6 @@ impl<const D: usize> Simulation<D> {
             p.retain(&keep);
             self.ws = Workspace::default();
             self.ranks = Some(Ranks {
-                margin: self.params.h / self.params.h_over_dx,
                 partition,
                 halo: None,
                 imbalance: IMBALANCE,
@@ -587,6 +581,48 @@ impl<const D: usize> Simulation<D> {
         (pos, vol)
     }
 
+    /// The shifting's rows around the owned particles at `owned_pos` (collective): the halo
+    /// `radius` deep, the mirror ghosts of `[owned | halo]` within `radius + h` of a plane
+    /// (as the flow's), their positions and volumes, and the candidates within `radius`, with
+    /// rows for the owned particles only (a halo or ghost row's ∇C, detection and ACS are its
+    /// owner's, so its own neighbours are never needed).
+    #[allow(clippy::type_complexity)]
+    fn shift_rows(
+        &self,
+        owned_pos: Vec<Vector<D>>,
+        radius: f64,
+    ) -> Result<
+        (
+            parallel::Halo,
+            Option<Symmetry<D>>,
+            Vec<Vector<D>>,
+            Vec<f64>,
+            VerletList<D>,
+        ),
+        Error,
+    > {
+        let comm = self.comm.as_ref();
+        let owned = owned_pos.len();
+        let plan = parallel::Halo::build(&self.domain, &owned_pos, radius, comm);
+        let m = owned + plan.len();
+        let (mut pos, mut vol) = (owned_pos, self.particles.vol.clone());
+        pos.resize(m, Vector::ZERO);
+        vol.resize(m, 0.0);
+        plan.fill_vectors(comm, &mut pos);
+        plan.fill_scalars(comm, &mut vol);
+        let ghosts = self.symmetry.as_ref().map(|s| {
+            let mut g = s.clone();
+            g.select(&pos, radius + self.params.h);
+            g.push_positions(&mut pos);
+            g.push_scalars(&mut vol);
+            g
+        });
+        let mut verlet = VerletList::default();
+        let built = verlet.rebuild_rows(&self.domain, &pos, owned, radius);
+        self.agree(built.map_err(Error::from))?;
+        Ok((plan, ghosts, pos, vol, verlet))
+    }
+
     /// L-NIIPS over the ranks ([`shifting::lniips_resumable`]), then, with `acs`, the advection
     /// correction over the `[owned | halo]` rows of the call's start (those of its lists), of
     /// which the owned are kept.
@@ -595,11 +631,12 @@ impl<const D: usize> Simulation<D> {
         k: &K,
         sp: &shifting::Params,
         acs: bool,
-        unlimited_margin: f64,
     ) -> Result<shifting::Info, Error> {
         let dx = self.params.h / self.params.h_over_dx;
-        // Two particles approaching each other by the limit each: twice the limit.
-        let margin = sp.max_shift.map_or(unlimited_margin, |f| 2.0 * f * dx);
+        // Two particles approaching each other by the limit each: twice the limit. Without a
+        // limit one spacing: a call pauses where a particle has moved by half of it and goes
+        // on over a halo built anew (`shifting::lniips_resumable`).
+        let margin = sp.max_shift.map_or(dx, |f| 2.0 * f * dx);
         let support = self.support();
         let domain = self.domain;
         // Where the skin exceeds the margin, the halo and candidates of the last call serve
@@ -637,18 +674,8 @@ impl<const D: usize> Simulation<D> {
                     true => skin_radius,
                     false => support + margin,
                 };
-                let (plan, mut pos, mut vol) = self.with_rank_halo(radius - support);
-                let ghosts = self.symmetry.as_ref().map(|s| {
-                    let mut g = s.clone();
-                    g.select(&pos, radius + self.params.h);
-                    g
-                });
-                with_ghosts(&ghosts, &mut pos, &mut vol);
-                // Rows for the owned particles only: a halo or ghost row's ∇C, detection
-                // and ACS are its owner's, so its own neighbours are never needed.
-                let mut verlet = VerletList::default();
-                let built = verlet.rebuild_rows(&domain, &pos, self.particles.len(), radius);
-                self.agree(built.map_err(Error::from))?;
+                let (plan, ghosts, pos, vol, verlet) =
+                    self.shift_rows(self.particles.pos.clone(), radius)?;
                 (plan, verlet, ghosts, pos, vol)
             }
         };
@@ -699,22 +726,7 @@ impl<const D: usize> Simulation<D> {
             }
             // Paused: the halo, ghosts and candidates anew around the owned rows' positions.
             pos.truncate(owned);
-            let plan = parallel::Halo::build(&domain, &pos, radius, comm);
-            let m = owned + plan.len();
-            pos.resize(m, Vector::ZERO);
-            plan.fill_vectors(comm, &mut pos);
-            vol.truncate(owned);
-            vol.resize(m, 0.0);
-            plan.fill_scalars(comm, &mut vol);
-            ghosts = self.symmetry.as_ref().map(|s| {
-                let mut g = s.clone();
-                g.select(&pos, radius + self.params.h);
-                g
-            });
-            with_ghosts(&ghosts, &mut pos, &mut vol);
-            let built = verlet.rebuild_rows(&domain, &pos, owned, radius);
-            self.agree(built.map_err(Error::from))?;
-            halo = plan;
+            (halo, ghosts, pos, vol, verlet) = self.shift_rows(pos, radius)?;
         };
         let n = self.particles.len();
         if skin_radius - support > margin {
@@ -1867,9 +1879,8 @@ impl<const D: usize> Simulation<D> {
         sp: &shifting::Params,
         acs: bool,
     ) -> Result<shifting::Info, Error> {
-        if let Some(r) = &self.ranks {
-            let margin = r.margin;
-            return self.shift_on_ranks(k, sp, acs, margin);
+        if self.ranks.is_some() {
+            return self.shift_on_ranks(k, sp, acs);
         }
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;
