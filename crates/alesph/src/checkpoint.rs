@@ -112,7 +112,8 @@ pub enum Problem {
     /// Another case.
     #[error(
         "written for another case (fingerprint {found:016x}, this case has {want:016x}): \
-         every case key except t_end and [checkpoint] must match the run that wrote it"
+         every case key except t_end and [checkpoint] must match the run that wrote it, and \
+         every file the case reads (STL walls, motion tables) must be unchanged"
     )]
     Case {
         /// In the file.

@@ -1815,6 +1815,38 @@ impl Case {
         fnv1a(text.as_bytes())
     }
 
+    /// The files a case reads that set the steps it takes: each STL wall and each motion
+    /// table, resolved against the directory of `case_file` as the wall builders resolve them
+    /// (a reference table for a metric, such as `drag.reference`, is not one of them).
+    pub fn input_files(&self, case_file: &str) -> Vec<std::path::PathBuf> {
+        let base = Path::new(case_file).parent().unwrap_or(Path::new("."));
+        self.walls
+            .iter()
+            .flat_map(|w| {
+                let stl = w.file.as_deref().filter(|_| w.shape == WallShape::Stl);
+                let table = w.motion.as_ref().and_then(|m| m.file.as_deref());
+                stl.into_iter().chain(table)
+            })
+            .map(|f| base.join(f))
+            .collect()
+    }
+
+    /// [`Case::fingerprint`] continued over the bytes of every [`Case::input_files`], so that
+    /// a restart refuses a checkpoint whose STL or motion table has changed since it was
+    /// written (the case text alone names the file, not what it holds). A case that reads no
+    /// file keeps the fingerprint of the case alone. Errors name the file that cannot be read.
+    pub fn fingerprint_with_files(
+        &self,
+        case_file: &str,
+    ) -> Result<u64, (std::path::PathBuf, std::io::Error)> {
+        let mut h = self.fingerprint();
+        for path in self.input_files(case_file) {
+            let bytes = std::fs::read(&path).map_err(|e| (path.clone(), e))?;
+            h = fnv1a_from(h, &bytes);
+        }
+        Ok(h)
+    }
+
     /// Reference length for the Reynolds number.
     pub fn l_ref(&self) -> f64 {
         self.fluid
@@ -1926,7 +1958,11 @@ impl Case {
 
 /// FNV-1a, 64 bits.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    fnv1a_from(0xcbf2_9ce4_8422_2325, bytes)
+}
+
+/// FNV-1a continued from the hash `h` of earlier bytes (the hash of a concatenation).
+pub fn fnv1a_from(mut h: u64, bytes: &[u8]) -> u64 {
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01b3);

@@ -497,6 +497,8 @@ impl Outputs {
 /// Checkpoints written by one process, for the summary (on several ranks, this rank's files).
 #[derive(Default)]
 struct CheckpointLog {
+    /// The run's [`Case::fingerprint_with_files`], written into each checkpoint.
+    fingerprint: u64,
     written: usize,
     seconds: f64,
     bytes: u64,
@@ -519,7 +521,7 @@ fn write_checkpoint<const D: usize>(
     let t0 = Instant::now();
     let dir = checkpoint_dir(out);
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
-    let mut w = checkpoint::Writer::new(D, case.fingerprint());
+    let mut w = checkpoint::Writer::new(D, log.fingerprint);
     sim.save_checkpoint(&mut w);
     let head = checkpoint::path_for(&dir, sim.step);
     let rank = sim.comm().rank();
@@ -590,6 +592,10 @@ fn drive<const D: usize>(
         false => Ok(()),
     };
     shared(comm.as_ref(), made)?;
+    // What checkpoints carry and a restart checks: the case with the files it reads.
+    let fingerprint = case
+        .fingerprint_with_files(case_file)
+        .map_err(|(path, e)| io_err(&path)(e))?;
     let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
         .iter()
@@ -616,7 +622,7 @@ fn drive<const D: usize>(
                 known.push(RunState::TAG);
                 known.push(OBSERVER_TAG);
                 known.extend(ProbeOutputs::<D>::sections(case));
-                c.expect(D, case.fingerprint(), &known)?;
+                c.expect(D, fingerprint, &known)?;
                 sim.load_checkpoint(&c)?;
                 c.read_section(OBSERVER_TAG, |r| obs.load(r))?;
                 let mut st = RunState::default();
@@ -689,7 +695,10 @@ fn drive<const D: usize>(
         st.frames = outs.pvd.frames().to_vec();
         st.wall = wall0 + start.elapsed().as_secs_f64();
     };
-    let mut log = CheckpointLog::default();
+    let mut log = CheckpointLog {
+        fingerprint,
+        ..Default::default()
+    };
     let ck = &case.checkpoint;
     let mut next_checkpoint = next_multiple(sim.t, ck.interval);
     let mut last_wall_checkpoint = Instant::now();

@@ -284,6 +284,80 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// The case text names its STL walls and motion tables, not what they hold: the checkpoint's
+/// fingerprint covers their bytes, so a restart after the motion table changed is refused and
+/// one with the same table goes on. (A case that reads no file keeps the fingerprint of its
+/// text, so checkpoints of those cases written before the files counted still restart.)
+#[test]
+fn a_restart_after_its_motion_table_changed_is_refused() {
+    let root = scratch("restart-motion-table");
+    let cases = root.join("cases");
+    let tables = root.join("data/spheric_test06");
+    std::fs::create_dir_all(&cases).unwrap();
+    std::fs::create_dir_all(&tables).unwrap();
+    let case_file = cases.join("moving_square.toml");
+    std::fs::copy(repo().join("cases/moving_square.toml"), &case_file).unwrap();
+    for f in ["Motion_Body.dat", "Force_Re100.dat"] {
+        std::fs::copy(repo().join("data/spheric_test06").join(f), tables.join(f)).unwrap();
+    }
+    let table = tables.join("Motion_Body.dat");
+    let file = case_file.display().to_string();
+    let sets: Vec<String> = ["dx=0.1", "t_end=0.03", "checkpoint.interval=0.01"]
+        .map(String::from)
+        .to_vec();
+    let case = Case::load(&case_file, &sets).unwrap();
+    assert_eq!(
+        case.input_files(&file),
+        vec![cases.join("../data/spheric_test06/Motion_Body.dat")]
+    );
+    let with_table = case.fingerprint_with_files(&file).unwrap();
+    assert_ne!(with_table, case.fingerprint());
+    let tgv = load_case("cases/tgv2d.toml", &SHIFTED_TGV);
+    assert!(tgv.input_files("cases/tgv2d.toml").is_empty());
+    assert_eq!(
+        tgv.fingerprint_with_files("cases/tgv2d.toml").unwrap(),
+        tgv.fingerprint()
+    );
+
+    let out = root.join("run");
+    let mut o = opts(&out);
+    o.frames = false;
+    let s = run(&case, &file, &o, &mut |_| {}).unwrap();
+    let ck = PathBuf::from(s.last_checkpoint.unwrap());
+    let restart = || {
+        let mut o = opts(&out);
+        o.frames = false;
+        o.restart = Some(ck.clone());
+        run(&case, &file, &o, &mut |_| {})
+    };
+    // The same table: the run continues (here, already at its end).
+    restart().unwrap();
+    // One value of the table changed: refused, naming the checkpoint and the files.
+    let text = std::fs::read_to_string(&table).unwrap();
+    let line = text
+        .lines()
+        .find(|l| {
+            l.split_whitespace()
+                .next()
+                .is_some_and(|w| w.parse::<f64>().is_ok())
+        })
+        .unwrap();
+    let edited = line.replacen(line.split_whitespace().last().unwrap(), "0.5", 1);
+    std::fs::write(&table, text.replacen(line, &edited, 1)).unwrap();
+    let e = restart().unwrap_err().to_string();
+    assert!(
+        e.contains(&ck.display().to_string())
+            && e.contains("another case")
+            && e.contains("motion tables"),
+        "{e}"
+    );
+    // A table that cannot be read is named.
+    std::fs::remove_file(&table).unwrap();
+    let e = restart().unwrap_err().to_string();
+    assert!(e.contains("Motion_Body.dat"), "{e}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 /// Past the checksum: a reader fed a valid-checksum file with wrong lengths or counts
 /// still errors (no panic, no huge allocation), naming the section.
 #[test]
