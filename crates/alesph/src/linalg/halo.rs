@@ -40,6 +40,12 @@ pub struct HaloCsr<const D: usize> {
 }
 
 impl<const D: usize> HaloCsr<D> {
+    /// The local rows back (with their columns renumbered as the product reads them), for
+    /// their arrays to be reused.
+    pub fn into_local(self) -> BlockCsr<D> {
+        self.local
+    }
+
     /// From this rank's block rows of a square matrix whose block columns are global (rank
     /// `r` owns the consecutive rows after those of ranks `0..r`). Collective: every rank calls
     /// it at the same point.

@@ -180,6 +180,22 @@ impl<const D: usize> NeighborList<D> {
         rows: usize,
         radius: f64,
     ) -> Self {
+        let mut nl = Self::default();
+        nl.build_rows_into(grid, domain, pos, rows, radius);
+        nl
+    }
+
+    /// [`Self::build_rows`] into this list's arrays, keeping their capacity: a Verlet list
+    /// rebinned often (the shifting's iterations, a fast flow) then reuses its memory instead
+    /// of paying the kernel's clearing of fresh pages on every rebuild.
+    pub fn build_rows_into(
+        &mut self,
+        grid: &CellGrid<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+    ) {
         let r2max = radius * radius;
         let parts: Vec<ChunkPairs<D>> = pos[..rows]
             .par_chunks(CHUNK)
@@ -209,13 +225,17 @@ impl<const D: usize> NeighborList<D> {
             })
             .collect();
         let total: usize = parts.iter().map(|p| p.1.len()).sum();
-        let mut nl = NeighborList {
-            start: Vec::with_capacity(rows + 1),
-            len: Vec::with_capacity(rows),
-            j: Vec::with_capacity(total),
-            dr: Vec::with_capacity(total),
-            r: Vec::with_capacity(total),
-        };
+        let nl = self;
+        nl.start.clear();
+        nl.start.reserve(rows + 1);
+        nl.len.clear();
+        nl.len.reserve(rows);
+        nl.j.clear();
+        nl.j.reserve(total);
+        nl.dr.clear();
+        nl.dr.reserve(total);
+        nl.r.clear();
+        nl.r.reserve(total);
         nl.start.push(0);
         for (count, js, drs, rs) in parts {
             for c in count {
@@ -227,7 +247,6 @@ impl<const D: usize> NeighborList<D> {
             nl.dr.extend_from_slice(&drs);
             nl.r.extend_from_slice(&rs);
         }
-        nl
     }
 
     /// Refills `self` with the pairs of `candidates` that lie within `radius` at the current

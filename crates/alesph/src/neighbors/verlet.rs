@@ -66,7 +66,8 @@ impl<const D: usize> VerletList<D> {
     ) -> Result<(), Error> {
         let grid = CellGrid::build(domain, pos, radius)?;
         let n = rows.unwrap_or(pos.len()).min(pos.len());
-        self.candidates = NeighborList::build_rows(&grid, domain, pos, n, radius);
+        self.candidates
+            .build_rows_into(&grid, domain, pos, n, radius);
         self.binned_at.clear();
         self.binned_at.extend_from_slice(pos);
         self.radius = radius;

@@ -40,7 +40,7 @@ pub fn assemble<const D: usize, K: Kernel<D>>(
     flagged: &[u32],
     choice: MatrixChoice,
     dx: f64,
-) -> (Vec<usize>, Vec<u32>, Vec<Matrix<D>>) {
+) -> MatrixParts<D> {
     assemble_with_ghosts(nl, walls, kernel, vol, index, flagged, choice, dx, None)
 }
 
@@ -61,7 +61,42 @@ pub fn assemble_with_ghosts<const D: usize, K: Kernel<D>>(
     choice: MatrixChoice,
     dx: f64,
     ghosts: Option<&Symmetry<D>>,
-) -> (Vec<usize>, Vec<u32>, Vec<Matrix<D>>) {
+) -> MatrixParts<D> {
+    assemble_reusing(
+        nl,
+        walls,
+        kernel,
+        vol,
+        index,
+        flagged,
+        choice,
+        dx,
+        ghosts,
+        Default::default(),
+    )
+}
+
+/// The block-CSR arrays of a matrix: row starts, block columns, blocks.
+pub type MatrixParts<const D: usize> = (Vec<usize>, Vec<u32>, Vec<Matrix<D>>);
+
+/// [`assemble_with_ghosts`] into the arrays of an earlier matrix (`reuse`, whose contents are
+/// overwritten): the Newton iterations of one call assemble matrices of about the same size,
+/// and fresh arrays of that size cost the kernel's page clearing on first touch, about a third
+/// of an iteration at 10⁶ particles (docs/validation.md, "Cost against size").
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_reusing<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
+    kernel: &K,
+    vol: &[f64],
+    index: &[u32],
+    flagged: &[u32],
+    choice: MatrixChoice,
+    dx: f64,
+    ghosts: Option<&Symmetry<D>>,
+    reuse: MatrixParts<D>,
+) -> MatrixParts<D> {
+    let (mut start, mut cols, mut blocks) = reuse;
     let owned = index.len() - ghosts.map_or(0, |g| g.ghosts());
     // The unknown of neighbour j and, for a ghost, its reflection.
     let column = |j: usize| -> (u32, Option<&Matrix<D>>) {
@@ -74,7 +109,8 @@ pub fn assemble_with_ghosts<const D: usize, K: Kernel<D>>(
     let scale = h * dx;
     let h0 = kernel.d2w(0.0);
     // Two passes: count each row's blocks, then fill the rows in parallel in place.
-    let mut start = Vec::with_capacity(flagged.len() + 1);
+    start.clear();
+    start.reserve(flagged.len() + 1);
     start.push(0usize);
     let counts: Vec<usize> = flagged
         .par_iter()
@@ -89,8 +125,10 @@ pub fn assemble_with_ghosts<const D: usize, K: Kernel<D>>(
         start.push(start.last().unwrap() + c);
     }
     let total = *start.last().unwrap();
-    let mut cols = vec![0u32; total];
-    let mut blocks = vec![Matrix::<D>::ZERO; total];
+    cols.clear();
+    cols.resize(total, 0);
+    blocks.clear();
+    blocks.resize(total, Matrix::ZERO);
     let mut rows: Vec<(&mut [u32], &mut [Matrix<D>])> = Vec::with_capacity(flagged.len());
     let (mut rc, mut rb) = (&mut cols[..], &mut blocks[..]);
     for k in 0..flagged.len() {

@@ -13,13 +13,13 @@
 //! this runs and the iteration is unchanged bit for bit.
 
 use super::concentration::{concentration_gradient, linf};
-use super::jacobian::{assemble_with_ghosts, right_hand_side, MatrixChoice};
+use super::jacobian::{assemble_reusing, right_hand_side, MatrixChoice, MatrixParts};
 use super::localisation::{flag, NOT_FLAGGED};
 use super::surface::Surface;
 use crate::domain::Domain;
 use crate::free_surface;
 use crate::kernel::Kernel;
-use crate::linalg::{self, bicgstab, BlockCsr, HaloCsr, LinOp};
+use crate::linalg::{self, bicgstab, BlockCsr, HaloCsr};
 use crate::math::Vector;
 use crate::neighbors::{self, NeighborList, WallList};
 use crate::parallel::{Communicator, Halo};
@@ -477,6 +477,8 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     let mut grad_c = vec![Vector::<D>::ZERO; n];
     // Where this call's halo was built around the owned rows.
     let anchor = reach.map(|_| pos[..owned].to_vec());
+    // The last iteration's matrix arrays, assembled into again.
+    let mut matrix_arrays: Option<MatrixParts<D>> = None;
     loop {
         if let (Some(reach), Some(anchor)) = (reach, &anchor) {
             let moved = pos[..owned]
@@ -617,7 +619,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             break;
         }
         info.flagged = info.flagged.max(columns);
-        let (start, cols, blocks) = assemble_with_ghosts(
+        let (start, cols, blocks) = assemble_reusing(
             nl,
             wl,
             kernel,
@@ -627,21 +629,34 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             params.matrix,
             dx,
             ghosts,
+            matrix_arrays.take().unwrap_or_default(),
         );
         let a = BlockCsr::from_parts(start, cols, blocks, columns)
             .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
         info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
         info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
-        let op: Box<dyn LinOp> = match halo {
-            None => Box::new(a),
-            Some(_) => Box::new(HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?),
-        };
-        info.seconds[1] += t1.elapsed().as_secs_f64();
-        let t2 = Instant::now();
         let mut x = vec![0.0; b.len()];
-        let solved = bicgstab(op.as_ref(), &b, &mut x, &params.solver, comm);
-        info.seconds[2] += t2.elapsed().as_secs_f64();
+        let (solved, a) = match halo {
+            None => {
+                info.seconds[1] += t1.elapsed().as_secs_f64();
+                let t2 = Instant::now();
+                let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
+                info.seconds[2] += t2.elapsed().as_secs_f64();
+                (solved, a)
+            }
+            Some(_) => {
+                let op = HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?;
+                info.seconds[1] += t1.elapsed().as_secs_f64();
+                let t2 = Instant::now();
+                let solved = bicgstab(&op, &b, &mut x, &params.solver, comm);
+                info.seconds[2] += t2.elapsed().as_secs_f64();
+                (solved, op.into_local())
+            }
+        };
+        // The next iteration assembles into these arrays (`assemble_reusing`).
+        let (start, cols, blocks, _) = a.into_parts();
+        matrix_arrays = Some((start, cols, blocks));
         it += 1;
         info.newton_iterations = it;
         match solved {
