@@ -560,6 +560,43 @@ fn info_reports_the_wall_groups_and_the_stl_mesh() {
     assert!(tank["closure"].as_f64().unwrap() < 1e-12);
 }
 
+/// Issue "speed", goal 5: `validate scaling` times every row kind at two sizes, in
+/// increasing order, and gives each second row a growth exponent; a row missing, out of
+/// order or without a time fails (the exponent's value is a measurement for the docs, not a
+/// tolerance: the quick sizes are too small and too short for a timing to mean much).
+#[test]
+fn validate_scaling_times_each_kind_at_growing_sizes() {
+    let out = scratch("validate-scaling");
+    let o = alesph()
+        .args(["validate", "scaling", "--quick", "--threads", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("results/scaling.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 8, "{csv}");
+    for pair in rows.chunks(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert_eq!((a[0], a[1]), (b[0], b[1]), "{csv}");
+        let n = |r: &[&str]| r[2].parse::<f64>().unwrap();
+        let t = |r: &[&str]| r[4].parse::<f64>().unwrap();
+        assert!(n(b) > 1.5 * n(a) && t(a) > 0.0 && t(b) > 0.0, "{csv}");
+        assert!(
+            a[6] == "NaN" && b[6].parse::<f64>().unwrap().is_finite(),
+            "{csv}"
+        );
+    }
+    assert!(out.join("results/scaling.png").exists());
+    let md = std::fs::read_to_string(out.join("validation.md")).unwrap();
+    assert!(md.contains("## Cost against size"), "{md}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn validate_names_its_studies() {
     fails_with(&["validate", "nope"], &["nope", "core", "tgv", "--all"]);

@@ -16,6 +16,7 @@ pub mod map;
 pub mod paper;
 pub mod pelton;
 pub mod plot;
+pub mod scaling;
 pub mod still_water;
 pub mod study;
 pub mod tgv;
@@ -83,6 +84,11 @@ pub const STUDIES: &[Study] = &[
         name: "pelton",
         about: "Static Pelton bucket (STL): force against ρQU, probe-line Cp smoothness with and without shifting, CPU ratio, cost at D/Δ = 60 (paper §8.2, Fig. 25, 27)",
         run: pelton::validate_pelton,
+    },
+    Study {
+        name: "scaling",
+        about: "Cost against size: seconds per RK3 step and per Newton iteration at 10⁴–10⁶ particles in 2D and 3D, per phase, peak memory",
+        run: scaling::validate_scaling,
     },
     Study {
         name: "cube",
