@@ -141,7 +141,7 @@ pub fn validate_scaling(a: &Options, dest: &Dest) -> Result<(), Error> {
             sets.extend(a.sets.iter().cloned());
             let case = load(file, &sets)?;
             eprintln!("validate scaling: {what}, {file} dx = {dx:.6}");
-            let row = match what {
+            let (particles, seconds, phases, neighbours) = match what {
                 "RK3 step" => {
                     // About 2 s of timed steps whatever the size, at least 2.
                     let n_est = (1.0 / dx).powi(dimension as i32);
@@ -149,39 +149,30 @@ pub fn validate_scaling(a: &Options, dest: &Dest) -> Result<(), Error> {
                     let pairs = if dimension == 2 { 48.0 } else { 270.0 };
                     let step = 3.0 * n_est * pairs * per_pair;
                     let steps = ((2.0 / step).round() as usize).clamp(2, 30);
-                    let (particles, seconds, phases, neighbours) = dispatch(
-                        dimension,
-                        FlowStep {
-                            case: &case,
-                            file,
-                            steps,
-                        },
-                    )
-                    .expect("validated: dimension 2 or 3")?;
-                    Row {
-                        what,
-                        dimension,
-                        particles,
-                        seconds,
-                        phases: Some(phases),
-                        neighbours,
-                        peak_bytes: peak_resident_bytes(),
-                    }
+                    let flow = FlowStep {
+                        case: &case,
+                        file,
+                        steps,
+                    };
+                    let (n, s, ph, nb) =
+                        dispatch(dimension, flow).expect("validated: dimension 2 or 3")?;
+                    (n, s, Some(ph), nb)
                 }
                 _ => {
-                    let (particles, seconds, neighbours) =
-                        dispatch(dimension, NewtonIteration { case: &case, file })
-                            .expect("validated: dimension 2 or 3")?;
-                    Row {
-                        what,
-                        dimension,
-                        particles,
-                        seconds,
-                        phases: None,
-                        neighbours,
-                        peak_bytes: peak_resident_bytes(),
-                    }
+                    let newton = NewtonIteration { case: &case, file };
+                    let (n, s, nb) =
+                        dispatch(dimension, newton).expect("validated: dimension 2 or 3")?;
+                    (n, s, None, nb)
                 }
+            };
+            let row = Row {
+                what,
+                dimension,
+                particles,
+                seconds,
+                phases,
+                neighbours,
+                peak_bytes: peak_resident_bytes(),
             };
             rows.push(row);
         }
