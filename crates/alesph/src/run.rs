@@ -592,10 +592,12 @@ fn drive<const D: usize>(
         false => Ok(()),
     };
     shared(comm.as_ref(), made)?;
-    // What checkpoints carry and a restart checks: the case with the files it reads.
+    // What checkpoints carry and a restart checks: the case with the files it reads (every
+    // rank reads them; one that cannot stops them all, naming the file).
     let fingerprint = case
         .fingerprint_with_files(case_file)
-        .map_err(|(path, e)| io_err(&path)(e))?;
+        .map_err(|(path, e)| io_err(&path)(e));
+    let fingerprint = shared(comm.as_ref(), fingerprint)?;
     let m0 = observe(obs.as_ref(), &sim);
     let mut columns: Vec<String> = ["t", "dt", "mass", "volume", "kinetic_energy", "max_speed"]
         .iter()
