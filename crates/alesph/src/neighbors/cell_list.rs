@@ -196,6 +196,33 @@ impl<const D: usize> NeighborList<D> {
         rows: usize,
         radius: f64,
     ) {
+        self.fill(grid, domain, pos, rows, radius, true);
+    }
+
+    /// [`Self::build_rows_into`] without `dr` and `r` (left empty): the candidates of a
+    /// Verlet list, which [`Self::refine`] reads only for their `j`, since it measures every
+    /// pair again at the current positions. In 3D that is 4 bytes a candidate instead of 36,
+    /// about 11 kB a particle.
+    pub fn build_indices_into(
+        &mut self,
+        grid: &CellGrid<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+    ) {
+        self.fill(grid, domain, pos, rows, radius, false);
+    }
+
+    fn fill(
+        &mut self,
+        grid: &CellGrid<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        rows: usize,
+        radius: f64,
+        geometry: bool,
+    ) {
         let r2max = radius * radius;
         let parts: Vec<ChunkPairs<D>> = pos[..rows]
             .par_chunks(CHUNK)
@@ -214,8 +241,10 @@ impl<const D: usize> NeighborList<D> {
                             let d2 = dr.norm2();
                             if d2 < r2max {
                                 js.push(j as u32);
-                                drs.push(dr);
-                                rs.push(d2.sqrt());
+                                if geometry {
+                                    drs.push(dr);
+                                    rs.push(d2.sqrt());
+                                }
                             }
                         }
                     });
@@ -225,6 +254,7 @@ impl<const D: usize> NeighborList<D> {
             })
             .collect();
         let total: usize = parts.iter().map(|p| p.1.len()).sum();
+        let stored = if geometry { total } else { 0 };
         let nl = self;
         nl.start.clear();
         nl.start.reserve(rows + 1);
@@ -233,9 +263,13 @@ impl<const D: usize> NeighborList<D> {
         nl.j.clear();
         nl.j.reserve(total);
         nl.dr.clear();
-        nl.dr.reserve(total);
+        nl.dr.reserve(stored);
         nl.r.clear();
-        nl.r.reserve(total);
+        nl.r.reserve(stored);
+        if !geometry {
+            nl.dr.shrink_to_fit();
+            nl.r.shrink_to_fit();
+        }
         nl.start.push(0);
         for (count, js, drs, rs) in parts {
             for c in count {

@@ -7,7 +7,8 @@ use crate::domain::Domain;
 use crate::math::Vector;
 use rayon::prelude::*;
 
-/// Candidate pairs and the positions they were binned at.
+/// Candidate pairs (their indices: `dr` and `r` are measured again by every refinement) and
+/// the positions they were binned at.
 #[derive(Clone, Debug, Default)]
 pub struct VerletList<const D: usize> {
     candidates: NeighborList<D>,
@@ -66,8 +67,9 @@ impl<const D: usize> VerletList<D> {
     ) -> Result<(), Error> {
         let grid = CellGrid::build(domain, pos, radius)?;
         let n = rows.unwrap_or(pos.len()).min(pos.len());
+        // `refine` reads the candidates' indices only.
         self.candidates
-            .build_rows_into(&grid, domain, pos, n, radius);
+            .build_indices_into(&grid, domain, pos, n, radius);
         self.binned_at.clear();
         self.binned_at.extend_from_slice(pos);
         self.radius = radius;
