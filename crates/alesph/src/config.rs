@@ -9,7 +9,7 @@ use crate::kernel::KernelChoice;
 pub use crate::preset::Preset;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
-use crate::shifting::{self, AcsVolume, AcsWalls, MatrixChoice};
+use crate::shifting::{self, AcsVolume, AcsWalls, MatrixChoice, Product};
 use crate::solver::{GradientCorrection, Scheme, VolumeRate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -597,6 +597,13 @@ pub struct ShiftingSpec {
     /// `"paper"` (Eq. 14 as printed) or `"newton"` (exact Jacobian).
     #[serde(default = "default_matrix")]
     pub matrix: MatrixChoice,
+    /// How BiCGSTAB multiplies by the matrix: `"stored"` (assembled once per Newton
+    /// iteration) or `"matrix_free"` (its blocks recomputed in every product: the same
+    /// iterates to rounding, without the matrix's memory). Left out of the serialised case when
+    /// `"stored"`, so that the fingerprints of the cases written before the key existed do not
+    /// change.
+    #[serde(default, skip_serializing_if = "is_stored")]
+    pub product: Product,
     /// ACS volume flux: `"paper"` (Eq. 16) or `"consistent"` (the mass flux's operator).
     #[serde(default = "default_acs_volume")]
     pub acs_volume: AcsVolume,
@@ -645,6 +652,7 @@ impl Default for ShiftingSpec {
             min_decrease: default_min_decrease(),
             stop_at_limit: default_stop_at_limit(),
             matrix: default_matrix(),
+            product: Product::default(),
             acs_volume: default_acs_volume(),
             tol: default_tol(),
             max_iter: default_max_iter(),
@@ -670,6 +678,9 @@ fn default_min_decrease() -> f64 {
 }
 fn default_stop_at_limit() -> bool {
     shifting::Params::default().stop_at_limit
+}
+fn is_stored(p: &Product) -> bool {
+    *p == Product::Stored
 }
 fn default_matrix() -> MatrixChoice {
     shifting::Params::default().matrix
@@ -1881,6 +1892,8 @@ impl Case {
             min_decrease: sh.min_decrease,
             stop_at_limit: sh.stop_at_limit,
             matrix: sh.matrix,
+            product: sh.product,
+            keep_start_lists: true,
             acs_volume: sh.acs_volume,
             solver: crate::linalg::Params {
                 tol: sh.tol,

@@ -1882,6 +1882,11 @@ impl<const D: usize> Simulation<D> {
         if self.ranks.is_some() {
             return self.shift_on_ranks(k, sp, acs);
         }
+        // Only the ACS reads the lists of the shift's start: without it one list serves.
+        let sp = &shifting::Params {
+            keep_start_lists: acs,
+            ..*sp
+        };
         let (mut rho, mut vel, _) = self.primitives();
         self.refresh_halo()?;
         if let Some(sym) = &self.symmetry {
@@ -2000,9 +2005,10 @@ impl<const D: usize> Simulation<D> {
             }
         }
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
-        // when it evaluated ∇C once (nothing moved), `shift_scratch` otherwise. Hand them to
+        // when it evaluated ∇C once (nothing moved) or kept no start lists, `shift_scratch`
+        // otherwise. Hand them to
         // the next step's first stage; the ACS above was the last user of `before_shift`.
-        let last = if info.history.len() == 1 {
+        let last = if info.history.len() == 1 || !sp.keep_start_lists {
             before_shift
         } else {
             shift_scratch
@@ -2154,8 +2160,15 @@ impl<const D: usize> Simulation<D> {
             (None, false) => (&self.particles.pos, &self.particles.vol, &self.walls),
             (None, true) => (&self.halo.pos, &self.halo.vol, &self.halo.walls),
         };
-        let mut nl = NeighborList::default();
-        if on_ranks.is_some() {
+        // After a shift on one rank without planes the workspace holds the lists of these very
+        // positions (`lists_at`): no second list of that size (the 3D cube's peak memory).
+        let current = on_ranks.is_none()
+            && self.symmetry.is_none()
+            && matches!(&self.ws.lists_at,
+                Some((at, walls_at)) if *at == *pos && *walls_at == all_walls.pos);
+        let (mut nl, mut wl) = (NeighborList::default(), WallList::default());
+        if current {
+        } else if on_ranks.is_some() {
             let grid = CellGrid::build(&self.domain, pos, support)?;
             nl = NeighborList::build(&grid, &self.domain, pos, support);
         } else {
@@ -2163,16 +2176,23 @@ impl<const D: usize> Simulation<D> {
                 .verlet
                 .pairs(&self.domain, pos, radius, support, &mut nl)?;
         }
-        let wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
-        let walls = (!all_walls.is_empty()).then_some((&wl, all_walls));
+        if !current {
+            wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
+        }
+        let (nl, wl) = if current {
+            (&self.ws.nl, &self.ws.wl)
+        } else {
+            (&nl, &wl)
+        };
+        let walls = (!all_walls.is_empty()).then_some((wl, all_walls));
         let mut g = vec![Vector::ZERO; pos.len()];
         let h = self.params.h;
         match self.params.scheme.kernel {
             KernelChoice::WendlandC6 => {
-                shifting::concentration_gradient(&nl, walls, &WendlandC6::<D>::new(h), vol, &mut g)
+                shifting::concentration_gradient(nl, walls, &WendlandC6::<D>::new(h), vol, &mut g)
             }
             KernelChoice::WendlandC2 => {
-                shifting::concentration_gradient(&nl, walls, &WendlandC2::<D>::new(h), vol, &mut g)
+                shifting::concentration_gradient(nl, walls, &WendlandC2::<D>::new(h), vol, &mut g)
             }
         }
         g.truncate(self.particles.len());

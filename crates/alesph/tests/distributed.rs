@@ -19,7 +19,7 @@
 mod support;
 
 use alesph::parallel::{on_thread_ranks, SerialComm};
-use support::{cube_difference, shift_walled_cube};
+use support::{cube_difference, shift_walled_cube, shift_walled_cube_with};
 
 #[test]
 fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
@@ -53,6 +53,32 @@ fn the_walled_cube_shifts_the_same_on_one_two_and_three_ranks() {
         assert!(dh < 1e-10, "{size} ranks: L∞ history differs by {dh:e}");
         assert!(dp < 1e-10, "{size} ranks: positions differ by {dp:e} Δ");
     }
+}
+
+/// The matrix-free product on ranks (its halo plan, its `[owned | halo]` slots) gives the
+/// one-rank matrix-free shift, and that the stored matrix's, to rounding (1e-10 as for the
+/// ranks above).
+#[test]
+fn the_matrix_free_cube_on_ranks_is_the_stored_matrix_cube() {
+    use alesph::shifting::Product;
+    let (n, iterations) = (8, 4);
+    let stored = shift_walled_cube(&SerialComm, n, iterations);
+    let free = shift_walled_cube_with(&SerialComm, n, iterations, Product::MatrixFree);
+    assert!(
+        stored.history[iterations] < 0.6 * stored.history[0],
+        "{:?}",
+        stored.history
+    );
+    let (dh, dp) = cube_difference(&stored, std::slice::from_ref(&free), 1.0 / n as f64);
+    eprintln!("matrix-free against stored: L∞ {dh:.1e}, positions {dp:.1e} Δ");
+    assert!(dh < 1e-10 && dp < 1e-10, "{dh:e} {dp:e}");
+    let ranks = on_thread_ranks(2, |comm| {
+        shift_walled_cube_with(comm, n, iterations, Product::MatrixFree)
+    });
+    assert!(ranks.iter().all(|r| r.halo > 0));
+    let (dh, dp) = cube_difference(&free, &ranks, 1.0 / n as f64);
+    eprintln!("matrix-free on 2 ranks against one: L∞ {dh:.1e}, positions {dp:.1e} Δ");
+    assert!(dh < 1e-10 && dp < 1e-10, "{dh:e} {dp:e}");
 }
 
 /// `run::run` of `cases/cube3d.toml` on 2 thread ranks (the path `mpirun -np 2 alesph run`

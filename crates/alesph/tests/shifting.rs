@@ -11,8 +11,8 @@ use alesph::neighbors::{NeighborList, WallList};
 use alesph::parallel::{with_threads, SerialComm};
 use alesph::particles::Particles;
 use alesph::shifting::{
-    advection_correction, assemble, concentration_gradient, lniips, AcsVolume, MatrixChoice, Pairs,
-    Params,
+    advection_correction, assemble, concentration_gradient, flag, lniips, AcsVolume, MatrixChoice,
+    MatrixFree, Pairs, Params, Product,
 };
 use alesph::walls::Walls;
 use support::{neighbours, perturb, XorShift64};
@@ -445,4 +445,166 @@ fn lists_of_the_first_rows_give_those_rows_and_leave_the_rest() {
     assert_eq!(p_first.mass[owned..], start.mass[owned..]);
     assert_eq!(p_first.mom[owned..], start.mom[owned..]);
     assert_ne!(p_all.vol[owned..], start.vol[owned..]);
+}
+
+/// The matrix-free product against the assembled matrix's, on a walled 3D patch (wall terms on
+/// the diagonal) and a periodic 2D lattice, with part of the particles flagged (columns of
+/// fixed neighbours left out), both matrices: the same vector to rounding (the product applies
+/// `a x + b (dr·x) dr` where the matrix holds `a I + b dr⊗dr`), and bit for bit on 1 and 2
+/// threads.
+#[test]
+fn the_matrix_free_product_is_the_stored_matrix_product() {
+    use alesph::linalg::{BlockCsr, LinOp};
+    fn check<const D: usize>(
+        domain: Domain<D>,
+        pos: Vec<Vector<D>>,
+        vol: Vec<f64>,
+        walls: Walls<D>,
+        dx: f64,
+    ) {
+        let k = WendlandC6::<D>::new(2.0 * dx);
+        let nl = neighbours(&domain, &pos, k.support());
+        let wl = WallList::build(&domain, &pos, &walls.pos, k.support()).unwrap();
+        let w = (!walls.is_empty()).then_some((&wl, &walls));
+        let mut g = vec![Vector::ZERO; pos.len()];
+        concentration_gradient(&nl, w, &k, &vol, &mut g);
+        // A third of the rows frozen: their columns are left out of the others' rows.
+        let frozen: Vec<bool> = (0..pos.len()).map(|i| i % 3 == 0).collect();
+        let (index, flagged) = flag(&nl, k.h(), 0.0, &g, &frozen);
+        assert!(
+            flagged.len() > pos.len() / 4 && flagged.len() < pos.len(),
+            "{}",
+            flagged.len()
+        );
+        for choice in [MatrixChoice::Paper, MatrixChoice::Newton] {
+            let (start, cols, blocks) = assemble(&nl, w, &k, &vol, &index, &flagged, choice, dx);
+            let a = BlockCsr::from_parts(start, cols, blocks, flagged.len()).unwrap();
+            let free = MatrixFree::new(
+                &nl,
+                w,
+                &k,
+                &vol,
+                &index,
+                &flagged,
+                choice,
+                dx,
+                None,
+                Default::default(),
+            );
+            assert_eq!(free.nnz_blocks(), a.nnz_blocks());
+            let mut rng = XorShift64(3);
+            let x: Vec<f64> = (0..a.ncols()).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+            let mut ya = vec![0.0; a.nrows()];
+            a.apply(&x, &mut ya);
+            let scale = ya.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let mut ys = Vec::new();
+            for threads in [1, 2] {
+                let mut yf = vec![0.0; free.nrows()];
+                with_threads(threads, || free.apply(&x, &mut yf));
+                let d = ya
+                    .iter()
+                    .zip(&yf)
+                    .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                // Measured: about 1e-16 of the largest entry.
+                assert!(
+                    d < 1e-13 * scale,
+                    "{D}D, {choice:?}, {threads} threads: {d:e} of {scale:e}"
+                );
+                ys.push(yf);
+            }
+            assert_eq!(ys[0], ys[1], "{D}D, {choice:?}: thread count");
+        }
+    }
+    let (domain, mut pos, vol, walls) = support::unit_tank::<3>(7);
+    let mut rng = XorShift64(11);
+    perturb(&domain, &mut pos, || {
+        (2.0 * rng.uniform() - 1.0) * 0.1 / 7.0
+    });
+    let n = pos.len();
+    check(domain, pos, vec![vol; n], walls, 1.0 / 7.0);
+    let (domain, pos, vol) = perturbed::<2>(16, 0.0625, 0.1, 5);
+    check(domain, pos, vol, Walls::default(), 0.0625);
+}
+
+/// L-NIIPS without keeping the start lists is the iteration with them bit for bit, and
+/// `before` then holds the lists of the final positions; with the matrix-free product too (what
+/// the cube of paper §5 runs), the same iteration to rounding: the L∞ history to 1e-12 and the
+/// positions to 1e-12 Δ (BiCGSTAB solved to 1e-10, so that rounding cannot move its stop).
+#[test]
+fn the_lean_shifting_is_the_stored_shifting() {
+    let n = 12;
+    let dx = 1.0 / n as f64;
+    let run = |product, keep_start_lists| {
+        let (domain, mut pos, vol) = perturbed::<3>(n, dx, 0.1, 42);
+        let k = WendlandC6::<3>::new(2.0 * dx);
+        let params = Params {
+            threshold: 0.0,
+            max_shift: None,
+            max_newton: 5,
+            min_decrease: 0.0,
+            product,
+            keep_start_lists,
+            solver: alesph::linalg::Params {
+                tol: 1e-10,
+                max_iter: 500,
+            },
+            ..Params::default()
+        };
+        let support = k.support();
+        let mut refresh = |p: &[Vector<3>], out: &mut NeighborList<3>, _: &mut WallList<3>| {
+            *out = neighbours(&domain, p, support);
+            Ok(())
+        };
+        let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
+        let (info, total) = lniips(
+            &k,
+            &domain,
+            dx,
+            &mut pos,
+            &vol,
+            &Walls::default(),
+            &mut refresh,
+            &params,
+            &SerialComm,
+            &mut before,
+            &mut scratch,
+        )
+        .unwrap();
+        let last = if keep_start_lists { &scratch } else { &before };
+        let fresh = neighbours(&domain, &pos, support);
+        assert_eq!(last.fluid.j, fresh.j);
+        assert_eq!(last.fluid.dr, fresh.dr);
+        if !keep_start_lists {
+            assert!(scratch.fluid.is_empty(), "scratch untouched");
+        }
+        (info, total, pos)
+    };
+    let (a, ta, pa) = run(Product::Stored, true);
+    let (b, tb, pb) = run(Product::Stored, false);
+    assert_eq!(a.newton_iterations, 5);
+    assert!(a.history[5] < 0.5 * a.history[0], "{:?}", a.history);
+    assert_eq!(a.history, b.history);
+    assert_eq!(
+        (a.bicgstab_iterations, a.matvecs),
+        (b.bicgstab_iterations, b.matvecs)
+    );
+    assert_eq!(ta, tb);
+    assert_eq!(pa, pb);
+    let (c, _, pc) = run(Product::MatrixFree, false);
+    assert_eq!(a.bicgstab_iterations, c.bicgstab_iterations);
+    for (x, y) in a.history.iter().zip(&c.history) {
+        assert!(
+            (x - y).abs() <= 1e-12 * x,
+            "L∞ {:?} against {:?}",
+            a.history,
+            c.history
+        );
+    }
+    let d = pa
+        .iter()
+        .zip(&pc)
+        .map(|(x, y)| (*x - *y).norm())
+        .fold(0.0, f64::max);
+    eprintln!("matrix-free against stored: positions {:.1e} Δ", d / dx);
+    assert!(d < 1e-12 * dx, "positions differ by {:e} Δ", d / dx);
 }

@@ -874,3 +874,59 @@ fn half_jet_with_shifting_equals_the_full_jet() {
     assert_eq!(r.full.newton_iterations, r.half.newton_iterations);
     compare_jet(&r, 1e-10);
 }
+
+/// With a plane, the matrix-free product (its ghost columns folded by their reflections)
+/// shifts the half domain as the stored matrix does, with the ACS after: to rounding, with
+/// BiCGSTAB solved to 1e-10 so that rounding cannot move its stop.
+#[test]
+fn the_matrix_free_product_next_to_a_plane_is_the_stored_matrix() {
+    let (_, mut stored) = perturbed_pair::<2>(24, 16, 0.1);
+    let (_, mut free) = perturbed_pair::<2>(24, 16, 0.1);
+    let sp = shifting::Params {
+        max_newton: 6,
+        min_decrease: 0.0,
+        solver: alesph::linalg::Params {
+            tol: 1e-10,
+            max_iter: 500,
+        },
+        ..Default::default()
+    };
+    let a = stored.shift(&sp, true).unwrap();
+    let b = free
+        .shift(
+            &shifting::Params {
+                product: shifting::Product::MatrixFree,
+                ..sp
+            },
+            true,
+        )
+        .unwrap();
+    assert!(a.newton_iterations >= 2, "{a:?}");
+    assert_eq!(a.newton_iterations, b.newton_iterations);
+    for (x, y) in a.history.iter().zip(&b.history) {
+        assert!(
+            (x - y).abs() <= 1e-12 * x,
+            "L∞ {:?} against {:?}",
+            a.history,
+            b.history
+        );
+    }
+    assert_eq!(a.matrix_blocks, b.matrix_blocks, "the same operator");
+    assert!(
+        b.matrix_bytes < a.matrix_bytes / 10,
+        "{} {}",
+        b.matrix_bytes,
+        a.matrix_bytes
+    );
+    let dx = 1.0 / 24.0;
+    let (p, q) = (&stored.particles, &free.particles);
+    let (mut dp, mut ds) = (0.0f64, 0.0f64);
+    for k in 0..p.len() {
+        dp = dp.max((p.pos[k] - q.pos[k]).norm() / dx);
+        ds = ds
+            .max((p.vol[k] - q.vol[k]).abs() / p.vol[k])
+            .max((p.mass[k] - q.mass[k]).abs() / p.mass[k]);
+    }
+    eprintln!("matrix-free against stored next to a plane: positions {dp:.1e} Δ, volume and mass {ds:.1e}");
+    assert!(dp < 1e-12 && ds < 1e-12, "{dp:e} {ds:e}");
+}

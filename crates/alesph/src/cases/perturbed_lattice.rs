@@ -166,9 +166,15 @@ impl<const D: usize> Case<D> for PerturbedLatticeCase {
             (Metric::SecondsPerIterationBicgstab, ss / its),
             // Matrix bytes streamed per product over the solve time: a lower bound on the
             // achieved bandwidth of the matrix–vector product (vector traffic not counted).
+            // Not defined for the matrix-free product, which streams no matrix.
             (
                 Metric::MatvecBandwidthGbPerS,
-                info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9,
+                match self.params.product {
+                    shifting::Product::Stored => {
+                        info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9
+                    }
+                    shifting::Product::MatrixFree => f64::NAN,
+                },
             ),
         ];
         m.extend(on_ranks.into_iter().flatten());

@@ -28,6 +28,19 @@ pub trait Kernel<const D: usize>: Copy + Send + Sync {
         (self.dw_over_r(r), self.d2w(r))
     }
 
+    /// `(a, b)` of the Hessian `H = a I + b dr⊗dr` at `|dr| = r`: `a = W'/r`,
+    /// `b = (W'' − W'/r)/r²` (`b = 0` at `r = 0`, where `H = W''(0) I`). The matrix-free
+    /// product of the shifting applies `H x = a x + b (dr·x) dr` without forming `H`; kernels
+    /// with a closed form of `b` skip the division.
+    #[inline(always)]
+    fn hessian_coefficients(&self, r: f64) -> (f64, f64) {
+        if r < 1e-14 * self.h() {
+            return (self.d2w(0.0), 0.0);
+        }
+        let (a, d2) = self.dw_over_r_and_d2w(r);
+        (a, (d2 - a) / (r * r))
+    }
+
     /// Gradient of `W(r_i − r_j)` with respect to `r_i`, given `dr = r_i − r_j`.
     #[inline(always)]
     fn gradient(&self, dr: Vector<D>) -> Vector<D> {

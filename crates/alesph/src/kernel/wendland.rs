@@ -78,6 +78,23 @@ impl<const D: usize> Kernel<D> for WendlandC6<D> {
             * s2
             * (2.0 + q * (6.0 + q * (-7.5 - 40.0 * q)))
     }
+    /// `W'' − W'/r = −(11/4)σ/h² · (−12) q² s⁶ (1 + 3q)`: divided by `r² = q²h²`, no
+    /// division is left (and no cancellation near `r = 0`).
+    #[inline(always)]
+    fn hessian_coefficients(&self, r: f64) -> (f64, f64) {
+        let q = r * self.inv_h;
+        if q >= 2.0 {
+            return (0.0, 0.0);
+        }
+        let s = 1.0 - 0.5 * q;
+        let s2 = s * s;
+        let s6 = s2 * s2 * s2;
+        let c = -2.75 * self.sigma * self.inv_h * self.inv_h * s6;
+        (
+            c * s * (2.0 + q * (7.0 + 8.0 * q)),
+            -12.0 * c * self.inv_h * self.inv_h * (1.0 + 3.0 * q),
+        )
+    }
     #[inline(always)]
     fn dw_over_r_and_d2w(&self, r: f64) -> (f64, f64) {
         let q = r * self.inv_h;
@@ -260,6 +277,30 @@ mod tests {
                 }
             }
         }
+        // The coefficients `a I + b dr⊗dr` of the matrix-free product give the Hessian.
+        for n in 0..200 {
+            let r = 2.0 * h * n as f64 / 200.0 + 1e-3 * h;
+            let mut dr = Vector::<D>::ZERO;
+            dr.0[0] = r * 0.6;
+            dr.0[D - 1] += r * 0.8;
+            let (a, b) = k.hessian_coefficients(dr.norm());
+            let hs = k.hessian(dr);
+            let scale = k.d2w(0.0).abs();
+            for p in 0..D {
+                for q in 0..D {
+                    let m = b * dr.0[p] * dr.0[q] + if p == q { a } else { 0.0 };
+                    assert!(
+                        (m - hs.0[p][q]).abs() < 1e-12 * scale,
+                        "r/h {}: {m} vs {}",
+                        r / h,
+                        hs.0[p][q]
+                    );
+                }
+            }
+        }
+        let a0 = k.hessian_coefficients(0.0).0;
+        assert!((a0 - k.d2w(0.0)).abs() <= 1e-14 * k.d2w(0.0).abs());
+        assert_eq!(k.hessian_coefficients(2.0 * h), (0.0, 0.0));
         // W'/r tends to W''(0) at the origin; the Hessian there is W''(0) I.
         assert!((k.dw_over_r(1e-9 * h) - k.d2w(0.0)).abs() < 1e-6 * k.d2w(0.0).abs());
         // Zero outside the support.

@@ -28,38 +28,42 @@ pub enum Error {
     Matrix(#[from] BlockCsrError),
 }
 
-/// This rank's block rows with columns renumbered to `[owned | halo]`, and the exchange plan.
+/// Who sends which rows before every product of a row-distributed operator: the halo
+/// exchange shared by [`HaloCsr`] and the shifting's matrix-free product.
 #[derive(Clone, Debug, PartialEq)]
-pub struct HaloCsr<const D: usize> {
-    local: BlockCsr<D>,
+pub struct HaloPlan {
     owned: usize,
     /// `send[r]`: the owned block rows rank `r` reads, in the order it expects them.
     send: Vec<Vec<u32>>,
     /// Halo blocks received from each rank, in rank order.
     recv: Vec<usize>,
+    /// The global rows of the halo, sorted (their order in `[owned | halo]`).
+    halo: Vec<u32>,
+    /// This rank's global rows.
+    lo: usize,
 }
 
-impl<const D: usize> HaloCsr<D> {
-    /// The local rows back (with their columns renumbered as the product reads them), for
-    /// their arrays to be reused.
-    pub fn into_local(self) -> BlockCsr<D> {
-        self.local
-    }
-
-    /// From this rank's block rows of a square matrix whose block columns are global (rank
-    /// `r` owns the consecutive rows after those of ranks `0..r`). Collective: every rank calls
-    /// it at the same point.
+impl HaloPlan {
+    /// The plan of this rank's `rows` block rows of a square operator of global block columns
+    /// (rank `r` owns the consecutive rows after those of ranks `0..r`) whose rows read the
+    /// global block columns `columns` (any order, repeats allowed). `ncols` is the operator's
+    /// number of block columns. Collective: every rank calls it at the same point.
     ///
     /// # Errors
-    /// [`Error::Partition`] when the ranks' rows do not add up to the number of columns (every
-    /// rank reports it, since every rank sees the same counts).
-    pub fn new(rows: BlockCsr<D>, comm: &dyn Communicator) -> Result<Self, Error> {
-        let counts = comm.all_gather_count(rows.nblock_rows());
+    /// [`Error::Partition`] when the ranks' rows do not add up to `ncols` (every rank reports
+    /// it, since every rank sees the same counts).
+    pub fn new(
+        rows: usize,
+        ncols: usize,
+        columns: impl Iterator<Item = u32>,
+        comm: &dyn Communicator,
+    ) -> Result<Self, Error> {
+        let counts = comm.all_gather_count(rows);
         let total: usize = counts.iter().sum();
-        if total != rows.nblock_cols() {
+        if total != ncols {
             return Err(Error::Partition {
                 rows: total,
-                cols: rows.nblock_cols(),
+                cols: ncols,
             });
         }
         let mut starts = Vec::with_capacity(counts.len() + 1);
@@ -68,12 +72,7 @@ impl<const D: usize> HaloCsr<D> {
             starts.push(starts.last().unwrap() + c);
         }
         let (lo, hi) = (starts[comm.rank()], starts[comm.rank() + 1]);
-        let owned = hi - lo;
-
-        let mut halo: Vec<u32> = rows
-            .cols()
-            .iter()
-            .copied()
+        let mut halo: Vec<u32> = columns
             .filter(|&c| !(lo..hi).contains(&(c as usize)))
             .collect();
         halo.sort_unstable();
@@ -86,25 +85,18 @@ impl<const D: usize> HaloCsr<D> {
         }
         let recv = want.iter().map(Vec::len).collect();
         let send = comm.exchange_indices(&want);
-
-        let slot = |c: u32| -> u32 {
-            let c = c as usize;
-            if (lo..hi).contains(&c) {
-                (c - lo) as u32
-            } else {
-                (owned + halo.binary_search(&(c as u32)).expect("collected above")) as u32
-            }
-        };
-        // The blocks move over as they are (no copy of the matrix); the columns are renumbered.
-        let (row_start, mut cols, blocks, _) = rows.into_parts();
-        cols.par_iter_mut().for_each(|c| *c = slot(*c));
-        let local = BlockCsr::from_parts(row_start, cols, blocks, owned + halo.len())?;
-        Ok(HaloCsr {
-            local,
-            owned,
+        Ok(Self {
+            owned: hi - lo,
             send,
             recv,
+            halo,
+            lo,
         })
+    }
+
+    /// This rank's block rows.
+    pub fn owned(&self) -> usize {
+        self.owned
     }
 
     /// Halo blocks this rank receives before every product.
@@ -112,28 +104,35 @@ impl<const D: usize> HaloCsr<D> {
         self.recv.iter().sum()
     }
 
-    /// The local matrix over `[owned | halo]`.
-    pub fn local(&self) -> &BlockCsr<D> {
-        &self.local
-    }
-}
-
-impl<const D: usize> LinOp for HaloCsr<D> {
-    fn nrows(&self) -> usize {
-        self.owned * D
+    /// The slot of global block column `c` in `[owned | halo]`.
+    ///
+    /// # Panics
+    /// If `c` is neither owned nor among the columns the plan was built from.
+    pub fn slot(&self, c: u32) -> u32 {
+        self.try_slot(c).expect("a column the plan was built from")
     }
 
-    fn ncols(&self) -> usize {
-        self.local.ncols()
+    /// [`Self::slot`], or `None` for a column neither owned nor read.
+    pub fn try_slot(&self, c: u32) -> Option<u32> {
+        let c = c as usize;
+        if (self.lo..self.lo + self.owned).contains(&c) {
+            Some((c - self.lo) as u32)
+        } else {
+            self.halo
+                .binary_search(&(c as u32))
+                .ok()
+                .map(|k| (self.owned + k) as u32)
+        }
     }
 
-    fn apply(&self, x: &[f64], y: &mut [f64]) {
-        self.local.apply(x, y);
-    }
-
-    /// `[local | halo]`: the owned entries, then the rows of other ranks this rank reads,
-    /// received in rank order.
-    fn gather(&self, comm: &dyn Communicator, local: &[f64], out: &mut Vec<f64>) {
+    /// `[local | halo]` of `D`-blocks: the owned entries, then the rows of other ranks this
+    /// rank reads, received in rank order.
+    pub fn gather<const D: usize>(
+        &self,
+        comm: &dyn Communicator,
+        local: &[f64],
+        out: &mut Vec<f64>,
+    ) {
         let packed: Vec<Vec<f64>> = self
             .send
             .iter()
@@ -151,5 +150,70 @@ impl<const D: usize> LinOp for HaloCsr<D> {
             debug_assert_eq!(values.len(), self.recv[r] * D);
             out.extend_from_slice(values);
         }
+    }
+}
+
+/// This rank's block rows with columns renumbered to `[owned | halo]`, and the exchange plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HaloCsr<const D: usize> {
+    local: BlockCsr<D>,
+    plan: HaloPlan,
+}
+
+impl<const D: usize> HaloCsr<D> {
+    /// The local rows back (with their columns renumbered as the product reads them), for
+    /// their arrays to be reused.
+    pub fn into_local(self) -> BlockCsr<D> {
+        self.local
+    }
+
+    /// From this rank's block rows of a square matrix whose block columns are global (rank
+    /// `r` owns the consecutive rows after those of ranks `0..r`). Collective: every rank calls
+    /// it at the same point.
+    ///
+    /// # Errors
+    /// [`Error::Partition`] when the ranks' rows do not add up to the number of columns (every
+    /// rank reports it, since every rank sees the same counts).
+    pub fn new(rows: BlockCsr<D>, comm: &dyn Communicator) -> Result<Self, Error> {
+        let plan = HaloPlan::new(
+            rows.nblock_rows(),
+            rows.nblock_cols(),
+            rows.cols().iter().copied(),
+            comm,
+        )?;
+        // The blocks move over as they are (no copy of the matrix); the columns are renumbered.
+        let (row_start, mut cols, blocks, _) = rows.into_parts();
+        cols.par_iter_mut().for_each(|c| *c = plan.slot(*c));
+        let local = BlockCsr::from_parts(row_start, cols, blocks, plan.owned + plan.halo_len())?;
+        Ok(HaloCsr { local, plan })
+    }
+
+    /// Halo blocks this rank receives before every product.
+    pub fn halo_len(&self) -> usize {
+        self.plan.halo_len()
+    }
+
+    /// The local matrix over `[owned | halo]`.
+    pub fn local(&self) -> &BlockCsr<D> {
+        &self.local
+    }
+}
+
+impl<const D: usize> LinOp for HaloCsr<D> {
+    fn nrows(&self) -> usize {
+        self.plan.owned * D
+    }
+
+    fn ncols(&self) -> usize {
+        self.local.ncols()
+    }
+
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.local.apply(x, y);
+    }
+
+    /// `[local | halo]` ([`HaloPlan::gather`]).
+    fn gather(&self, comm: &dyn Communicator, local: &[f64], out: &mut Vec<f64>) {
+        self.plan.gather::<D>(comm, local, out);
     }
 }

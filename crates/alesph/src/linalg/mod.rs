@@ -20,7 +20,7 @@ mod halo;
 
 pub use bicgstab::{bicgstab, Error, Info, Params};
 pub use block_csr::{BlockCsr, BlockCsrError};
-pub use halo::{Error as HaloError, HaloCsr};
+pub use halo::{Error as HaloError, HaloCsr, HaloPlan};
 
 use crate::parallel::Communicator;
 

@@ -97,17 +97,7 @@ pub fn assemble_reusing<const D: usize, K: Kernel<D>>(
     reuse: MatrixParts<D>,
 ) -> MatrixParts<D> {
     let (mut start, mut cols, mut blocks) = reuse;
-    let owned = index.len() - ghosts.map_or(0, |g| g.ghosts());
-    // The unknown of neighbour j and, for a ghost, its reflection.
-    let column = |j: usize| -> (u32, Option<&Matrix<D>>) {
-        match ghosts {
-            Some(g) if j >= owned => (index[g.source(j - owned)], Some(g.reflection(j - owned))),
-            _ => (index[j], None),
-        }
-    };
-    let h = kernel.h();
-    let scale = h * dx;
-    let h0 = kernel.d2w(0.0);
+    let rows = RowTerms::new(walls, kernel, vol, index, choice, dx, ghosts);
     // Two passes: count each row's blocks, then fill the rows in parallel in place.
     start.clear();
     start.reserve(flagged.len() + 1);
@@ -117,7 +107,7 @@ pub fn assemble_reusing<const D: usize, K: Kernel<D>>(
         .map(|&i| {
             1 + nl
                 .range(i as usize)
-                .filter(|&p| column(nl.j[p] as usize).0 != NOT_FLAGGED)
+                .filter(|&p| rows.column(nl.j[p] as usize).0 != NOT_FLAGGED)
                 .count()
         })
         .collect();
@@ -129,50 +119,149 @@ pub fn assemble_reusing<const D: usize, K: Kernel<D>>(
     cols.resize(total, 0);
     blocks.clear();
     blocks.resize(total, Matrix::ZERO);
-    let mut rows: Vec<(&mut [u32], &mut [Matrix<D>])> = Vec::with_capacity(flagged.len());
+    let mut split: Vec<(&mut [u32], &mut [Matrix<D>])> = Vec::with_capacity(flagged.len());
     let (mut rc, mut rb) = (&mut cols[..], &mut blocks[..]);
     for k in 0..flagged.len() {
         let m = start[k + 1] - start[k];
         let (c, c_rest) = std::mem::take(&mut rc).split_at_mut(m);
         let (b, b_rest) = std::mem::take(&mut rb).split_at_mut(m);
-        rows.push((c, b));
+        split.push((c, b));
         rc = c_rest;
         rb = b_rest;
     }
-    rows.into_par_iter()
+    split
+        .into_par_iter()
         .zip(flagged.par_iter())
         .for_each(|((c, b), &i)| {
             let i = i as usize;
-            let mut diag = match choice {
-                MatrixChoice::Paper => Matrix::identity() * (h0 * vol[i]),
-                MatrixChoice::Newton => Matrix::ZERO,
-            };
             c[0] = index[i];
             let mut w = 1;
-            for p in nl.range(i) {
-                let j = nl.j[p] as usize;
-                let hij = kernel.hessian_r(nl.dr[p], nl.r[p]);
-                diag -= hij * vol[j];
-                let (col, reflection) = column(j);
-                if col != NOT_FLAGGED {
-                    c[w] = col;
-                    b[w] = match reflection {
-                        None => hij * (vol[j] * scale),
-                        Some(r) => mat_mul(&hij, r) * (vol[j] * scale),
-                    };
-                    w += 1;
-                }
-            }
-            if let Some((wl, w)) = walls {
-                for p in wl.range(i) {
-                    let k = wl.k[p] as usize;
-                    let grad = wl.dr[p] * kernel.dw_over_r(wl.r[p]);
-                    diag -= (w.normal[k] * w.area[k]).outer(&grad);
-                }
-            }
-            b[0] = diag * scale;
+            b[0] = rows.row(nl, i, |col, hij, reflection, vol_j| {
+                c[w] = col;
+                b[w] = rows.coupling(hij, reflection, vol_j);
+                w += 1;
+            });
         });
     (start, cols, blocks)
+}
+
+/// The arithmetic of one block row of the scaled matrix, shared by the assembly and the
+/// matrix-free product (`matrix_free.rs`) so that both give the same blocks bit for bit.
+pub(super) struct RowTerms<'a, const D: usize, K> {
+    walls: Option<(&'a WallList<D>, &'a Walls<D>)>,
+    kernel: &'a K,
+    vol: &'a [f64],
+    index: &'a [u32],
+    ghosts: Option<&'a Symmetry<D>>,
+    owned: usize,
+    choice: MatrixChoice,
+    scale: f64,
+    h0: f64,
+}
+
+impl<'a, const D: usize, K: Kernel<D>> RowTerms<'a, D, K> {
+    pub(super) fn new(
+        walls: Option<(&'a WallList<D>, &'a Walls<D>)>,
+        kernel: &'a K,
+        vol: &'a [f64],
+        index: &'a [u32],
+        choice: MatrixChoice,
+        dx: f64,
+        ghosts: Option<&'a Symmetry<D>>,
+    ) -> Self {
+        Self {
+            walls,
+            kernel,
+            vol,
+            index,
+            ghosts,
+            owned: index.len() - ghosts.map_or(0, |g| g.ghosts()),
+            choice,
+            scale: kernel.h() * dx,
+            h0: kernel.d2w(0.0),
+        }
+    }
+
+    /// The kernel.
+    pub(super) fn kernel(&self) -> &'a K {
+        self.kernel
+    }
+
+    /// The scale `hΔ` of the blocks.
+    pub(super) fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The particle volumes.
+    pub(super) fn vol(&self) -> &'a [f64] {
+        self.vol
+    }
+
+    /// The unknown of neighbour row `j` and, for a ghost, its reflection.
+    #[inline(always)]
+    pub(super) fn column(&self, j: usize) -> (u32, Option<&'a Matrix<D>>) {
+        match self.ghosts {
+            Some(g) if j >= self.owned => (
+                self.index[g.source(j - self.owned)],
+                Some(g.reflection(j - self.owned)),
+            ),
+            _ => (self.index[j], None),
+        }
+    }
+
+    /// The Hessian `H_ij` of pair `p` of `nl`.
+    #[inline(always)]
+    pub(super) fn hessian(&self, nl: &NeighborList<D>, p: usize) -> Matrix<D> {
+        self.kernel.hessian_r(nl.dr[p], nl.r[p])
+    }
+
+    /// The scaled coupling block `hΔ ω_j H_ij` of a flagged neighbour, folded by a ghost's
+    /// reflection.
+    #[inline(always)]
+    pub(super) fn coupling(
+        &self,
+        hij: &Matrix<D>,
+        reflection: Option<&Matrix<D>>,
+        vol_j: f64,
+    ) -> Matrix<D> {
+        match reflection {
+            None => *hij * (vol_j * self.scale),
+            Some(r) => mat_mul(hij, r) * (vol_j * self.scale),
+        }
+    }
+
+    /// The scaled diagonal block of row `i`; `coupled(column, H_ij, reflection, ω_j)` is
+    /// called for each flagged neighbour in list order.
+    #[inline(always)]
+    pub(super) fn row(
+        &self,
+        nl: &NeighborList<D>,
+        i: usize,
+        mut coupled: impl FnMut(u32, &Matrix<D>, Option<&Matrix<D>>, f64),
+    ) -> Matrix<D> {
+        let vol = self.vol;
+        let mut diag = match self.choice {
+            MatrixChoice::Paper => Matrix::identity() * (self.h0 * vol[i]),
+            MatrixChoice::Newton => Matrix::ZERO,
+        };
+        for p in nl.range(i) {
+            let j = nl.j[p] as usize;
+            let hij = self.hessian(nl, p);
+            diag -= hij * vol[j];
+            let (col, reflection) = self.column(j);
+            if col != NOT_FLAGGED {
+                coupled(col, &hij, reflection, vol[j]);
+            }
+        }
+        if let Some((wl, w)) = self.walls {
+            for p in wl.range(i) {
+                let k = wl.k[p] as usize;
+                let grad = wl.dr[p] * self.kernel.dw_over_r(wl.r[p]);
+                diag -= (w.normal[k] * w.area[k]).outer(&grad);
+            }
+        }
+        diag * self.scale
+    }
 }
 
 fn mat_mul<const D: usize>(a: &Matrix<D>, b: &Matrix<D>) -> Matrix<D> {

@@ -15,6 +15,7 @@
 use super::concentration::{concentration_gradient, linf};
 use super::jacobian::{assemble_reusing, right_hand_side, MatrixChoice, MatrixParts};
 use super::localisation::{flag, NOT_FLAGGED};
+use super::matrix_free::{FreeArrays, MatrixFree, Product};
 use super::surface::Surface;
 use crate::domain::Domain;
 use crate::free_surface;
@@ -65,8 +66,18 @@ pub struct Params {
     pub stop_at_limit: bool,
     /// Matrix of the Newton step.
     pub matrix: MatrixChoice,
+    /// How BiCGSTAB multiplies by it: the stored matrix, or the blocks recomputed in every
+    /// product (the same iterates to rounding, a fraction of the memory).
+    pub product: Product,
     /// Volume flux of the ACS.
     pub acs_volume: super::AcsVolume,
+    /// Keep the neighbour lists of the call's start in `before` (for the ACS, which reads
+    /// them after the call) and build the later iterations' in `scratch` (default). Without
+    /// (a call whose start lists nobody reads: shifting alone, as in the cube of paper §5)
+    /// every iteration refills `before` and `scratch` is left alone: one neighbour list of
+    /// memory less, about 9 kB a particle in 3D. The lists of the final positions are then
+    /// in `before`, where they are otherwise in `scratch` once anything moved.
+    pub keep_start_lists: bool,
     /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
     pub solver: linalg::Params,
     /// Free-surface treatment (`surface.rs`): detection with these parameters at the start of
@@ -85,6 +96,8 @@ impl Default for Params {
             min_decrease: 0.01,
             stop_at_limit: false,
             matrix: MatrixChoice::Paper,
+            product: Product::Stored,
+            keep_start_lists: true,
             acs_volume: super::AcsVolume::Paper,
             solver: linalg::Params::default(),
             free_surface: None,
@@ -479,6 +492,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     let anchor = reach.map(|_| pos[..owned].to_vec());
     // The last iteration's matrix arrays, assembled into again.
     let mut matrix_arrays: Option<MatrixParts<D>> = None;
+    let mut free_arrays: Option<FreeArrays<D>> = None;
     loop {
         if let (Some(reach), Some(anchor)) = (reach, &anchor) {
             let moved = pos[..owned]
@@ -504,7 +518,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         }
         let t0 = Instant::now();
         let first = info.history.is_empty();
-        let pairs: &mut Pairs<D> = if first { &mut *before } else { &mut *scratch };
+        let pairs: &mut Pairs<D> = if first || !params.keep_start_lists {
+            &mut *before
+        } else {
+            &mut *scratch
+        };
         searched(
             comm,
             halo,
@@ -619,44 +637,71 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             break;
         }
         info.flagged = info.flagged.max(columns);
-        let (start, cols, blocks) = assemble_reusing(
-            nl,
-            wl,
-            kernel,
-            vol,
-            &index,
-            &flagged,
-            params.matrix,
-            dx,
-            ghosts,
-            matrix_arrays.take().unwrap_or_default(),
-        );
-        let a = BlockCsr::from_parts(start, cols, blocks, columns)
-            .map_err(|e| Error::Matrix(e.to_string()))?;
         let b = right_hand_side(h, &grad_c, &flagged);
-        info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
-        info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
         let mut x = vec![0.0; b.len()];
-        let (solved, a) = match halo {
-            None => {
-                info.seconds[1] += t1.elapsed().as_secs_f64();
-                let t2 = Instant::now();
-                let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
-                info.seconds[2] += t2.elapsed().as_secs_f64();
-                (solved, a)
+        let solved = match params.product {
+            Product::Stored => {
+                let (start, cols, blocks) = assemble_reusing(
+                    nl,
+                    wl,
+                    kernel,
+                    vol,
+                    &index,
+                    &flagged,
+                    params.matrix,
+                    dx,
+                    ghosts,
+                    matrix_arrays.take().unwrap_or_default(),
+                );
+                let a = BlockCsr::from_parts(start, cols, blocks, columns)
+                    .map_err(|e| Error::Matrix(e.to_string()))?;
+                info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
+                info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
+                let (solved, a) = match halo {
+                    None => {
+                        info.seconds[1] += t1.elapsed().as_secs_f64();
+                        let t2 = Instant::now();
+                        let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
+                        info.seconds[2] += t2.elapsed().as_secs_f64();
+                        (solved, a)
+                    }
+                    Some(_) => {
+                        let op = HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?;
+                        info.seconds[1] += t1.elapsed().as_secs_f64();
+                        let t2 = Instant::now();
+                        let solved = bicgstab(&op, &b, &mut x, &params.solver, comm);
+                        info.seconds[2] += t2.elapsed().as_secs_f64();
+                        (solved, op.into_local())
+                    }
+                };
+                // The next iteration assembles into these arrays (`assemble_reusing`).
+                let (start, cols, blocks, _) = a.into_parts();
+                matrix_arrays = Some((start, cols, blocks));
+                solved
             }
-            Some(_) => {
-                let op = HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?;
+            Product::MatrixFree => {
+                let arrays = free_arrays.take().unwrap_or_default();
+                let (choice, ghosts) = (params.matrix, ghosts);
+                let op = match halo {
+                    None => MatrixFree::new(
+                        nl, wl, kernel, vol, &index, &flagged, choice, dx, ghosts, arrays,
+                    ),
+                    Some(_) => MatrixFree::on_ranks(
+                        nl, wl, kernel, vol, &index, &flagged, choice, dx, ghosts, columns, comm,
+                        arrays,
+                    )
+                    .map_err(|e| Error::Matrix(e.to_string()))?,
+                };
+                info.matrix_bytes = info.matrix_bytes.max(op.memory_bytes());
+                info.matrix_blocks = info.matrix_blocks.max(op.nnz_blocks());
                 info.seconds[1] += t1.elapsed().as_secs_f64();
                 let t2 = Instant::now();
                 let solved = bicgstab(&op, &b, &mut x, &params.solver, comm);
                 info.seconds[2] += t2.elapsed().as_secs_f64();
-                (solved, op.into_local())
+                free_arrays = Some(op.into_arrays());
+                solved
             }
         };
-        // The next iteration assembles into these arrays (`assemble_reusing`).
-        let (start, cols, blocks, _) = a.into_parts();
-        matrix_arrays = Some((start, cols, blocks));
         it += 1;
         info.newton_iterations = it;
         match solved {
@@ -716,13 +761,14 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             g.refresh_positions(pos);
         }
         if params.stop_at_limit && comm.sum(reached as u8 as f64) > 0.0 {
-            searched(
-                comm,
-                halo,
-                neighbors(pos, &mut scratch.fluid, &mut scratch.wall),
-            )?;
-            let wl = (!walls.is_empty()).then_some((&scratch.wall, walls));
-            concentration_gradient(&scratch.fluid, wl, kernel, vol, &mut grad_c);
+            let last = if params.keep_start_lists {
+                &mut *scratch
+            } else {
+                &mut *before
+            };
+            searched(comm, halo, neighbors(pos, &mut last.fluid, &mut last.wall))?;
+            let wl = (!walls.is_empty()).then_some((&last.wall, walls));
+            concentration_gradient(&last.fluid, wl, kernel, vol, &mut grad_c);
             if let Some(s) = &surface {
                 s.project_all(&mut grad_c[..owned]);
             }

@@ -16,6 +16,7 @@ mod concentration;
 mod jacobian;
 mod lniips;
 mod localisation;
+mod matrix_free;
 mod surface;
 
 pub use acs::{advection_correction, advection_correction_at, AcsVolume, AcsWalls};
@@ -26,4 +27,5 @@ pub use lniips::{
     NeighborFn, Pairs, Params, Progress, RankLoad,
 };
 pub use localisation::{flag, NOT_FLAGGED};
+pub use matrix_free::{FreeArrays, MatrixFree, Product};
 pub use surface::{ramp, Surface};

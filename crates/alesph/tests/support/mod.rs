@@ -252,6 +252,17 @@ pub fn shift_walled_cube(
     n: usize,
     iterations: usize,
 ) -> CubeShift {
+    shift_walled_cube_with(comm, n, iterations, alesph::shifting::Product::Stored)
+}
+
+/// [`shift_walled_cube`] with the system's product `product`.
+#[allow(dead_code)]
+pub fn shift_walled_cube_with(
+    comm: &dyn alesph::parallel::Communicator,
+    n: usize,
+    iterations: usize,
+    product: alesph::shifting::Product,
+) -> CubeShift {
     use alesph::kernel::{Kernel, WendlandC6};
     use alesph::neighbors::WallList;
     use alesph::parallel::{bisect, Halo};
@@ -273,6 +284,7 @@ pub fn shift_walled_cube(
         min_decrease: 0.0,
         // Room to undo the ±0.1Δ perturbation; the halo covers it.
         max_shift: Some(0.3),
+        product,
         ..Params::default()
     };
     let depth = k.support() + 2.0 * params.max_shift.unwrap_or(0.0) * dx + 1e-9;
