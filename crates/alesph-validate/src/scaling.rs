@@ -32,13 +32,7 @@ struct Row {
     peak_bytes: Option<u64>,
 }
 
-/// The process's peak resident set size so far (`VmHWM` of `/proc/self/status`).
-fn peak_resident_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
+use alesph::run::peak_resident_bytes;
 
 /// Times `steps` RK3 steps after two warm-up steps (which bin the neighbours first).
 struct FlowStep<'a> {

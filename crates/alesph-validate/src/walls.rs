@@ -368,10 +368,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.
 fn peak_rss() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = l.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    alesph::run::peak_resident_bytes().map(|b| b as f64)
 }
 
 /// The walled cube of paper §5: L∞(∇C) over 250 Newton–Raphson iterations, the time per

@@ -118,6 +118,10 @@ pub struct Summary {
     pub t_end: f64,
     /// Wall-clock seconds of the time loop (outputs included).
     pub wall_seconds: f64,
+    /// Peak resident memory of the process when the run ended, bytes (Linux `VmHWM`; on
+    /// ranks the largest rank's; `None` where the system does not report it).
+    #[serde(default)]
+    pub peak_memory_bytes: Option<u64>,
     /// Ordered pair interactions evaluated (each pair once per Runge–Kutta stage).
     pub pair_interactions: f64,
     /// Threads used (per rank).
@@ -894,6 +898,7 @@ fn drive<const D: usize>(
         steps: sim.step,
         t_end: sim.t,
         wall_seconds: wall0 + wall,
+        peak_memory_bytes: peak_over_ranks(sim.comm()),
         pair_interactions: st.pairs,
         ranks,
         rank_seconds: timed
@@ -1004,6 +1009,7 @@ fn solve<const D: usize>(
         steps: work.steps,
         t_end: sim.t,
         wall_seconds: work.wall_seconds,
+        peak_memory_bytes: peak_over_ranks(sim.comm()),
         pair_interactions: 0.0,
         ranks,
         rank_seconds: timed
@@ -1056,12 +1062,31 @@ fn solve<const D: usize>(
     )
 }
 
+/// The process's peak resident set size so far, bytes (`VmHWM` of `/proc/self/status`;
+/// `None` off Linux).
+pub fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// [`peak_resident_bytes`], the largest over the ranks (collective; `None` where some rank
+/// cannot tell).
+fn peak_over_ranks(comm: &dyn Communicator) -> Option<u64> {
+    let mine = peak_resident_bytes().map_or(-1.0, |b| b as f64);
+    let least = -comm.all_reduce_max(-mine);
+    let most = comm.all_reduce_max(mine);
+    (least >= 0.0).then_some(most as u64)
+}
+
 /// The counts of a finished run.
 struct Totals {
     particles: usize,
     steps: usize,
     t_end: f64,
     wall_seconds: f64,
+    peak_memory_bytes: Option<u64>,
     pair_interactions: f64,
     ranks: usize,
     rank_seconds: Vec<RankSeconds>,
@@ -1100,6 +1125,7 @@ fn summary(
         steps: totals.steps,
         t_end: totals.t_end,
         wall_seconds: totals.wall_seconds,
+        peak_memory_bytes: totals.peak_memory_bytes,
         pair_interactions: totals.pair_interactions,
         threads: rayon::current_num_threads(),
         ranks: totals.ranks,

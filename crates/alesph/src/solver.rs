@@ -695,7 +695,7 @@ impl<const D: usize> Simulation<D> {
             let walls = mirrored.as_ref().unwrap_or(&self.walls);
             let mut refresh =
                 |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
-                    verlet.pairs(&domain, p, radius, support, out)?;
+                    verlet.pairs_compact(&domain, p, radius, support, out)?;
                     *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
                     Ok(())
                 };
@@ -1880,6 +1880,12 @@ impl<const D: usize> Simulation<D> {
         acs: bool,
     ) -> Result<shifting::Info, Error> {
         if self.ranks.is_some() {
+            // On ranks the start lists also count the ranks' loads and serve the ACS over the
+            // first call's layout after a pause: always kept.
+            let sp = &shifting::Params {
+                keep_start_lists: true,
+                ..*sp
+            };
             return self.shift_on_ranks(k, sp, acs);
         }
         // Only the ACS reads the lists of the shift's start: without it one list serves.
@@ -1923,7 +1929,8 @@ impl<const D: usize> Simulation<D> {
                 let grid = CellGrid::build(&domain, pos, support)?;
                 *out = NeighborList::build(&grid, &domain, pos, support);
             } else {
-                verlet.pairs(&domain, pos, radius, support, out)?;
+                // The Newton iterations' lists, the largest arrays of a big shift: compact.
+                verlet.pairs_compact(&domain, pos, radius, support, out)?;
             }
             *wout = WallList::build(&domain, pos, &walls.pos, support)?;
             Ok(())

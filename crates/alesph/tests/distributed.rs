@@ -1104,35 +1104,46 @@ fn an_unlimited_shift_with_a_surface_and_a_plane_on_ranks_is_the_one_rank_shift(
         moved > 0.5,
         "the call moves a particle by {moved} Δ, past the first halo"
     );
-    let parts = on_shared_ranks(2, |_, comm| {
-        let mut sim = build();
-        sim.distribute(comm).unwrap();
-        let i = sim.shift(&sp, true).unwrap();
-        (sim.particles, i)
-    });
-    let mut seen = 0;
-    for (p, i) in &parts {
-        assert!(i.halo_rebuilds > 0, "the halo was built anew");
-        assert_eq!(i.history.len(), info.history.len());
-        for (a, b) in i.history.iter().zip(&info.history) {
-            assert!((a - b).abs() <= 1e-10 * b, "L∞ {a} against {b}");
+    // The stored matrix on the ranks, then the matrix-free product (its halo plan with ghost
+    // columns folded), both against the one rank's stored matrix.
+    let (mut seen, mut rebuilds) = (0, 0);
+    for product in [
+        alesph::shifting::Product::Stored,
+        alesph::shifting::Product::MatrixFree,
+    ] {
+        let sp = alesph::shifting::Params { product, ..sp };
+        let parts = on_shared_ranks(2, |_, comm| {
+            let mut sim = build();
+            sim.distribute(comm).unwrap();
+            let i = sim.shift(&sp, true).unwrap();
+            (sim.particles, i)
+        });
+        rebuilds = parts[0].1.halo_rebuilds;
+        for (p, i) in &parts {
+            assert!(i.halo_rebuilds > 0, "the halo was built anew");
+            assert_eq!(i.history.len(), info.history.len());
+            for (a, b) in i.history.iter().zip(&info.history) {
+                assert!((a - b).abs() <= 1e-10 * b, "L∞ {a} against {b}");
+            }
+            let (mut dp, mut dv, mut dm) = (0.0f64, 0.0f64, 0.0f64);
+            for k in 0..p.len() {
+                let j = p.id[k] as usize;
+                let q = &one.particles;
+                dp = dp.max((p.pos[k] - q.pos[j]).norm() / dx);
+                dv = dv.max((p.vol[k] - q.vol[j]).abs() / q.vol[j]);
+                dm = dm.max((p.mass[k] - q.mass[j]).abs() / q.mass[j]);
+                seen += 1;
+            }
+            eprintln!(
+                "{product:?}: differences: positions {dp:.1e} Δ, volumes {dv:.1e}, masses {dm:.1e}"
+            );
+            // Measured: 1.3e-10 Δ, 6.6e-12 and 5.0e-12 (the solves stop at 1e-12 of ‖b‖).
+            assert!(dp < 1e-9 && dv < 1e-10 && dm < 1e-10);
         }
-        let (mut dp, mut dv, mut dm) = (0.0f64, 0.0f64, 0.0f64);
-        for k in 0..p.len() {
-            let j = p.id[k] as usize;
-            let q = &one.particles;
-            dp = dp.max((p.pos[k] - q.pos[j]).norm() / dx);
-            dv = dv.max((p.vol[k] - q.vol[j]).abs() / q.vol[j]);
-            dm = dm.max((p.mass[k] - q.mass[j]).abs() / q.mass[j]);
-            seen += 1;
-        }
-        eprintln!("differences: positions {dp:.1e} Δ, volumes {dv:.1e}, masses {dm:.1e}");
-        // Measured: 1.3e-10 Δ, 6.6e-12 and 5.0e-12 (the solves stop at 1e-12 of ‖b‖).
-        assert!(dp < 1e-9 && dv < 1e-10 && dm < 1e-10);
     }
-    assert_eq!(seen, one.particles.len());
+    assert_eq!(seen, 2 * one.particles.len());
     eprintln!(
         "unlimited shift with a surface and a plane: {moved:.2} Δ, {} rebuilds, L∞ {:.4} -> {:.4}",
-        parts[0].1.halo_rebuilds, info.history[0], info.linf_after
+        rebuilds, info.history[0], info.linf_after
     );
 }

@@ -130,6 +130,36 @@ fn check_refine<const D: usize>(domain: &Domain<D>, n: usize, radius: f64, seed:
     assert_lists_identical(&nl, &again);
     with_threads(2, || refine(&mut again));
     assert_lists_identical(&nl, &again);
+    // Candidates of indices alone (a Verlet list's) refine to the same list.
+    let grid = CellGrid::build(domain, &pos0, radius * (1.0 + skin)).unwrap();
+    let mut indices = NeighborList::default();
+    indices.build_indices_into(&grid, domain, &pos0, pos0.len(), radius * (1.0 + skin));
+    assert!(indices.dr.is_empty() && indices.r.is_empty());
+    assert_eq!(
+        (&indices.j, &indices.start),
+        (&candidates.j, &candidates.start)
+    );
+    let mut from_indices = NeighborList::default();
+    from_indices.refine(&indices, domain, &pos1, radius);
+    assert_lists_identical(&nl, &from_indices);
+    // The compact refinement: every row the same pairs in the same order, the arrays no
+    // longer than the pairs, on 1 and 2 threads, into fresh and into used storage.
+    for threads in [1, 2] {
+        for mut compact in [NeighborList::default(), nl.clone()] {
+            with_threads(threads, || {
+                compact.refine_compact(&indices, domain, &pos1, radius)
+            });
+            assert_eq!(compact.len(), nl.len());
+            assert_eq!(compact.j.len(), nl.pairs());
+            assert_eq!(compact.dr.len(), nl.pairs());
+            for i in 0..nl.len() {
+                let (a, b) = (nl.range(i), compact.range(i));
+                assert_eq!(nl.j[a.clone()], compact.j[b.clone()], "row {i}");
+                assert_eq!(nl.dr[a.clone()], compact.dr[b.clone()], "row {i}");
+                assert_eq!(nl.r[a], compact.r[b], "row {i}");
+            }
+        }
+    }
 }
 
 fn domain2(periodic: [bool; 2]) -> Domain<2> {

@@ -520,6 +520,12 @@ fn walled_cube_recovers_regularity() {
         m["worst_distance_to_box_face_dx"] < 3.0,
         "the floor is not set at the walls"
     );
+    // The summary measures the peak memory (Linux `VmHWM`): above the operator's diagonal
+    // blocks and the particles' positions, which the process holds at once.
+    if cfg!(target_os = "linux") {
+        let peak = s.peak_memory_bytes.expect("VmHWM read on Linux");
+        assert!(peak > (16 * 16 * 16) * (72 + 24), "peak {peak} bytes");
+    }
 }
 
 #[test]

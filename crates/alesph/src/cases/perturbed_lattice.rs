@@ -164,19 +164,16 @@ impl<const D: usize> Case<D> for PerturbedLatticeCase {
             (Metric::SecondsPerIterationGradc, sg / its),
             (Metric::SecondsPerIterationAssembly, sa / its),
             (Metric::SecondsPerIterationBicgstab, ss / its),
-            // Matrix bytes streamed per product over the solve time: a lower bound on the
-            // achieved bandwidth of the matrix–vector product (vector traffic not counted).
-            // Not defined for the matrix-free product, which streams no matrix.
-            (
-                Metric::MatvecBandwidthGbPerS,
-                match self.params.product {
-                    shifting::Product::Stored => {
-                        info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9
-                    }
-                    shifting::Product::MatrixFree => f64::NAN,
-                },
-            ),
         ];
+        // Matrix bytes streamed per product over the solve time: a lower bound on the achieved
+        // bandwidth of the matrix–vector product (vector traffic not counted). Not reported
+        // for the matrix-free product, which streams no matrix.
+        if self.params.product == shifting::Product::Stored {
+            m.push((
+                Metric::MatvecBandwidthGbPerS,
+                info.matrix_bytes as f64 * info.matvecs as f64 / ss.max(1e-12) / 1e9,
+            ));
+        }
         m.extend(on_ranks.into_iter().flatten());
         m
     }

@@ -15,6 +15,20 @@ pub struct WendlandC6<const D: usize> {
 }
 
 impl<const D: usize> WendlandC6<D> {
+    /// `(q, s, −(11/4)σ s⁶/h²)` inside the support (`q = r/h`, `s = 1 − q/2`), the factors
+    /// the derivatives share; `None` outside.
+    #[inline(always)]
+    fn derivative_terms(&self, r: f64) -> Option<(f64, f64, f64)> {
+        let q = r * self.inv_h;
+        if q >= 2.0 {
+            return None;
+        }
+        let s = 1.0 - 0.5 * q;
+        let s2 = s * s;
+        let s6 = s2 * s2 * s2;
+        Some((q, s, -2.75 * self.sigma * self.inv_h * self.inv_h * s6))
+    }
+
     /// Kernel with smoothing length `h`.
     pub fn new(h: f64) -> Self {
         let sigma = match D {
@@ -82,14 +96,9 @@ impl<const D: usize> Kernel<D> for WendlandC6<D> {
     /// division is left (and no cancellation near `r = 0`).
     #[inline(always)]
     fn hessian_coefficients(&self, r: f64) -> (f64, f64) {
-        let q = r * self.inv_h;
-        if q >= 2.0 {
+        let Some((q, s, c)) = self.derivative_terms(r) else {
             return (0.0, 0.0);
-        }
-        let s = 1.0 - 0.5 * q;
-        let s2 = s * s;
-        let s6 = s2 * s2 * s2;
-        let c = -2.75 * self.sigma * self.inv_h * self.inv_h * s6;
+        };
         (
             c * s * (2.0 + q * (7.0 + 8.0 * q)),
             -12.0 * c * self.inv_h * self.inv_h * (1.0 + 3.0 * q),
@@ -97,14 +106,9 @@ impl<const D: usize> Kernel<D> for WendlandC6<D> {
     }
     #[inline(always)]
     fn dw_over_r_and_d2w(&self, r: f64) -> (f64, f64) {
-        let q = r * self.inv_h;
-        if q >= 2.0 {
+        let Some((q, s, c)) = self.derivative_terms(r) else {
             return (0.0, 0.0);
-        }
-        let s = 1.0 - 0.5 * q;
-        let s2 = s * s;
-        let s6 = s2 * s2 * s2;
-        let c = -2.75 * self.sigma * self.inv_h * self.inv_h * s6;
+        };
         (
             c * s * (2.0 + q * (7.0 + 8.0 * q)),
             c * (2.0 + q * (6.0 + q * (-7.5 - 40.0 * q))),

@@ -350,6 +350,87 @@ impl<const D: usize> NeighborList<D> {
             });
     }
 
+    /// [`Self::refine`] into arrays sized by the pairs found instead of the candidates' slots
+    /// (two passes: count, then fill): the same rows with the same pairs in the same order, in
+    /// about 250 slots a particle instead of 357 in 3D. The shifting's Newton iterations,
+    /// whose lists are the largest arrays of the walled cube at the paper's size, use it; a
+    /// flow stage keeps the one-pass [`Self::refine`].
+    pub fn refine_compact(
+        &mut self,
+        candidates: &NeighborList<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+    ) {
+        let n = candidates.len();
+        let r2max = radius * radius;
+        let inside = |i: usize, p: usize| -> (bool, Vector<D>, f64) {
+            let j = candidates.j[p] as usize;
+            let dr = domain.min_image(pos[i] - pos[j]);
+            let d2 = dr.norm2();
+            (d2 < r2max, dr, d2)
+        };
+        self.len.resize(n, 0);
+        self.len
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(ci, lens)| {
+                for (k, l) in lens.iter_mut().enumerate() {
+                    let i = ci * CHUNK + k;
+                    *l = candidates.range(i).filter(|&p| inside(i, p).0).count() as u32;
+                }
+            });
+        self.start.clear();
+        self.start.reserve_exact(n + 1);
+        self.start.push(0);
+        for &l in &self.len {
+            let last = *self.start.last().unwrap();
+            self.start.push(last + l as usize);
+        }
+        let total = self.start[n];
+        // Exactly the pairs: a list that grows must not double its capacity.
+        self.j.clear();
+        self.j.reserve_exact(total);
+        self.j.resize(total, 0);
+        self.dr.clear();
+        self.dr.reserve_exact(total);
+        self.dr.resize(total, Vector::ZERO);
+        self.r.clear();
+        self.r.reserve_exact(total);
+        self.r.resize(total, 0.0);
+        let mut parts: Vec<(&mut [u32], &mut [Vector<D>], &mut [f64])> = Vec::new();
+        let (mut rj, mut rdr, mut rr) = (&mut self.j[..], &mut self.dr[..], &mut self.r[..]);
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let m = self.start[c1] - self.start[c0];
+            let (a, b) = std::mem::take(&mut rj).split_at_mut(m);
+            rj = b;
+            let (c, d) = std::mem::take(&mut rdr).split_at_mut(m);
+            rdr = d;
+            let (e, f) = std::mem::take(&mut rr).split_at_mut(m);
+            rr = f;
+            parts.push((a, c, e));
+        }
+        parts
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(ci, (js, drs, rs))| {
+                let mut w = 0;
+                for i in ci * CHUNK..((ci + 1) * CHUNK).min(n) {
+                    for p in candidates.range(i) {
+                        let (keep, dr, d2) = inside(i, p);
+                        if keep {
+                            js[w] = candidates.j[p];
+                            drs[w] = dr;
+                            rs[w] = d2.sqrt();
+                            w += 1;
+                        }
+                    }
+                }
+                debug_assert_eq!(w, js.len());
+            });
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.len.len()

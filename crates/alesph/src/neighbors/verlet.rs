@@ -115,10 +115,37 @@ impl<const D: usize> VerletList<D> {
         support: f64,
         out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
+        self.fill(domain, pos, radius, support, out, false)
+    }
+
+    /// [`Self::pairs`] into arrays of the pairs' size ([`NeighborList::refine_compact`]).
+    pub fn pairs_compact(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        support: f64,
+        out: &mut NeighborList<D>,
+    ) -> Result<(), Error> {
+        self.fill(domain, pos, radius, support, out, true)
+    }
+
+    fn fill(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        support: f64,
+        out: &mut NeighborList<D>,
+        compact: bool,
+    ) -> Result<(), Error> {
         if self.stale(domain, pos, radius, support) {
             self.bin(domain, pos, self.rows, radius)?;
         }
-        out.refine(&self.candidates, domain, pos, support);
+        match compact {
+            false => out.refine(&self.candidates, domain, pos, support),
+            true => out.refine_compact(&self.candidates, domain, pos, support),
+        }
         Ok(())
     }
 }

@@ -146,7 +146,9 @@ pub fn assemble_reusing<const D: usize, K: Kernel<D>>(
 }
 
 /// The arithmetic of one block row of the scaled matrix, shared by the assembly and the
-/// matrix-free product (`matrix_free.rs`) so that both give the same blocks bit for bit.
+/// matrix-free product (`matrix_free.rs`): the same diagonal blocks bit for bit, the same
+/// columns and order (the matrix-free couplings are applied from the kernel's coefficients,
+/// equal to rounding).
 pub(super) struct RowTerms<'a, const D: usize, K> {
     walls: Option<(&'a WallList<D>, &'a Walls<D>)>,
     kernel: &'a K,

@@ -1,7 +1,8 @@
 //! The L-NIIPS Newton–Raphson loop (paper §3; Ghazi et al. 2025) with the stopping rules of
 //! METHOD.md §3: each iteration computes `∇C`; stops when `L∞(∇C) ≤ threshold`; flags the
 //! particles above the threshold and their neighbours (minus those clamped at the shifting
-//! limit); assembles Eq. (14) for them; solves it with BiCGSTAB; and moves them. The shift of a
+//! limit); assembles Eq. (14) for them (or keeps its diagonal blocks only, for the
+//! matrix-free product); solves it with BiCGSTAB; and moves them. The shift of a
 //! particle accumulated within the call may not exceed `max_shift·Δ`: a particle reaching it is
 //! put on the limit and leaves the unknowns. It also stops when nothing is left to move or
 //! after `max_newton` iterations.
@@ -196,7 +197,9 @@ pub enum Error {
 
 /// Runs L-NIIPS on `pos` (moved in place) and returns the total shift of every particle;
 /// `before` receives the neighbour list of the arrangement before the shift (for the ACS) and
-/// `scratch` serves the later iterations (both are reused buffers).
+/// `scratch` serves the later iterations (both are reused buffers); without
+/// [`Params::keep_start_lists`] `before` serves every iteration and ends with the lists of the
+/// final positions.
 ///
 /// `neighbors(pos, fluid, wall)` must fill the pairs within the kernel support at `pos`; the
 /// wall elements `walls` (possibly none) never move during the shifting.
@@ -358,7 +361,7 @@ pub struct Progress<const D: usize> {
 /// over all ranks), it returns `None` with the state in `progress`, the positions as they are.
 /// The caller then builds a halo around the owned rows' new positions and calls again with
 /// the same `progress` (and the same `before`, whose lists stay those of the first call's
-/// start, for the ACS, with that call's rows). Without a shift limit a call can move a
+/// start, for the ACS, with that call's rows; `params.keep_start_lists` must be set). Without a shift limit a call can move a
 /// particle by several spacings; a halo deep enough for that from the start would hold most
 /// of the other ranks' particles. `Some` is the finished call: the shift of every row of the
 /// last call's layout and the counts of the whole iteration.
@@ -404,7 +407,8 @@ pub fn lniips_resumable<const D: usize, K: Kernel<D>>(
     // The detection counted the owned rows.
     info.free_surface = info.free_surface.map(|fs| fs.summed(comm));
     let owned = pos.len() - halo.len() - ghosts.map_or(0, |g| g.ghosts());
-    // `before` holds the lists of the call's start, rows for the owned particles.
+    // `before` holds the lists of the call's start (`keep_start_lists`, which the ranks'
+    // caller sets), rows for the owned particles.
     let mine = [owned, halo.len(), before.fluid.pairs()].map(|c| c as f64);
     let mut all = Vec::new();
     comm.all_gather(&mine, &mut all);
