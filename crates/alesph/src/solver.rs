@@ -2174,22 +2174,20 @@ impl<const D: usize> Simulation<D> {
             && matches!(&self.ws.lists_at,
                 Some((at, walls_at)) if *at == *pos && *walls_at == all_walls.pos);
         let (mut nl, mut wl) = (NeighborList::default(), WallList::default());
-        if current {
-        } else if on_ranks.is_some() {
-            let grid = CellGrid::build(&self.domain, pos, support)?;
-            nl = NeighborList::build(&grid, &self.domain, pos, support);
-        } else {
-            self.ws
-                .verlet
-                .pairs(&self.domain, pos, radius, support, &mut nl)?;
-        }
         if !current {
+            if on_ranks.is_some() {
+                let grid = CellGrid::build(&self.domain, pos, support)?;
+                nl = NeighborList::build(&grid, &self.domain, pos, support);
+            } else {
+                self.ws
+                    .verlet
+                    .pairs(&self.domain, pos, radius, support, &mut nl)?;
+            }
             wl = WallList::build(&self.domain, pos, &all_walls.pos, support)?;
         }
-        let (nl, wl) = if current {
-            (&self.ws.nl, &self.ws.wl)
-        } else {
-            (&nl, &wl)
+        let (nl, wl) = match current {
+            true => (&self.ws.nl, &self.ws.wl),
+            false => (&nl, &wl),
         };
         let walls = (!all_walls.is_empty()).then_some((wl, all_walls));
         let mut g = vec![Vector::ZERO; pos.len()];
