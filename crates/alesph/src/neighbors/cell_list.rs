@@ -388,16 +388,9 @@ impl<const D: usize> NeighborList<D> {
             self.start.push(last + l as usize);
         }
         let total = self.start[n];
-        // Exactly the pairs: a list that grows must not double its capacity.
-        self.j.clear();
-        self.j.reserve_exact(total);
-        self.j.resize(total, 0);
-        self.dr.clear();
-        self.dr.reserve_exact(total);
-        self.dr.resize(total, Vector::ZERO);
-        self.r.clear();
-        self.r.reserve_exact(total);
-        self.r.resize(total, 0.0);
+        resize_exact(&mut self.j, total, 0);
+        resize_exact(&mut self.dr, total, Vector::ZERO);
+        resize_exact(&mut self.r, total, 0.0);
         let mut parts: Vec<(&mut [u32], &mut [Vector<D>], &mut [f64])> = Vec::new();
         let (mut rj, mut rdr, mut rr) = (&mut self.j[..], &mut self.dr[..], &mut self.r[..]);
         for c0 in (0..n).step_by(CHUNK) {
@@ -460,4 +453,13 @@ impl<const D: usize> NeighborList<D> {
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
         self.start[i]..self.start[i] + self.len[i] as usize
     }
+}
+
+/// Sets `v` to `n` elements, writing only the new ones: a list that grows takes exactly the
+/// room it needs (not double), and one that keeps its size writes nothing before it is filled.
+fn resize_exact<T: Clone>(v: &mut Vec<T>, n: usize, value: T) {
+    if n > v.capacity() {
+        v.reserve_exact(n - v.len());
+    }
+    v.resize(n, value);
 }
