@@ -1922,15 +1922,20 @@ impl<const D: usize> Simulation<D> {
             None => &self.walls,
             Some(_) => ext_walls,
         };
+        let keep_start_lists = sp.keep_start_lists;
         let mut refresh = |pos: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
             if sym.is_some() && verlet.stale(&domain, pos, radius, support) {
                 // The ghosts are chosen at a rebinning, and their count is fixed within the
                 // shifting: a fresh cell list here, the rebinning at the next refresh.
                 let grid = CellGrid::build(&domain, pos, support)?;
                 *out = NeighborList::build(&grid, &domain, pos, support);
-            } else {
+            } else if keep_start_lists {
                 // The Newton iterations' lists, the largest arrays of a big shift: compact.
                 verlet.pairs_compact(&domain, pos, radius, support, out)?;
+            } else {
+                // Alone in the shift (no ACS): lean, each pair's `dr` measured again where it
+                // is read (12 bytes a pair instead of 36 in 3D; the 10⁶ cube's largest array).
+                verlet.pairs_lean(&domain, pos, radius, support, out)?;
             }
             *wout = WallList::build(&domain, pos, &walls.pos, support)?;
             Ok(())
@@ -2248,7 +2253,9 @@ impl<const D: usize> Simulation<D> {
         // The shifting ends with a refresh of the lists at the final positions (the same
         // `pairs` call on the same input, hence the same lists): reuse them once.
         let cached = ws.lists_at.take();
+        // A lean list (a shift without ACS) serves the shifting, not the flow.
         let current = !rebinned
+            && ws.nl.stores_geometry()
             && matches!(cached,
             Some((at, walls_at)) if at == p.pos && walls_at == self.walls.pos);
         if !current {

@@ -142,21 +142,34 @@ fn check_refine<const D: usize>(domain: &Domain<D>, n: usize, radius: f64, seed:
     let mut from_indices = NeighborList::default();
     from_indices.refine(&indices, domain, &pos1, radius);
     assert_lists_identical(&nl, &from_indices);
-    // The compact refinement: every row the same pairs in the same order, the arrays no
-    // longer than the pairs, on 1 and 2 threads, into fresh and into used storage.
+    // The compact and lean refinements: every row the same pairs in the same order, the
+    // arrays no longer than the pairs, on 1 and 2 threads, into fresh and into used storage
+    // (a lean list's and a stored one's); the lean list's `dr`, measured again, the same bits.
+    assert!(nl.stores_geometry() && !indices.stores_geometry());
+    let mut lean_used = NeighborList::default();
+    lean_used.refine_lean(&indices, domain, &pos0, radius);
     for threads in [1, 2] {
-        for mut compact in [NeighborList::default(), nl.clone()] {
-            with_threads(threads, || {
-                compact.refine_compact(&indices, domain, &pos1, radius)
-            });
-            assert_eq!(compact.len(), nl.len());
-            assert_eq!(compact.j.len(), nl.pairs());
-            assert_eq!(compact.dr.len(), nl.pairs());
-            for i in 0..nl.len() {
-                let (a, b) = (nl.range(i), compact.range(i));
-                assert_eq!(nl.j[a.clone()], compact.j[b.clone()], "row {i}");
-                assert_eq!(nl.dr[a.clone()], compact.dr[b.clone()], "row {i}");
-                assert_eq!(nl.r[a], compact.r[b], "row {i}");
+        for lean in [false, true] {
+            for mut compact in [NeighborList::default(), nl.clone(), lean_used.clone()] {
+                with_threads(threads, || match lean {
+                    false => compact.refine_compact(&indices, domain, &pos1, radius),
+                    true => compact.refine_lean(&indices, domain, &pos1, radius),
+                });
+                assert_eq!(compact.stores_geometry(), !lean);
+                assert_eq!(compact.len(), nl.len());
+                assert_eq!(compact.j.len(), nl.pairs());
+                assert_eq!(compact.r.len(), nl.pairs());
+                assert_eq!(compact.dr.len(), if lean { 0 } else { nl.pairs() });
+                for i in 0..nl.len() {
+                    let (a, b) = (nl.range(i), compact.range(i));
+                    assert_eq!(nl.j[a.clone()], compact.j[b.clone()], "row {i}");
+                    assert_eq!(nl.r[a.clone()], compact.r[b.clone()], "row {i}");
+                    for (p, q) in a.zip(b) {
+                        let (dr, r) = compact.geometry(i, q);
+                        assert_eq!((dr.0, r.to_bits()), (nl.dr[p].0, nl.r[p].to_bits()));
+                        assert_eq!(nl.geometry(i, p), (nl.dr[p], nl.r[p]));
+                    }
+                }
             }
         }
     }

@@ -534,7 +534,9 @@ fn the_matrix_free_product_is_the_stored_matrix_product() {
 fn the_lean_shifting_is_the_stored_shifting() {
     let n = 12;
     let dx = 1.0 / n as f64;
-    let run = |product, keep_start_lists| {
+    // `lean`: the lists hold no `dr` (NeighborList::refine_lean), as the solver's shift
+    // without ACS fills them; the shifting must not see the difference.
+    let run = |product, keep_start_lists, lean: bool| {
         let (domain, mut pos, vol) = perturbed::<3>(n, dx, 0.1, 42);
         let k = WendlandC6::<3>::new(2.0 * dx);
         let params = Params {
@@ -552,7 +554,10 @@ fn the_lean_shifting_is_the_stored_shifting() {
         };
         let support = k.support();
         let mut refresh = |p: &[Vector<3>], out: &mut NeighborList<3>, _: &mut WallList<3>| {
-            *out = neighbours(&domain, p, support);
+            match lean {
+                false => *out = neighbours(&domain, p, support),
+                true => out.refine_lean(&neighbours(&domain, p, support), &domain, p, support),
+            }
             Ok(())
         };
         let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
@@ -573,14 +578,20 @@ fn the_lean_shifting_is_the_stored_shifting() {
         let last = if keep_start_lists { &scratch } else { &before };
         let fresh = neighbours(&domain, &pos, support);
         assert_eq!(last.fluid.j, fresh.j);
-        assert_eq!(last.fluid.dr, fresh.dr);
+        assert_eq!(last.fluid.r, fresh.r);
+        assert_eq!(last.fluid.stores_geometry(), !lean);
+        for i in 0..fresh.len() {
+            for p in fresh.range(i) {
+                assert_eq!(last.fluid.geometry(i, p).0, fresh.dr[p]);
+            }
+        }
         if !keep_start_lists {
             assert!(scratch.fluid.is_empty(), "scratch untouched");
         }
         (info, total, pos)
     };
-    let (a, ta, pa) = run(Product::Stored, true);
-    let (b, tb, pb) = run(Product::Stored, false);
+    let (a, ta, pa) = run(Product::Stored, true, false);
+    let (b, tb, pb) = run(Product::Stored, false, false);
     assert_eq!(a.newton_iterations, 5);
     assert!(a.history[5] < 0.5 * a.history[0], "{:?}", a.history);
     assert_eq!(a.history, b.history);
@@ -590,7 +601,20 @@ fn the_lean_shifting_is_the_stored_shifting() {
     );
     assert_eq!(ta, tb);
     assert_eq!(pa, pb);
-    let (c, _, pc) = run(Product::MatrixFree, false);
+    let (c, tc, pc) = run(Product::MatrixFree, false, false);
+    for (product, reference) in [
+        (Product::Stored, (&b, &tb, &pb)),
+        (Product::MatrixFree, (&c, &tc, &pc)),
+    ] {
+        let (l, tl, pl) = run(product, false, true);
+        assert_eq!(l.history, reference.0.history, "lean lists, {product:?}");
+        assert_eq!(l.matvecs, reference.0.matvecs);
+        assert_eq!(
+            (&tl, &pl),
+            (reference.1, reference.2),
+            "lean lists, {product:?}"
+        );
+    }
     assert_eq!(a.bicgstab_iterations, c.bicgstab_iterations);
     for (x, y) in a.history.iter().zip(&c.history) {
         assert!(

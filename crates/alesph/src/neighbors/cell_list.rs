@@ -156,6 +156,10 @@ pub struct NeighborList<const D: usize> {
     pub dr: Vec<Vector<D>>,
     /// `|r_i − r_j|` of each pair.
     pub r: Vec<f64>,
+    /// For a lean list ([`Self::refine_lean`]: `dr` empty), the positions and box its pairs
+    /// were measured in, so that [`Self::geometry`] measures a pair's `dr` again instead of
+    /// storing it.
+    measured: Option<(Domain<D>, Vec<Vector<D>>)>,
 }
 
 const CHUNK: usize = 512;
@@ -270,6 +274,8 @@ impl<const D: usize> NeighborList<D> {
             nl.dr.shrink_to_fit();
             nl.r.shrink_to_fit();
         }
+        // Candidates hold `j` alone and are never measured through [`Self::geometry`].
+        nl.measured = None;
         nl.start.push(0);
         for (count, js, drs, rs) in parts {
             for c in count {
@@ -299,6 +305,7 @@ impl<const D: usize> NeighborList<D> {
         self.j.resize(slots, 0);
         self.dr.resize(slots, Vector::ZERO);
         self.r.resize(slots, 0.0);
+        self.measured = None;
         let r2max = radius * radius;
         // Split the pair arrays at the chunk boundaries so that each chunk owns its slots.
         let mut js: Vec<&mut [u32]> = Vec::new();
@@ -362,6 +369,34 @@ impl<const D: usize> NeighborList<D> {
         pos: &[Vector<D>],
         radius: f64,
     ) {
+        self.compact(candidates, domain, pos, radius, true);
+    }
+
+    /// [`Self::refine_compact`] keeping each pair's `j` and `r` and a copy of `pos`, not `dr`:
+    /// [`Self::geometry`] measures `dr` again with the refinement's arithmetic, hence the same
+    /// bits. 12 bytes a pair instead of 36 in 3D: the one list of a shift without ACS, about
+    /// 6 kB a particle less at 250 pairs. Measuring `r` again too (4 bytes a pair) made the
+    /// walled cube's matrix-free product 25 % slower than this (its square root in every
+    /// product); this one is 35 % slower than the stored `dr`. Only the shifting reads such a
+    /// list; the flow's passes need one that stores its geometry ([`Self::stores_geometry`]).
+    pub fn refine_lean(
+        &mut self,
+        candidates: &NeighborList<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+    ) {
+        self.compact(candidates, domain, pos, radius, false);
+    }
+
+    fn compact(
+        &mut self,
+        candidates: &NeighborList<D>,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        store_dr: bool,
+    ) {
         let n = candidates.len();
         let r2max = radius * radius;
         let inside = |i: usize, p: usize| -> (bool, Vector<D>, f64) {
@@ -389,8 +424,13 @@ impl<const D: usize> NeighborList<D> {
         }
         let total = self.start[n];
         resize_exact(&mut self.j, total, 0);
-        resize_exact(&mut self.dr, total, Vector::ZERO);
+        let stored = if store_dr { total } else { 0 };
+        resize_exact(&mut self.dr, stored, Vector::ZERO);
         resize_exact(&mut self.r, total, 0.0);
+        if !store_dr {
+            self.dr.shrink_to_fit();
+        }
+        self.measure_at(store_dr, domain, pos);
         let mut parts: Vec<(&mut [u32], &mut [Vector<D>], &mut [f64])> = Vec::new();
         let (mut rj, mut rdr, mut rr) = (&mut self.j[..], &mut self.dr[..], &mut self.r[..]);
         for c0 in (0..n).step_by(CHUNK) {
@@ -398,7 +438,8 @@ impl<const D: usize> NeighborList<D> {
             let m = self.start[c1] - self.start[c0];
             let (a, b) = std::mem::take(&mut rj).split_at_mut(m);
             rj = b;
-            let (c, d) = std::mem::take(&mut rdr).split_at_mut(m);
+            let g = if store_dr { m } else { 0 };
+            let (c, d) = std::mem::take(&mut rdr).split_at_mut(g);
             rdr = d;
             let (e, f) = std::mem::take(&mut rr).split_at_mut(m);
             rr = f;
@@ -414,7 +455,9 @@ impl<const D: usize> NeighborList<D> {
                         let (keep, dr, d2) = inside(i, p);
                         if keep {
                             js[w] = candidates.j[p];
-                            drs[w] = dr;
+                            if store_dr {
+                                drs[w] = dr;
+                            }
                             rs[w] = d2.sqrt();
                             w += 1;
                         }
@@ -422,6 +465,39 @@ impl<const D: usize> NeighborList<D> {
                 }
                 debug_assert_eq!(w, js.len());
             });
+    }
+
+    /// Records where a lean list was measured (`!store_dr`), or that the list stores its
+    /// geometry.
+    fn measure_at(&mut self, store_dr: bool, domain: &Domain<D>, pos: &[Vector<D>]) {
+        self.measured = match (store_dr, self.measured.take()) {
+            (true, _) => None,
+            (false, Some((_, mut at))) => {
+                at.clear();
+                at.extend_from_slice(pos);
+                Some((*domain, at))
+            }
+            (false, None) => Some((*domain, pos.to_vec())),
+        };
+    }
+
+    /// `(r_i − r_j, |r_i − r_j|)` of pair `p`, a pair of row `i`: stored, or measured again
+    /// at the positions of a lean list ([`Self::refine_lean`]).
+    #[inline(always)]
+    pub fn geometry(&self, i: usize, p: usize) -> (Vector<D>, f64) {
+        match &self.measured {
+            None => (self.dr[p], self.r[p]),
+            Some((domain, at)) => {
+                let dr = domain.min_image(at[i] - at[self.j[p] as usize]);
+                (dr, self.r[p])
+            }
+        }
+    }
+
+    /// False for a lean list ([`Self::refine_lean`]; and for Verlet candidates, which hold
+    /// `j` alone): the flow's passes read `dr` and `r` directly.
+    pub fn stores_geometry(&self) -> bool {
+        self.dr.len() == self.j.len()
     }
 
     /// Number of particles.
@@ -446,6 +522,9 @@ impl<const D: usize> NeighborList<D> {
             + self.j.capacity() * 4
             + self.dr.capacity() * std::mem::size_of::<Vector<D>>()
             + self.r.capacity() * 8
+            + self.measured.as_ref().map_or(0, |(_, at)| {
+                at.capacity() * std::mem::size_of::<Vector<D>>()
+            })
     }
 
     /// Pair index range of particle `i`.

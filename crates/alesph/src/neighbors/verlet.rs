@@ -115,7 +115,7 @@ impl<const D: usize> VerletList<D> {
         support: f64,
         out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
-        self.fill(domain, pos, radius, support, out, false)
+        self.fill(domain, pos, radius, support, out, Refine::Slots)
     }
 
     /// [`Self::pairs`] into arrays of the pairs' size ([`NeighborList::refine_compact`]).
@@ -127,7 +127,19 @@ impl<const D: usize> VerletList<D> {
         support: f64,
         out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
-        self.fill(domain, pos, radius, support, out, true)
+        self.fill(domain, pos, radius, support, out, Refine::Compact)
+    }
+
+    /// [`Self::pairs`] into a lean list ([`NeighborList::refine_lean`]), for the shifting.
+    pub fn pairs_lean(
+        &mut self,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        support: f64,
+        out: &mut NeighborList<D>,
+    ) -> Result<(), Error> {
+        self.fill(domain, pos, radius, support, out, Refine::Lean)
     }
 
     fn fill(
@@ -137,15 +149,27 @@ impl<const D: usize> VerletList<D> {
         radius: f64,
         support: f64,
         out: &mut NeighborList<D>,
-        compact: bool,
+        how: Refine,
     ) -> Result<(), Error> {
         if self.stale(domain, pos, radius, support) {
             self.bin(domain, pos, self.rows, radius)?;
         }
-        match compact {
-            false => out.refine(&self.candidates, domain, pos, support),
-            true => out.refine_compact(&self.candidates, domain, pos, support),
+        let c = &self.candidates;
+        match how {
+            Refine::Slots => out.refine(c, domain, pos, support),
+            Refine::Compact => out.refine_compact(c, domain, pos, support),
+            Refine::Lean => out.refine_lean(c, domain, pos, support),
         }
         Ok(())
     }
+}
+
+/// How [`VerletList::fill`] refines its candidates.
+enum Refine {
+    /// [`NeighborList::refine`]: in the candidates' slots, one pass.
+    Slots,
+    /// [`NeighborList::refine_compact`].
+    Compact,
+    /// [`NeighborList::refine_lean`].
+    Lean,
 }

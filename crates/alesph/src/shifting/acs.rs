@@ -155,7 +155,8 @@ pub fn advection_correction_at<const D: usize, K: Kernel<D>>(
             for p in nl.range(i) {
                 let j = nl.j[p] as usize;
                 // ω_j ∇W_ij
-                let g = nl.dr[p] * (vol0[j] * kernel.dw_over_r(nl.r[p]));
+                let (dr, r) = nl.geometry(i, p);
+                let g = dr * (vol0[j] * kernel.dw_over_r(r));
                 let dj = shift[j];
                 let (si, sj) = (di.dot(&g), dj.dot(&g));
                 let s = match surface {

@@ -24,7 +24,8 @@ pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
         .for_each(|(i, g)| {
             let mut s = Vector::ZERO;
             for p in nl.range(i) {
-                s += nl.dr[p] * (vol[nl.j[p] as usize] * kernel.dw_over_r(nl.r[p]));
+                let (dr, r) = nl.geometry(i, p);
+                s += dr * (vol[nl.j[p] as usize] * kernel.dw_over_r(r));
             }
             if let Some((wl, w)) = walls {
                 for p in wl.range(i) {

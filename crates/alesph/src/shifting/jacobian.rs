@@ -213,8 +213,9 @@ impl<'a, const D: usize, K: Kernel<D>> RowTerms<'a, D, K> {
 
     /// The Hessian `H_ij` of pair `p` of `nl`.
     #[inline(always)]
-    pub(super) fn hessian(&self, nl: &NeighborList<D>, p: usize) -> Matrix<D> {
-        self.kernel.hessian_r(nl.dr[p], nl.r[p])
+    pub(super) fn hessian(&self, nl: &NeighborList<D>, i: usize, p: usize) -> Matrix<D> {
+        let (dr, r) = nl.geometry(i, p);
+        self.kernel.hessian_r(dr, r)
     }
 
     /// The scaled coupling block `hΔ ω_j H_ij` of a flagged neighbour, folded by a ghost's
@@ -248,7 +249,7 @@ impl<'a, const D: usize, K: Kernel<D>> RowTerms<'a, D, K> {
         };
         for p in nl.range(i) {
             let j = nl.j[p] as usize;
-            let hij = self.hessian(nl, p);
+            let hij = self.hessian(nl, i, p);
             diag -= hij * vol[j];
             let (col, reflection) = self.column(j);
             if col != NOT_FLAGGED {

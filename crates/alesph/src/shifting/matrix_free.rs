@@ -227,9 +227,10 @@ impl<const D: usize, K: Kernel<D>> LinOp for MatrixFree<'_, D, K> {
                         xj = rx;
                     }
                     // hΔ ω_j H_ij x_j with H = a I + b dr⊗dr, never formed.
-                    let (a, b) = kernel.hessian_coefficients(nl.r[p]);
+                    let (dr, r) = nl.geometry(i, p);
+                    let (a, b) = kernel.hessian_coefficients(r);
                     let w = vol[j] * scale;
-                    let dr = &nl.dr[p].0;
+                    let dr = &dr.0;
                     let t = b * (0..D).map(|k| dr[k] * xj[k]).sum::<f64>();
                     for k in 0..D {
                         acc[k] += w * (a * xj[k] + t * dr[k]);

@@ -143,8 +143,9 @@ impl<const D: usize> Surface<D> {
                 for p in nl.range(i) {
                     let j = nl.j[p] as usize;
                     if det.flag[j] == Flag::Surface {
-                        d = d.min(nl.r[p]);
-                        m += det.normal[j] * kernel.w(nl.r[p]);
+                        let r = nl.geometry(i, p).1;
+                        d = d.min(r);
+                        m += det.normal[j] * kernel.w(r);
                     }
                 }
                 let len = m.norm();
