@@ -494,6 +494,14 @@ impl<const D: usize> NeighborList<D> {
         }
     }
 
+    /// The box and positions a lean list was measured at ([`Self::refine_lean`]), `None` for
+    /// a list that stores its geometry: a reader that gathers a neighbour's data anyway (the
+    /// matrix-free product) takes the position with it and measures `dr` as
+    /// [`Self::geometry`] does.
+    pub fn measured_at(&self) -> Option<(&Domain<D>, &[Vector<D>])> {
+        self.measured.as_ref().map(|(d, a)| (d, &a[..]))
+    }
+
     /// False for a lean list ([`Self::refine_lean`]; and for Verlet candidates, which hold
     /// `j` alone): the flow's passes read `dr` and `r` directly.
     pub fn stores_geometry(&self) -> bool {
