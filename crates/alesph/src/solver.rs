@@ -15,7 +15,7 @@ use crate::hydrostatic::Hydrostatic;
 use crate::integrate::{time_step, SSP_RK3};
 use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
-use crate::neighbors::{self, CellGrid, NeighborList, VerletList, WallList};
+use crate::neighbors::{self, CellGrid, NeighborList, Refine, VerletList, WallList};
 use crate::parallel::{self, Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::population::{self, Change, Ledger, PopulationAction, StepStart};
@@ -695,7 +695,7 @@ impl<const D: usize> Simulation<D> {
             let walls = mirrored.as_ref().unwrap_or(&self.walls);
             let mut refresh =
                 |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
-                    verlet.pairs_compact(&domain, p, radius, support, out)?;
+                    verlet.pairs_as(Refine::Compact, &domain, p, radius, support, out)?;
                     *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
                     Ok(())
                 };
@@ -1931,11 +1931,11 @@ impl<const D: usize> Simulation<D> {
                 *out = NeighborList::build(&grid, &domain, pos, support);
             } else if keep_start_lists {
                 // The Newton iterations' lists, the largest arrays of a big shift: compact.
-                verlet.pairs_compact(&domain, pos, radius, support, out)?;
+                verlet.pairs_as(Refine::Compact, &domain, pos, radius, support, out)?;
             } else {
                 // Alone in the shift (no ACS): lean, each pair's `dr` measured again where it
                 // is read (12 bytes a pair instead of 36 in 3D; the 10⁶ cube's largest array).
-                verlet.pairs_lean(&domain, pos, radius, support, out)?;
+                verlet.pairs_as(Refine::Lean, &domain, pos, radius, support, out)?;
             }
             *wout = WallList::build(&domain, pos, &walls.pos, support)?;
             Ok(())

@@ -8,7 +8,7 @@ mod wall_list;
 
 pub use cell_list::{CellGrid, NeighborList};
 pub use naive::naive_neighbors;
-pub use verlet::VerletList;
+pub use verlet::{Refine, VerletList};
 pub use wall_list::WallList;
 
 /// Errors of the neighbour search.

@@ -115,41 +115,18 @@ impl<const D: usize> VerletList<D> {
         support: f64,
         out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
-        self.fill(domain, pos, radius, support, out, Refine::Slots)
+        self.pairs_as(Refine::Slots, domain, pos, radius, support, out)
     }
 
-    /// [`Self::pairs`] into arrays of the pairs' size ([`NeighborList::refine_compact`]).
-    pub fn pairs_compact(
+    /// [`Self::pairs`] refined the way `how` says (the shifting's compact and lean lists).
+    pub fn pairs_as(
         &mut self,
-        domain: &Domain<D>,
-        pos: &[Vector<D>],
-        radius: f64,
-        support: f64,
-        out: &mut NeighborList<D>,
-    ) -> Result<(), Error> {
-        self.fill(domain, pos, radius, support, out, Refine::Compact)
-    }
-
-    /// [`Self::pairs`] into a lean list ([`NeighborList::refine_lean`]), for the shifting.
-    pub fn pairs_lean(
-        &mut self,
-        domain: &Domain<D>,
-        pos: &[Vector<D>],
-        radius: f64,
-        support: f64,
-        out: &mut NeighborList<D>,
-    ) -> Result<(), Error> {
-        self.fill(domain, pos, radius, support, out, Refine::Lean)
-    }
-
-    fn fill(
-        &mut self,
-        domain: &Domain<D>,
-        pos: &[Vector<D>],
-        radius: f64,
-        support: f64,
-        out: &mut NeighborList<D>,
         how: Refine,
+        domain: &Domain<D>,
+        pos: &[Vector<D>],
+        radius: f64,
+        support: f64,
+        out: &mut NeighborList<D>,
     ) -> Result<(), Error> {
         if self.stale(domain, pos, radius, support) {
             self.bin(domain, pos, self.rows, radius)?;
@@ -164,12 +141,13 @@ impl<const D: usize> VerletList<D> {
     }
 }
 
-/// How [`VerletList::fill`] refines its candidates.
-enum Refine {
+/// How [`VerletList::pairs_as`] refines its candidates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
     /// [`NeighborList::refine`]: in the candidates' slots, one pass.
     Slots,
-    /// [`NeighborList::refine_compact`].
+    /// [`NeighborList::refine_compact`]: arrays of the pairs' size, two passes.
     Compact,
-    /// [`NeighborList::refine_lean`].
+    /// [`NeighborList::refine_lean`]: compact, without `dr`.
     Lean,
 }
