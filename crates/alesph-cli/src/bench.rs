@@ -105,5 +105,6 @@ fn time<const D: usize>(
             "fluxes": t.fluxes,
             "update": t.update,
         },
+        "rebinnings": t.rebinnings,
     }))
 }

@@ -560,10 +560,12 @@ fn info_reports_the_wall_groups_and_the_stl_mesh() {
     assert!(tank["closure"].as_f64().unwrap() < 1e-12);
 }
 
-/// Issue "speed", goal 5: `validate scaling` times every row kind at two sizes, in
-/// increasing order, and gives each second row a growth exponent; a row missing, out of
-/// order or without a time fails (the exponent's value is a measurement for the docs, not a
-/// tolerance: the quick sizes are too small and too short for a timing to mean much).
+/// Issue "speed", goal 5: `validate scaling` times every row kind (the flow step, the
+/// Newton iteration stored and matrix-free, in 2D and 3D) at two sizes, in increasing order,
+/// and gives each second row a growth exponent, each flow row a rebinning time and each row
+/// its own peak memory; a row missing, out of order or without a time fails (the values are
+/// measurements for the docs, not tolerances: the quick sizes are too small and too short for
+/// a timing to mean much).
 #[test]
 fn validate_scaling_times_each_kind_at_growing_sizes() {
     let out = scratch("validate-scaling");
@@ -579,7 +581,14 @@ fn validate_scaling_times_each_kind_at_growing_sizes() {
         .skip(1)
         .map(|l| l.split(',').collect())
         .collect();
-    assert_eq!(rows.len(), 8, "{csv}");
+    assert_eq!(rows.len(), 12, "{csv}");
+    let kinds: Vec<(&str, &str)> = rows.iter().step_by(2).map(|r| (r[0], r[1])).collect();
+    let flow = "RK3 step";
+    let stored = "Newton iteration";
+    let free = "Newton iteration (matrix-free)";
+    let expected = [flow, stored, free].map(|w| (w, "2"));
+    assert_eq!(kinds[..3], expected, "{csv}");
+    assert_eq!(kinds[3..], [flow, stored, free].map(|w| (w, "3")), "{csv}");
     for pair in rows.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);
         assert_eq!((a[0], a[1]), (b[0], b[1]), "{csv}");
@@ -590,6 +599,12 @@ fn validate_scaling_times_each_kind_at_growing_sizes() {
             a[6] == "NaN" && b[6].parse::<f64>().unwrap().is_finite(),
             "{csv}"
         );
+        for r in [a, b] {
+            let peak = r[11].parse::<f64>().unwrap();
+            let rebin = r[14].parse::<f64>().unwrap();
+            assert!(peak > 0.0, "{csv}");
+            assert_eq!(r[0] == flow, rebin.is_finite(), "{csv}");
+        }
     }
     assert!(out.join("results/scaling.png").exists());
     let md = std::fs::read_to_string(out.join("validation.md")).unwrap();

@@ -1071,6 +1071,13 @@ pub fn peak_resident_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Resets the peak resident set size to the current one (writes `5` to
+/// `/proc/self/clear_refs`, Linux 4.0 on), so that [`peak_resident_bytes`] reads the peak
+/// since: one process can measure several sizes one after the other. False where it cannot.
+pub fn reset_peak_resident() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
 /// [`peak_resident_bytes`], the largest over the ranks (collective; `None` where some rank
 /// cannot tell).
 fn peak_over_ranks(comm: &dyn Communicator) -> Option<u64> {

@@ -235,7 +235,7 @@ pub struct Diagnostics<const D: usize> {
     pub volume_max: f64,
 }
 
-/// Wall seconds spent in each phase since the simulation started.
+/// Wall seconds spent in each phase since the simulation started, and the rebinnings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Timings {
     /// Population changes, cell binning, reordering and neighbour lists.
@@ -246,6 +246,10 @@ pub struct Timings {
     pub fluxes: f64,
     /// Runge–Kutta updates and the validity check.
     pub update: f64,
+    /// Step starts that found the Verlet candidates stale, and so reordered and rebinned
+    /// (their cost is in `neighbors`): a timing window's rebinnings say how much of that
+    /// phase is binning rather than refinement.
+    pub rebinnings: u64,
 }
 
 /// Scratch arrays reused from stage to stage.
@@ -982,6 +986,7 @@ impl<const D: usize> Simulation<D> {
         if !stale {
             return Ok(());
         }
+        self.timings.rebinnings += 1;
         let Some(ranks) = &mut self.ranks else {
             return Ok(());
         };
@@ -1162,6 +1167,14 @@ impl<const D: usize> Simulation<D> {
             mass_out: l.mass_out,
             now: self.comm.sum(self.particles.total_mass()),
         }
+    }
+
+    /// Drops the Verlet candidates, so that the next step start reorders and rebins as a
+    /// fresh simulation's first step does: the benchmarks time a rebinning this way. The
+    /// state is unchanged; the run goes on in the new order.
+    pub fn drop_candidates(&mut self) {
+        self.ws.verlet = VerletList::default();
+        self.ws.lists_at = None;
     }
 
     /// Books a change and, when it added or removed particles, drops every cache keyed on
@@ -1667,6 +1680,7 @@ impl<const D: usize> Simulation<D> {
             Some(_) => !self.ghosts_current(),
         };
         if stale {
+            self.timings.rebinnings += 1;
             let grid = CellGrid::build(&self.domain, &self.particles.pos, radius)?;
             let order = grid.cell_order().to_vec();
             self.particles.permute(&order);

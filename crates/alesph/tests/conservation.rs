@@ -153,3 +153,38 @@ fn one_and_two_threads_give_identical_particles() {
     assert_eq!(a, b);
     assert_eq!(bits(&a), bits(&b));
 }
+
+/// `Simulation::drop_candidates` (how `validate scaling` times a rebinning): the next step
+/// start reorders and rebins once, counted in `timings.rebinnings`, the step after does not,
+/// and the state is the undisturbed run's to rounding (the new order sums the neighbour
+/// loops in another order), matched by id.
+#[test]
+fn dropped_candidates_rebin_once_and_change_only_the_order() {
+    let mut a = taylor_green(0.05, Scheme::default());
+    let mut b = taylor_green(0.05, Scheme::default());
+    advance(&mut a, 3);
+    advance(&mut b, 3);
+    let before = b.timings.rebinnings;
+    b.drop_candidates();
+    advance(&mut a, 1);
+    advance(&mut b, 1);
+    assert_eq!(b.timings.rebinnings, before + 1);
+    advance(&mut a, 1);
+    advance(&mut b, 1);
+    assert_eq!(b.timings.rebinnings, before + 1);
+    let by_id = |s: &Simulation<2>| {
+        let p = &s.particles;
+        let mut v: Vec<_> = (0..p.len())
+            .map(|i| (p.id[i], p.pos[i], p.mass[i]))
+            .collect();
+        v.sort_by_key(|t| t.0);
+        v
+    };
+    let (pa, pb) = (by_id(&a), by_id(&b));
+    assert_eq!(pa.len(), pb.len());
+    for ((ia, xa, ma), (ib, xb, mb)) in pa.into_iter().zip(pb) {
+        assert_eq!(ia, ib);
+        assert!((xa - xb).max_abs() < 1e-13, "{ia}: {xa:?} against {xb:?}");
+        assert!((ma - mb).abs() < 1e-13 * ma, "{ia}: {ma} against {mb}");
+    }
+}
