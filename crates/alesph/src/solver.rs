@@ -699,7 +699,7 @@ impl<const D: usize> Simulation<D> {
             let walls = mirrored.as_ref().unwrap_or(&self.walls);
             let mut refresh =
                 |p: &[Vector<D>], out: &mut NeighborList<D>, wout: &mut WallList<D>| {
-                    verlet.pairs_as(Refine::Compact, &domain, p, radius, support, out)?;
+                    verlet.pairs_as(Refine::Slots, &domain, p, radius, support, out)?;
                     *wout = WallList::build(&domain, &p[..owned], &walls.pos, support)?;
                     Ok(())
                 };
@@ -1944,8 +1944,12 @@ impl<const D: usize> Simulation<D> {
                 let grid = CellGrid::build(&domain, pos, support)?;
                 *out = NeighborList::build(&grid, &domain, pos, support);
             } else if keep_start_lists {
-                // The Newton iterations' lists, the largest arrays of a big shift: compact.
-                verlet.pairs_as(Refine::Compact, &domain, pos, radius, support, out)?;
+                // In the candidates' slots, one branch-free pass: the exact-size list
+                // (`Refine::Compact`, two passes) saves 30 % of these lists' memory but made
+                // the shifting of the Taylor–Green vortex 1.26–1.46 times slower
+                // (docs/validation.md). In place, the flow's next stage refines into the list
+                // handed over without reallocating.
+                verlet.pairs_as(Refine::Slots, &domain, pos, radius, support, out)?;
             } else {
                 // Alone in the shift (no ACS): lean, each pair's `dr` measured again where it
                 // is read (12 bytes a pair instead of 36 in 3D; the 10⁶ cube's largest array).

@@ -359,9 +359,11 @@ impl<const D: usize> NeighborList<D> {
 
     /// [`Self::refine`] into arrays sized by the pairs found instead of the candidates' slots
     /// (two passes: count, then fill): the same rows with the same pairs in the same order, in
-    /// about 250 slots a particle instead of 357 in 3D. The shifting's Newton iterations,
-    /// whose lists are the largest arrays of the walled cube at the paper's size, use it; a
-    /// flow stage keeps the one-pass [`Self::refine`].
+    /// about 250 slots a particle instead of 357 in 3D, for a caller short of memory. The
+    /// second pass measures every candidate again and branches on each: on the Taylor–Green
+    /// vortex's shifting it cost about twice [`Self::refine`], so the solver refines in
+    /// the slots where it keeps `dr` and uses the lean list ([`Self::refine_lean`], the
+    /// same two passes) where memory matters most, the shift without ACS.
     pub fn refine_compact(
         &mut self,
         candidates: &NeighborList<D>,
