@@ -235,10 +235,10 @@ fn publish(a: &Options, dest: &Dest, rows: &[Row]) -> Result<(), Error> {
          (Verlet refinement, and the rebinnings counted), the gradients, the fluxes and the \
          update. Rebinning: one rebinning (cell grid, reorder by cell, Verlet candidates), timed \
          as one more step after the candidates are dropped, less the steps' mean neighbour \
-         phase; a run rebins when a particle has moved half the skin. Peak: the process's peak resident memory over that row (reset \
-         before it; the allocator keeps some of what earlier rows freed, so the smallest \
-         rows read what the process still held). Neighbours: per particle (flow: within the support; Newton: matrix blocks \
-         per row).\n",
+         phase; a run rebins when a particle has moved half the skin. Peak: the process's \
+         peak resident memory over that row (reset before it; the allocator keeps some of what \
+         earlier rows freed, so the smallest rows read what the process still held). \
+         Neighbours: per particle (flow: within the support; Newton: matrix blocks per row).\n",
         if a.quick { " --quick" } else { "" },
         if a.sets.is_empty() {
             String::new()

@@ -418,8 +418,7 @@ impl<const D: usize> Simulation<D> {
     /// particles must be on the fluid side of every plane, and gravity along them.
     pub fn with_symmetry(mut self, symmetry: Symmetry<D>) -> Self {
         self.symmetry = (!symmetry.planes().is_empty()).then_some(symmetry);
-        self.ws.verlet = VerletList::default();
-        self.ws.lists_at = None;
+        self.drop_candidates();
         self
     }
 
@@ -1200,8 +1199,7 @@ impl<const D: usize> Simulation<D> {
         }
         self.ledger.book(&c);
         if !c.is_empty() {
-            self.ws.verlet = VerletList::default();
-            self.ws.lists_at = None;
+            self.drop_candidates();
         }
         c
     }
@@ -1945,7 +1943,7 @@ impl<const D: usize> Simulation<D> {
                 *out = NeighborList::build(&grid, &domain, pos, support);
             } else if keep_start_lists {
                 // In the candidates' slots, one branch-free pass: the exact-size list
-                // (`Refine::Compact`, two passes) saves 30 % of these lists' memory but made
+                // (`NeighborList::refine_compact`, two passes) saves 30 % of these lists' memory but made
                 // the shifting of the Taylor–Green vortex 1.26–1.46 times slower
                 // (docs/validation.md). In place, the flow's next stage refines into the list
                 // handed over without reallocating.

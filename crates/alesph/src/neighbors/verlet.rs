@@ -118,7 +118,7 @@ impl<const D: usize> VerletList<D> {
         self.pairs_as(Refine::Slots, domain, pos, radius, support, out)
     }
 
-    /// [`Self::pairs`] refined the way `how` says (the shifting's compact and lean lists).
+    /// [`Self::pairs`] refined the way `how` says (the shifting's lean list).
     pub fn pairs_as(
         &mut self,
         how: Refine,
@@ -134,7 +134,6 @@ impl<const D: usize> VerletList<D> {
         let c = &self.candidates;
         match how {
             Refine::Slots => out.refine(c, domain, pos, support),
-            Refine::Compact => out.refine_compact(c, domain, pos, support),
             Refine::Lean => out.refine_lean(c, domain, pos, support),
         }
         Ok(())
@@ -146,8 +145,6 @@ impl<const D: usize> VerletList<D> {
 pub enum Refine {
     /// [`NeighborList::refine`]: in the candidates' slots, one pass.
     Slots,
-    /// [`NeighborList::refine_compact`]: arrays of the pairs' size, two passes.
-    Compact,
-    /// [`NeighborList::refine_lean`]: compact, without `dr`.
+    /// [`NeighborList::refine_lean`]: arrays of the pairs' size, two passes, without `dr`.
     Lean,
 }
