@@ -7,12 +7,12 @@ mod support;
 use alesph::domain::Domain;
 use alesph::kernel::{Kernel, WendlandC6};
 use alesph::math::{Matrix, Vector};
-use alesph::neighbors::{NeighborList, WallList};
+use alesph::neighbors::{NeighborList, VerletList, WallList};
 use alesph::parallel::{with_threads, SerialComm};
 use alesph::particles::Particles;
 use alesph::shifting::{
-    advection_correction, assemble, concentration_gradient, flag, lniips, AcsVolume, MatrixChoice,
-    MatrixFree, Pairs, Params, Product,
+    advection_correction, assemble, concentration_gradient, flag, linf, lniips, AcsVolume,
+    MatrixChoice, MatrixFree, Pairs, Params, Product,
 };
 use alesph::walls::Walls;
 use support::{neighbours, perturb, XorShift64};
@@ -173,6 +173,120 @@ fn perturbed_periodic_lattices_recover_regularity() {
     check_recovery(&h2, (0.1, 0.3));
     let h2s = with_threads(1, || recover::<2>(40, 12));
     assert_eq!(&h2s[..], &h2[..h2s.len()]);
+}
+
+/// After a Newton step L-NIIPS evaluates ∇C again only on the rows the step can change (the
+/// moved particles' and their neighbours' before and after it), and only between lists of one
+/// binning. Against the same call with every list stamped as a binning of its own (so that
+/// every row is evaluated each time, on the same lists): the same L∞ history, shifts and
+/// positions to the bit; and each L∞ is that of ∇C over every row at the positions it was
+/// taken at. A slightly disordered periodic lattice with a disordered disc, so that the
+/// localisation flags part of it; Verlet lists as the solver refines them (a skin of 10 % of the support), binned
+/// at the call's start or, as in a run, at earlier positions, here the lattice moved by 0.048
+/// of the support (just under half the skin): the call's first steps then rebin them, and rows
+/// whose particles did not move take a new order.
+#[test]
+fn newton_steps_evaluate_again_only_the_rows_they_change() {
+    let n = 40;
+    let dx = 1.0 / n as f64;
+    // Disorder just below the threshold everywhere (h|∇C| up to 0.002), so that the call ends
+    // with L∞ on a row whose particles never moved, and well above it in the disc.
+    let (domain, mut pos, vol) = perturbed::<2>(n, dx, 0.002, 1);
+    let k = WendlandC6::<2>::new(2.0 * dx);
+    let support = k.support();
+    let mut g = vec![Vector::ZERO; pos.len()];
+    concentration_gradient(&neighbours(&domain, &pos, support), None, &k, &vol, &mut g);
+    let threshold = 1.05 * linf(k.h(), &g);
+    let centre = Vector([0.5, 0.5]);
+    let mut rng = XorShift64(3);
+    for x in pos.iter_mut() {
+        if (*x - centre).norm() < 3.0 * dx {
+            for c in 0..2 {
+                x.0[c] += (2.0 * rng.uniform() - 1.0) * 0.1 * dx;
+            }
+        }
+    }
+    let skin = 0.1;
+    let radius = support * (1.0 + skin);
+    let run = |max_shift: Option<f64>, earlier: bool, every_row: bool| {
+        let params = Params {
+            threshold,
+            max_shift,
+            max_newton: 12,
+            min_decrease: 0.0,
+            ..Params::default()
+        };
+        let mut p = pos.clone();
+        let mut at: Vec<Vec<Vector<2>>> = Vec::new();
+        let mut binnings = std::collections::BTreeSet::new();
+        let mut verlet = VerletList::default();
+        if earlier {
+            let moved: Vec<_> = pos
+                .iter()
+                .map(|x| domain.wrap(*x + Vector([0.048 * support, 0.0])))
+                .collect();
+            verlet.rebuild(&domain, &moved, radius).unwrap();
+        }
+        let (mut before, mut scratch) = (Pairs::default(), Pairs::default());
+        let (info, total) = {
+            let mut refresh = |x: &[Vector<2>], out: &mut NeighborList<2>, _: &mut WallList<2>| {
+                at.push(x.to_vec());
+                verlet.pairs(&domain, x, radius, support, out)?;
+                binnings.insert(out.binning());
+                if every_row {
+                    out.stamp_binning();
+                }
+                Ok(())
+            };
+            lniips(
+                &k,
+                &domain,
+                dx,
+                &mut p,
+                &vol,
+                &Walls::default(),
+                &mut refresh,
+                &params,
+                &SerialComm,
+                &mut before,
+                &mut scratch,
+            )
+            .unwrap()
+        };
+        (info, total, p, at, binnings.len())
+    };
+    for (max_shift, earlier) in [(None, false), (Some(0.02), false), (None, true)] {
+        let (info, total, p, at, binnings) = run(max_shift, earlier, false);
+        let (every, total_every, p_every, _, _) = run(max_shift, earlier, true);
+        let what = format!("limit {max_shift:?}, binned earlier {earlier}");
+        assert_eq!(info.history, every.history, "{what}");
+        assert_eq!(total, total_every, "{what}");
+        assert_eq!(p, p_every, "{what}");
+        assert!(info.newton_iterations >= 2, "{what}: {info:?}");
+        assert_eq!(binnings > 1, earlier, "{what}: {binnings} binnings");
+        assert!(
+            info.flagged > 0 && info.flagged < pos.len() / 2,
+            "{what}: flagged {} of {}",
+            info.flagged,
+            pos.len()
+        );
+        assert_eq!(at.len(), info.history.len());
+        for (x, l) in at.iter().zip(&info.history) {
+            let mut g = vec![Vector::ZERO; x.len()];
+            concentration_gradient(&neighbours(&domain, x, support), None, &k, &vol, &mut g);
+            let fresh = linf(k.h(), &g);
+            assert!(
+                (fresh - l).abs() <= 1e-13 * l,
+                "{what}: {fresh} against {l}"
+            );
+        }
+        assert!(
+            info.linf_after < 0.7 * info.linf_before,
+            "{what}: {:?}",
+            info.history
+        );
+        eprintln!("{what}: flagged {}, L∞ {:?}", info.flagged, info.history);
+    }
 }
 
 /// A regular (non-periodic) patch with a linear density and velocity field; the interior

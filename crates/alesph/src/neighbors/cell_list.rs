@@ -160,7 +160,12 @@ pub struct NeighborList<const D: usize> {
     /// were measured in, so that [`Self::geometry`] measures a pair's `dr` again instead of
     /// storing it.
     measured: Option<(Domain<D>, Vec<Vector<D>>)>,
+    /// The binning this list's pairs come from ([`Self::binning`]).
+    binning: u64,
 }
+
+/// Stamps of binnings: each binning of Verlet candidates takes the next one.
+static BINNINGS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 const CHUNK: usize = 512;
 
@@ -276,6 +281,7 @@ impl<const D: usize> NeighborList<D> {
         }
         // Candidates hold `j` alone and are never measured through [`Self::geometry`].
         nl.measured = None;
+        nl.binning = 0;
         nl.start.push(0);
         for (count, js, drs, rs) in parts {
             for c in count {
@@ -287,6 +293,21 @@ impl<const D: usize> NeighborList<D> {
             nl.dr.extend_from_slice(&drs);
             nl.r.extend_from_slice(&rs);
         }
+    }
+
+    /// Marks this list as the candidates of a new binning (a fresh stamp, never 0), which the
+    /// lists refined from it carry ([`Self::binning`]).
+    pub fn stamp_binning(&mut self) {
+        self.binning = BINNINGS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The binning of the candidates this list was refined from, 0 for a list built
+    /// directly. Two lists refined from the same binning hold each row's pairs in the same
+    /// order (the candidates'), so a row whose particles did not move between them holds the
+    /// same pairs with the same geometry: what L-NIIPS relies on to keep such rows' ∇C. Lists
+    /// of different binnings, or built directly, may order a row differently.
+    pub fn binning(&self) -> u64 {
+        self.binning
     }
 
     /// Refills `self` with the pairs of `candidates` that lie within `radius` at the current
@@ -306,6 +327,7 @@ impl<const D: usize> NeighborList<D> {
         self.dr.resize(slots, Vector::ZERO);
         self.r.resize(slots, 0.0);
         self.measured = None;
+        self.binning = candidates.binning;
         let r2max = radius * radius;
         // Split the pair arrays at the chunk boundaries so that each chunk owns its slots.
         let mut js: Vec<&mut [u32]> = Vec::new();
@@ -400,6 +422,7 @@ impl<const D: usize> NeighborList<D> {
         store_dr: bool,
     ) {
         let n = candidates.len();
+        self.binning = candidates.binning;
         let r2max = radius * radius;
         let inside = |i: usize, p: usize| -> (bool, Vector<D>, f64) {
             let j = candidates.j[p] as usize;

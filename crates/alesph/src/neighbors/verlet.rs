@@ -70,6 +70,7 @@ impl<const D: usize> VerletList<D> {
         // `refine` reads the candidates' indices only.
         self.candidates
             .build_indices_into(&grid, domain, pos, n, radius);
+        self.candidates.stamp_binning();
         self.binned_at.clear();
         self.binned_at.extend_from_slice(pos);
         self.radius = radius;

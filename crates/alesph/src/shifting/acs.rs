@@ -143,12 +143,20 @@ pub fn advection_correction_at<const D: usize, K: Kernel<D>>(
     let p = particles;
     // Rows past the list's (a rank's halo and ghosts, which their owners correct) are kept.
     let rows = nl.len();
+    // Every term of row `i` carries `δr_i` or a neighbour's `δr_j`: a row where none of them
+    // moved changes nothing, and is skipped without reading its pairs' geometry. L-NIIPS
+    // moves only the flagged particles (its localisation), a tenth to a quarter of them on
+    // the Taylor–Green vortex, so most rows are such.
+    let moved: Vec<bool> = shift.par_iter().map(|d| *d != Vector::ZERO).collect();
     p.vol[..rows]
         .par_iter_mut()
         .zip(p.mass[..rows].par_iter_mut())
         .zip(p.mom[..rows].par_iter_mut())
         .enumerate()
         .for_each(|(i, ((w, m), q))| {
+            if !moved[i] && !nl.range(i).any(|p| moved[nl.j[p] as usize]) {
+                return;
+            }
             let (di, ri, vi) = (shift[i], rho[i], vel[i]);
             let (mut dw, mut dm, mut dq) = (0.0, 0.0, Vector::<D>::ZERO);
             let ti = surface.map_or(0.0, |s| s.theta[i]);

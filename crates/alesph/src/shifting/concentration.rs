@@ -18,10 +18,27 @@ pub fn concentration_gradient<const D: usize, K: Kernel<D>>(
     vol: &[f64],
     out: &mut [Vector<D>],
 ) {
+    concentration_gradient_of(nl, walls, kernel, vol, out, None)
+}
+
+/// [`concentration_gradient`] of the rows with `rows[i]` only (all where `None`); the others
+/// keep what `out` holds. L-NIIPS evaluates again after each Newton step only the rows whose
+/// particle or a neighbour moved: the others have the same pairs at the same positions.
+pub fn concentration_gradient_of<const D: usize, K: Kernel<D>>(
+    nl: &NeighborList<D>,
+    walls: Option<(&WallList<D>, &Walls<D>)>,
+    kernel: &K,
+    vol: &[f64],
+    out: &mut [Vector<D>],
+    rows: Option<&[bool]>,
+) {
     out[..nl.len()]
         .par_iter_mut()
         .enumerate()
         .for_each(|(i, g)| {
+            if rows.is_some_and(|r| !r[i]) {
+                return;
+            }
             let mut s = Vector::ZERO;
             for p in nl.range(i) {
                 let (dr, r) = nl.geometry(i, p);

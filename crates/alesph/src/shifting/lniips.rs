@@ -13,7 +13,7 @@
 //! flagging and the right-hand side use the projected residual `P∇C`. Without it nothing of
 //! this runs and the iteration is unchanged bit for bit.
 
-use super::concentration::{concentration_gradient, linf};
+use super::concentration::{concentration_gradient, concentration_gradient_of, linf};
 use super::jacobian::{assemble_reusing, right_hand_side, MatrixChoice, MatrixParts};
 use super::localisation::{flag, NOT_FLAGGED};
 use super::matrix_free::{FreeArrays, MatrixFree, Product};
@@ -497,6 +497,17 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     // The last iteration's matrix arrays, assembled into again.
     let mut matrix_arrays: Option<MatrixParts<D>> = None;
     let mut free_arrays: Option<FreeArrays<D>> = None;
+    // The particles the last Newton step moved and the rows whose ∇C that can change: theirs
+    // and their neighbours' before the step (marked at the step) and after it (marked at the
+    // next evaluation), the lists being symmetric. The other rows keep their ∇C, bit for bit
+    // what evaluating them again would give. One rank without ghosts and without a free
+    // surface (whose projection rewrites ∇C in place) only; `None`: every row.
+    let reuse_rows = ghosts.is_none() && halo.is_none() && params.free_surface.is_none();
+    let mut moved: Vec<u32> = Vec::new();
+    let mut touched: Option<Vec<bool>> = None;
+    // The binning of the last evaluation's list: rows are kept only between lists refined
+    // from the same candidates, whose rows keep their order (`NeighborList::binning`).
+    let mut binning = 0;
     loop {
         if let (Some(reach), Some(anchor)) = (reach, &anchor) {
             let moved = pos[..owned]
@@ -566,7 +577,18 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             // Ghosts and halo rows follow their sources or owners and are never unknowns.
             frozen[owned..].iter_mut().for_each(|f| *f = true);
         }
-        concentration_gradient(nl, wl, kernel, vol, &mut grad_c);
+        if nl.binning() == 0 || nl.binning() != binning {
+            touched = None;
+        }
+        binning = nl.binning();
+        if let Some(t) = touched.as_mut() {
+            for &i in &moved {
+                for p in nl.range(i as usize) {
+                    t[nl.j[p] as usize] = true;
+                }
+            }
+        }
+        concentration_gradient_of(nl, wl, kernel, vol, &mut grad_c, touched.as_deref());
         if let Some(s) = &surface {
             // The residual of the constrained problem (zero on surface particles); the halo
             // and ghost rows take their owners' after.
@@ -735,7 +757,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
             last = Some(step);
             reached
         } else {
-            let moved: Vec<(usize, Vector<D>, bool)> = flagged
+            let step: Vec<(usize, Vector<D>, bool)> = flagged
                 .par_iter()
                 .enumerate()
                 .map(|(k, &i)| {
@@ -747,7 +769,24 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                 })
                 .collect();
             let mut reached = false;
-            for (i, s, clamp) in moved {
+            if reuse_rows {
+                // Rows of the moved particles and of their neighbours at the step's start.
+                moved.clear();
+                moved.extend(
+                    step.iter()
+                        .filter(|&&(i, s, _)| s != total[i])
+                        .map(|&(i, _, _)| i as u32),
+                );
+                let mut t = vec![false; n];
+                for &i in &moved {
+                    t[i as usize] = true;
+                    for p in nl.range(i as usize) {
+                        t[nl.j[p] as usize] = true;
+                    }
+                }
+                touched = Some(t);
+            }
+            for (i, s, clamp) in step {
                 pos[i] = domain.wrap(pos[i] + (s - total[i]));
                 total[i] = s;
                 if clamp && !frozen[i] {
