@@ -11,7 +11,7 @@ usage:
                        [--restart DIR/checkpoints/checkpoint-N]
   alesph info CASE.toml [--set KEY=VALUE]... [--threads N] [--steps N] [--json]
   alesph bench CASE.toml [--threads N] [--steps N] [--set KEY=VALUE]... [--json]
-  alesph validate core|tgv|tgv-convergence|tgv-volume|moving-square|still-water|jet2d|jet3d|pelton|scaling|cube|--all [--quick] [--reuse]
+  alesph validate core|tgv|tgv-convergence|tgv-volume|moving-square|still-water|jet2d|jet2d-maps|jet3d|pelton|pelton-maps|scaling|cube|--all [--quick] [--reuse]
                   [--set KEY=VALUE]... [--threads N] [--out DIR]
   alesph help
 

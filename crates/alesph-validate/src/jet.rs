@@ -113,6 +113,8 @@ pub(crate) fn go(
             eprintln!("validate {study}: {label} [{}]", sets.join(" "));
             let mut opts = RunOptions::new(dir.clone());
             opts.frames = false;
+            // The particles at the end, for the maps (`jet_maps.rs`).
+            opts.final_state = true;
             run(&case, case_file, &opts, &mut |_| {})
                 .map_err(|e| Error::Failed(format!("{case_file}: {e}")))?
         }

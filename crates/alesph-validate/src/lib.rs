@@ -6,15 +6,17 @@
 //! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
 //! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
 //! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
-//! cube), [`still_water`], [`jet`] (the jets) and [`pelton`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
+//! cube), [`still_water`], [`jet`] (the jets), [`jet_maps`] (their maps), [`pelton`] and [`pelton_maps`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]
 
 pub mod beside;
 pub mod core_tgv;
 pub mod jet;
+pub mod jet_maps;
 pub mod map;
 pub mod paper;
 pub mod pelton;
+pub mod pelton_maps;
 pub mod plot;
 pub mod scaling;
 pub mod still_water;
@@ -76,6 +78,11 @@ pub const STUDIES: &[Study] = &[
         run: jet::validate_jet2d,
     },
     Study {
+        name: "jet2d-maps",
+        about: "2D jet maps: pressure with and without the ACS wall terms, h|∇C| after the impact and at the end, beside no shifting; CPU ratio (paper §7.3, Fig. 15–17)",
+        run: jet_maps::validate_jet2d_maps,
+    },
+    Study {
         name: "jet3d",
         about: "3D round jet on a plate: Cp along y/H = 0, 0.27, 0.53, stagnation Cp, plate force against ρU²πD²/4 (paper §8.1, Fig. 21)",
         run: jet::validate_jet3d,
@@ -84,6 +91,11 @@ pub const STUDIES: &[Study] = &[
         name: "pelton",
         about: "Static Pelton bucket (STL): force against ρQU, probe-line Cp smoothness with and without shifting, CPU ratio, cost at D/Δ = 60 (paper §8.2, Fig. 25, 27)",
         run: pelton::validate_pelton,
+    },
+    Study {
+        name: "pelton-maps",
+        about: "Static Pelton bucket: h|∇C| in a cross-section after the impact, after the jet leaves and settled, with and without shifting (paper §8.2, Fig. 24)",
+        run: pelton_maps::validate_pelton_maps,
     },
     Study {
         name: "scaling",

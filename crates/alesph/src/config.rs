@@ -940,6 +940,11 @@ pub struct Case {
     /// Simulated time between VTK frames; 0: first and last frame only.
     #[serde(default)]
     pub output_interval: f64,
+    /// Times, ascending within `[0, t_end]`, at which the particles are written as
+    /// `snapshots/particles_K.csv` (K the index in this list; the columns of
+    /// `final_particles.csv`): the steps are shortened to land on them, as on the frames.
+    #[serde(default)]
+    pub snapshots: Vec<f64>,
     /// Write a `series.csv` row every this many steps.
     #[serde(default = "one_usize")]
     pub series_every: usize,
@@ -1189,6 +1194,20 @@ impl Case {
                 format!("{}", self.output_interval),
                 "allowed is ≥ 0 (0: first and last frame)",
             ));
+        }
+        for (k, &t) in self.snapshots.iter().enumerate() {
+            let after = k > 0 && t <= self.snapshots[k - 1];
+            if !(t.is_finite() && (0.0..=self.t_end).contains(&t)) || after {
+                return Err(bad(
+                    "snapshots",
+                    format!("{:?}", self.snapshots),
+                    format!(
+                        "allowed are times ascending strictly within [0, t_end = {}]; entry {k} \
+                         is {t}",
+                        self.t_end
+                    ),
+                ));
+            }
         }
         if self.series_every == 0 {
             return Err(bad("series_every", "0", "allowed is ≥ 1"));

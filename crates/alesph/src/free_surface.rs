@@ -217,6 +217,9 @@ pub struct Detection<const D: usize> {
     /// `γ` of each particle: the part of its kernel on the fluid side of the walls (1 away
     /// from walls).
     pub gamma: Vec<f64>,
+    /// `∇C_i` of each particle (paper Eq. 9 with the wall term), the sum the normal is taken
+    /// from; `h|∇C_i|` is the disorder map of the paper's Fig. 16 and 24.
+    pub grad_c: Vec<Vector<D>>,
 }
 
 impl<const D: usize> Detection<D> {
@@ -316,14 +319,14 @@ fn subtended<const D: usize>(dr: Vector<D>, n: Vector<D>, area: f64) -> f64 {
     }
 }
 
-/// `(∇·r_i, γ_i, n_i)` of particle `i` (module documentation).
+/// `(∇·r_i, γ_i, n_i, ∇C_i)` of particle `i` (module documentation).
 fn divergence_and_normal<const D: usize, K: Kernel<D>>(
     i: usize,
     nl: &NeighborList<D>,
     walls: Option<(&WallList<D>, &Walls<D>)>,
     kernel: &K,
     vol: &[f64],
-) -> (f64, f64, Vector<D>) {
+) -> (f64, f64, Vector<D>, Vector<D>) {
     let mut l = Matrix::<D>::ZERO;
     let mut grad_c = Vector::<D>::ZERO;
     for p in nl.range(i) {
@@ -369,7 +372,7 @@ fn divergence_and_normal<const D: usize, K: Kernel<D>>(
         Some(n) if n != Vector::ZERO => n,
         _ => unit(-grad_c),
     };
-    (div, gamma, normal)
+    (div, gamma, normal, grad_c)
 }
 
 /// True when no neighbour of particle `i` (fluid or wall element) lies in its umbrella around
@@ -529,12 +532,14 @@ pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
     let mut div_r = Vec::with_capacity(n);
     let mut gamma = Vec::with_capacity(n);
     let mut normal = Vec::with_capacity(n);
-    for (d, g, m) in per_particle(owned, par, |i| {
+    let mut grad_c = Vec::with_capacity(n);
+    for (d, g, m, c) in per_particle(owned, par, |i| {
         divergence_and_normal(i, nl, walls, kernel, vol)
     }) {
         div_r.push(d);
         gamma.push(g);
         normal.push(m);
+        grad_c.push(c);
     }
     // Flags travel as numbers.
     let as_number = |f: bool| f64::from(u8::from(f));
@@ -542,9 +547,11 @@ pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
         div_r.resize(n, 0.0);
         gamma.resize(n, 0.0);
         normal.resize(n, Vector::ZERO);
+        grad_c.resize(n, Vector::ZERO);
         c.scalars(&mut div_r);
         c.scalars(&mut gamma);
         c.vectors(&mut normal);
+        c.vectors(&mut grad_c);
     }
     let mut surface = per_particle(owned, par, |i| {
         let d = div_r[i];
@@ -597,6 +604,7 @@ pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
         normal,
         div_r,
         gamma,
+        grad_c,
     };
     Ok(info)
 }
@@ -709,7 +717,7 @@ mod tests {
             elements,
         );
         let wl = WallList::build(&domain, &pos, &w.pos, 2.0 * h).unwrap();
-        let (_, gamma, _) = divergence_and_normal(0, &nl, Some((&wl, &w)), &k, &[0.0]);
+        let (_, gamma, _, _) = divergence_and_normal(0, &nl, Some((&wl, &w)), &k, &[0.0]);
         let m = 200_000;
         let dr = (2.0 * h - d) / m as f64;
         let mut shadow = 0.0;
@@ -752,6 +760,67 @@ mod tests {
                     assert!(e3.abs() < tol, "3D dx = {dx}, d = {d}: γ error {e3}");
                 }
             }
+        }
+    }
+
+    /// The `∇C` the detection returns (for the disorder maps) is Eq. 9 with the wall term,
+    /// the shifting's own: the same sums in the same order on a disordered patch over a
+    /// wall, so equal to round-off (1e-12 of the largest; a missing wall term or volume is
+    /// off by O(1/h)).
+    #[test]
+    fn detection_gradient_is_the_shifting_concentration_gradient() {
+        let (mut pos, dx, vol) = patch::<2>(10);
+        for (i, x) in pos.iter_mut().enumerate() {
+            let s = (i as f64 * 0.7548776662).fract() - 0.5;
+            let t = (i as f64 * 0.5698402910).fract() - 0.5;
+            *x += Vector([0.15 * dx * s, 0.15 * dx * t]);
+        }
+        let k = WendlandC6::<2>::new(2.0 * dx);
+        let support = 2.0 * k.h();
+        let nl = lists(&pos, support);
+        let line = crate::walls::polyline_2d(
+            &[Vector([-0.5, -0.5 * dx]), Vector([1.0, -0.5 * dx])],
+            false,
+            dx,
+        );
+        let mut w = Walls::default();
+        w.add_group(
+            crate::walls::WallGroup {
+                name: "floor".into(),
+                motion: crate::walls::Motion::Fixed,
+                slip: crate::walls::Slip::NoSlip,
+            },
+            &line,
+        );
+        let domain = Domain {
+            lo: Vector::splat(-10.0),
+            hi: Vector::splat(10.0),
+            periodic: [false; 2],
+        };
+        let wl = WallList::build(&domain, &pos, &w.pos, support).unwrap();
+        let vols = vec![vol; pos.len()];
+        let mut out = Detection::default();
+        detect(
+            &nl,
+            Some((&wl, &w)),
+            &k,
+            &vols,
+            &Params::default(),
+            &mut out,
+        )
+        .unwrap();
+        let mut g = vec![Vector::ZERO; pos.len()];
+        crate::shifting::concentration_gradient(&nl, Some((&wl, &w)), &k, &vols, &mut g);
+        let scale = g.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        assert!(
+            k.h() * scale > 0.1,
+            "the patch edges must give a large ∇C: {scale}"
+        );
+        for (i, (a, b)) in out.grad_c.iter().zip(&g).enumerate() {
+            assert!(
+                (*a - *b).norm() <= 1e-12 * scale,
+                "row {i}: {a:?} against {b:?}"
+            );
         }
     }
 

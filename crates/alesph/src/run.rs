@@ -206,7 +206,8 @@ pub struct RunOptions {
     /// returns [`Error::Interrupted`].
     pub stop: Option<Arc<AtomicBool>>,
     /// Also write the final particle state as `final_particles.csv` (position, pressure,
-    /// speed, density), for maps and post-processing without a VTK reader.
+    /// speed, density, `h|∇C|`, free-surface flag), for maps and post-processing without a
+    /// VTK reader.
     pub final_state: bool,
     /// The ranks of a distributed run (`None`: one rank; `Simulation::distribute`). Rank 0
     /// writes the outputs, which are those of a run on one rank, but for the frames, of which
@@ -418,6 +419,11 @@ impl Outputs {
             .unwrap_or_default();
         let (detection, _) = sim.free_surface(&fs)?;
         let flag: Vec<f64> = detection.flag.iter().map(|&f| f as u8 as f64).collect();
+        let h_grad_c: Vec<f64> = detection
+            .grad_c
+            .iter()
+            .map(|g| sim.params.h * g.norm())
+            .collect();
         let wall_p = match walls_name {
             Some(_) => {
                 crate::wall_pressure::element_pressures(sim, crate::probes::DEFAULT_MIN_FRACTION)
@@ -432,6 +438,7 @@ impl Outputs {
             ("volume", &sim.particles.vol),
             ("id", &id),
             ("free_surface", &flag),
+            ("h_grad_c", &h_grad_c),
         ];
         if ranks > 1 {
             scalars.push(("rank", &owner));
@@ -711,6 +718,34 @@ fn drive<const D: usize>(
     let t_end = case.t_end;
     let min_dt = case.guard.min_dt_fraction * st.dt0;
     let first_step = sim.step;
+    // The case's snapshots written so far: a restart continues after those its checkpoint's
+    // time had passed; a fresh run writes those at t = 0 here.
+    let due = |t: f64| {
+        case.snapshots
+            .iter()
+            .take_while(|&&ts| t >= ts * (1.0 - 1e-12))
+            .count()
+    };
+    let mut snapshots_done = match opts.restart {
+        Some(_) => due(sim.t),
+        None => 0,
+    };
+    let write_snapshots = |sim: &Simulation<D>, done: &mut usize| -> Result<(), Error> {
+        if due(sim.t) <= *done {
+            return Ok(());
+        }
+        let mut all = None;
+        let v = view(sim, &mut all);
+        let mut written = Ok(());
+        while *done < due(sim.t) {
+            if writer && written.is_ok() {
+                written = write_final_state(&snapshot_path(out, *done), v);
+            }
+            *done += 1;
+        }
+        shared(comm.as_ref(), written)
+    };
+    write_snapshots(&sim, &mut snapshots_done)?;
     while sim.t < t_end * (1.0 - 1e-12) {
         let dt_cfl = sim.time_step();
         let mut failure = None;
@@ -739,6 +774,11 @@ fn drive<const D: usize>(
             if st.next_frame < t_end && sim.t + dt > st.next_frame {
                 dt = (st.next_frame - sim.t).max(1e-12 * dt);
             }
+            if let Some(&ts) = case.snapshots.get(snapshots_done) {
+                if ts < t_end && sim.t + dt > ts {
+                    dt = (ts - sim.t).max(1e-12 * dt);
+                }
+            }
             match sim.advance(dt) {
                 Ok(()) => {
                     let pairs = sim.pairs_last_stage as f64;
@@ -761,6 +801,7 @@ fn drive<const D: usize>(
                         let r = probes.as_mut().map_or(Ok(()), |p| p.after_step(v, last));
                         shared(comm.as_ref(), r)?;
                     }
+                    write_snapshots(&sim, &mut snapshots_done)?;
                     if sim.t >= st.next_frame * (1.0 - 1e-12) && !last {
                         let f = outs.frame(&sim);
                         shared(comm.as_ref(), f)?;
@@ -1163,19 +1204,46 @@ const SHIFT_COLUMNS: [&str; 9] = [
     "shifting_step_seconds",
 ];
 
-/// `x,y[,z],pressure,speed,density` of every particle.
+/// The particles as CSV (`final_particles.csv`, the snapshots): position, pressure, speed,
+/// density, `h|∇C|` (Eq. 9 with the wall terms and the mirror ghosts: the disorder maps of the
+/// paper's Fig. 16 and 24) and the free-surface flag (0 interior, 1 second layer, 2 surface;
+/// the shifting's detection parameters, or the defaults). `sim` holds every particle (one
+/// rank, or the gathered state).
 fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
     use std::fmt::Write as _;
     let (rho, vel, p) = sim.primitives();
+    let fs = sim
+        .params
+        .shifting
+        .and_then(|s| s.free_surface)
+        .unwrap_or_default();
+    let (detection, _) = sim.free_surface(&fs)?;
+    let h = sim.params.h;
     let mut text = String::new();
     let axes = ["x", "y", "z"];
     text.push_str(&axes[..D].join(","));
-    text.push_str(",pressure,speed,density\n");
+    text.push_str(",pressure,speed,density,h_grad_c,free_surface\n");
     for i in 0..rho.len() {
         for a in 0..D {
             let _ = write!(text, "{:.6e},", sim.particles.pos[i].0[a]);
         }
-        let _ = writeln!(text, "{:.6e},{:.6e},{:.6e}", p[i], vel[i].norm(), rho[i]);
+        let _ = writeln!(
+            text,
+            "{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            p[i],
+            vel[i].norm(),
+            rho[i],
+            h * detection.grad_c[i].norm(),
+            detection.flag[i] as u8
+        );
+    }
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
     std::fs::write(path, text).map_err(io_err(path))
+}
+
+/// Where the `k`-th entry of the case's `snapshots` is written.
+pub fn snapshot_path(out: &Path, k: usize) -> PathBuf {
+    out.join("snapshots").join(format!("particles_{k:03}.csv"))
 }

@@ -2167,6 +2167,7 @@ impl<const D: usize> Simulation<D> {
         out.normal.truncate(n);
         out.div_r.truncate(n);
         out.gamma.truncate(n);
+        out.grad_c.truncate(n);
         Ok((out, info))
     }
 

@@ -452,6 +452,7 @@ pub fn detect_with_ghosts<const D: usize, K: Kernel<D>>(
     ghosts.fill_copies(&mut out.div_r);
     ghosts.fill_copies(&mut out.gamma);
     ghosts.fill_vectors(&mut out.normal);
+    ghosts.fill_vectors(&mut out.grad_c);
     let owned = out.flag.len() - ghosts.ghosts();
     let (candidate, isolated) = params.thresholds(D);
     let mut info = free_surface::Info {

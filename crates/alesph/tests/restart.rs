@@ -9,7 +9,7 @@ mod support;
 
 use alesph::checkpoint::{Checkpoint, Problem};
 use alesph::config::Case;
-use alesph::run::{run, Error, RunOptions, Summary};
+use alesph::run::{run, snapshot_path, Error, RunOptions, Summary};
 use alesph::solver::Simulation;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -132,6 +132,7 @@ pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_
         std::fs::read_to_string(straight.join("particles.pvd")).unwrap(),
         std::fs::read_to_string(inter.join("particles.pvd")).unwrap()
     );
+    assert_same_snapshots(&case, &straight, &inter);
 
     // From the straight run's oldest kept periodic checkpoint, in a copy of its outputs.
     let copy = root.join("copy");
@@ -150,7 +151,19 @@ pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_
         series_without_wall(&straight.join("series.csv")),
         series_without_wall(&copy.join("series.csv"))
     );
+    assert_same_snapshots(&case, &straight, &copy);
     let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Both runs wrote every snapshot of the case, with the same bytes.
+fn assert_same_snapshots(case: &Case, a: &Path, b: &Path) {
+    for k in 0..case.snapshots.len() {
+        let (fa, fb) = (snapshot_path(a, k), snapshot_path(b, k));
+        let read = |f: &Path| {
+            std::fs::read(f).unwrap_or_else(|e| panic!("snapshot {k}: {}: {e}", f.display()))
+        };
+        assert!(read(&fa) == read(&fb), "snapshot {k} differs");
+    }
 }
 
 fn copy_dir(from: &Path, to: &Path) {
@@ -462,6 +475,8 @@ fn jet_with_inlet_and_outflow_restarts_bit_for_bit() {
             "t_end=0.0012",
             "checkpoint.interval=0.0003",
             "output_interval=0.0004",
+            // One at the start, one before the interruption, one after it.
+            "snapshots=[0.0, 0.0005, 0.0011]",
         ],
         400,
     );

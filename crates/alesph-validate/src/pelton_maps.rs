@@ -1,0 +1,135 @@
+//! `alesph validate pelton-maps` (paper §8.2, Fig. 24): the disorder indicator `h|∇C|` of the
+//! jet on the static Pelton bucket in a cross-section parallel to the symmetry plane (the
+//! paper's x/H = −1.32; here x = +1.32 D, the half domain keeps x > 0), without shifting and
+//! with L-NIIPS + ACS, just after the impact, after the jet has left the bucket and at the
+//! settled state. The runs write their snapshots (case key `snapshots`); a run that stops on
+//! the guard (the unshifted jet does, after the impact) keeps those it reached. The table
+//! gives the quantiles of `h|∇C|` over the interior particles.
+
+use crate::jet::{go, header};
+use crate::map::{quantile, write_map, Map, ParticleTable};
+use crate::study::{set_flags, Dest, Error, Options};
+use alesph::run::snapshot_path;
+use std::fmt::Write as _;
+
+/// The section's plane `x = 1.32 D` (D = 0.03 m) and the maps' box in (y, z).
+const SECTION_X: f64 = 1.32 * 0.03;
+const LO: (f64, f64) = (-0.09, -0.03);
+const HI: (f64, f64) = (0.15, 0.09);
+
+/// The Pelton maps at D/Δ = 10 to 20 ms (quick: D/Δ = 6 to 8 ms).
+pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
+    let case_file = "cases/pelton.toml";
+    let du = 0.03 / 19.61;
+    // The column's front reaches the splitter at about 1.5 ms; the water has left the cups
+    // by about 7 ms; the paper's converged state is 20 ms (tU/H = 13.05).
+    let (dd, times): (f64, &[(&str, f64)]) = if a.quick {
+        (6.0, &[("impact", 0.003), ("exit", 0.007)])
+    } else {
+        (
+            10.0,
+            &[("impact", 0.003), ("exit", 0.007), ("settled", 0.02)],
+        )
+    };
+    let dx = 0.03 / dd;
+    let t_end = times.last().expect("a time").1;
+    let list: Vec<String> = times.iter().map(|t| t.1.to_string()).collect();
+    let mut o = String::from("## Static Pelton bucket, paper §8.2: Fig. 24 (h|∇C| maps)\n\n");
+    header(
+        &mut o,
+        "pelton-maps",
+        a,
+        &format!(
+            "The jet of `cases/pelton.toml` at D/Δ = {dd} (the paper's Fig. 24: 60), without shifting and with L-NIIPS + ACS (the case's). \
+             Maps: h|∇C| (paper Eq. 9 with the wall terms and the symmetry plane's mirror ghosts) of the particles within 0.75Δ of the plane x = 1.32 D, \
+             seen along −x (y to the right, z up; the jet comes down from the nozzle at z = 2D), from 0 (blue) through 0.02 (white) to 0.04 and above (red; \
+             the shifting's threshold 0.004); grey: no particle. Quantiles over the interior particles (flagged neither surface nor second layer; `interior` counts them)."
+        ),
+    );
+    let _ = writeln!(
+        o,
+        "| run | {} | particles (interior) at the last snapshot | reached |\n|---|{}---|---|",
+        times
+            .iter()
+            .map(|(n, t)| format!("h\\|∇C\\| median / 99 % at {n} (tU/D = {:.1})", t / du))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        "---|".repeat(times.len())
+    );
+    let mut csv = String::from("run,stage,t,particles,interior,hgradc_median,hgradc_p99\n");
+    let mut commands = Vec::new();
+    let mut images = String::new();
+    for method in ["none", "lniips"] {
+        let mut sets = vec![
+            format!("dx={dx}"),
+            format!("t_end={t_end}"),
+            format!("snapshots=[{}]", list.join(",")),
+            format!("shifting.method=\"{method}\""),
+        ];
+        sets.extend(a.sets.iter().cloned());
+        commands.push(format!("`alesph run {case_file} {}`", set_flags(&sets)));
+        let label = format!("d{dd}_{method}");
+        let dir = dest.runs.join("validate-pelton-maps").join(&label);
+        let reached = match go(dest, "pelton-maps", case_file, &label, sets, a.reuse) {
+            Ok(_) => "the end".to_string(),
+            Err(Error::Failed(e)) => format!("stopped: {}", e.replace('\n', " ")),
+            Err(e) => return Err(e),
+        };
+        let mut cells = Vec::new();
+        let (mut last, mut interior) = (0, 0);
+        for (k, &(stage, t)) in times.iter().enumerate() {
+            let path = snapshot_path(&dir, k);
+            if !path.exists() {
+                cells.push("—".to_string());
+                continue;
+            }
+            let table = ParticleTable::read(&path).map_err(Error::Failed)?;
+            let fs = table.column("free_surface").map_err(Error::Failed)?;
+            let (_, g) = table
+                .field((1, 2), "h_grad_c", |r| r[fs] == 0.0)
+                .map_err(Error::Failed)?;
+            let (median, p99) = (quantile(&g, 0.5), quantile(&g, 0.99));
+            last = table.rows.len();
+            interior = g.len();
+            cells.push(format!("{median:.4} / {p99:.4}"));
+            let _ = writeln!(
+                csv,
+                "{method},{stage},{t},{last},{interior},{median:.6e},{p99:.6e}"
+            );
+            let (pos, v) = table
+                .field((1, 2), "h_grad_c", |r| (r[0] - SECTION_X).abs() < 0.75 * dx)
+                .map_err(Error::Failed)?;
+            let file = format!("pelton_map_hgradc_{method}_{stage}.png");
+            dest.mkdir_results()?;
+            let png = dest.results(&file);
+            write_map(
+                &png,
+                &Map {
+                    lo: LO,
+                    hi: HI,
+                    dx,
+                    pos: &pos,
+                    values: &v,
+                    range: (0.0, 0.04),
+                    width: 800,
+                },
+            )
+            .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))?;
+            let _ = writeln!(
+                images,
+                "{method}, {stage} (tU/D = {:.1}): ![h|∇C| {method} {stage}](results/{file})\n",
+                t / du
+            );
+        }
+        let reached = reached.replace('|', "\\|");
+        let _ = writeln!(
+            o,
+            "| {method} | {} | {last} ({interior}) | {reached} |",
+            cells.join(" | ")
+        );
+    }
+    let _ = writeln!(o, "\nCommands: {}.\n", commands.join(", "));
+    o.push_str(&images);
+    let _ = writeln!(o, "Table: `results/pelton_maps.csv`.\n");
+    dest.publish("pelton-maps", &o, &[("pelton_maps.csv", &csv)])
+}
