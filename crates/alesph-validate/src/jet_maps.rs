@@ -7,7 +7,7 @@
 //! quantiles of `h|∇C|` over the particles off the free surface.
 
 use crate::jet::{go, header, JetRun};
-use crate::map::{quantile, roughness, write_map, Map, ParticleTable};
+use crate::map::{quantile, roughness, write_map, Map, NumericTable};
 use crate::study::{m as metric, set_flags, Dest, Error, Options};
 use alesph::metrics::Metric;
 use alesph::run::snapshot_path;
@@ -82,7 +82,7 @@ struct Stats {
     p99: f64,
 }
 
-fn stats(r: &JetRun, t: &ParticleTable, dx: f64) -> Result<Stats, Error> {
+fn stats(r: &JetRun, t: &NumericTable, dx: f64) -> Result<Stats, Error> {
     let fail = |e: String| Error::Failed(format!("{}: {e}", r.dir.display()));
     let fs = t.column("free_surface").map_err(fail)?;
     let interior = |row: &[f64]| row[fs] == 0.0;
@@ -101,7 +101,7 @@ fn stats(r: &JetRun, t: &ParticleTable, dx: f64) -> Result<Stats, Error> {
 fn paint(
     dest: &Dest,
     file: &str,
-    table: &ParticleTable,
+    table: &NumericTable,
     value: &str,
     f: impl Fn(f64) -> f64,
     range: (f64, f64),
@@ -128,8 +128,8 @@ fn paint(
     .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))
 }
 
-fn table(path: &Path) -> Result<ParticleTable, Error> {
-    ParticleTable::read(path).map_err(Error::Failed)
+fn table(path: &Path) -> Result<NumericTable, Error> {
+    NumericTable::read(path).map_err(Error::Failed)
 }
 
 /// 2D jet maps (Fig. 15–17) at H/Δ = 20 to tU/H = 20 (quick: H/Δ = 10 to tU/H = 10).

@@ -73,16 +73,17 @@ pub fn write_map(path: &Path, m: &Map) -> std::io::Result<()> {
 /// In-plane coordinates of particles and one value each.
 pub type PlaneField = (Vec<(f64, f64)>, Vec<f64>);
 
-/// The columns of a particle CSV (`final_particles.csv`, `snapshots/particles_K.csv`: the
-/// coordinates, then `pressure`, `speed`, `density`, `h_grad_c`, `free_surface`).
-pub struct ParticleTable {
+/// The columns of a numeric CSV with a header: a particle CSV (`final_particles.csv`,
+/// `snapshots/particles_K.csv`: the coordinates, then `pressure`, `speed`, `density`,
+/// `h_grad_c`, `free_surface`) or a `series.csv`.
+pub struct NumericTable {
     /// Column names.
     pub head: Vec<String>,
     /// One row per particle.
     pub rows: Vec<Vec<f64>>,
 }
 
-impl ParticleTable {
+impl NumericTable {
     /// Reads `path`; a malformed line is an error naming the file and the line.
     pub fn read(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;

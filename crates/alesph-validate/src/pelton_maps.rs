@@ -7,7 +7,7 @@
 //! gives the quantiles of `h|∇C|` over the interior particles.
 
 use crate::jet::{go, header};
-use crate::map::{quantile, write_map, Map, ParticleTable};
+use crate::map::{quantile, write_map, Map, NumericTable};
 use crate::study::{set_flags, Dest, Error, Options};
 use alesph::run::snapshot_path;
 use std::fmt::Write as _;
@@ -83,7 +83,7 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
                 cells.push("—".to_string());
                 continue;
             }
-            let table = ParticleTable::read(&path).map_err(Error::Failed)?;
+            let table = NumericTable::read(&path).map_err(Error::Failed)?;
             let fs = table.column("free_surface").map_err(Error::Failed)?;
             let (_, g) = table
                 .field((1, 2), "h_grad_c", |r| r[fs] == 0.0)
@@ -129,7 +129,100 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
         );
     }
     let _ = writeln!(o, "\nCommands: {}.\n", commands.join(", "));
+    let window = if a.quick {
+        [0.004, 0.007]
+    } else {
+        [0.012, 0.02]
+    };
+    let dir = dest
+        .runs
+        .join("validate-pelton-maps")
+        .join(format!("d{dd}_lniips"));
+    let b = momentum_balance(&dir.join("series.csv"), window)?;
+    let _ = writeln!(
+        o,
+        "**Momentum balance of the shifted run** over t ∈ [{}, {}] ms (tU/D ∈ [{:.1}, {:.1}]), along the jet (−z), from `series.csv`: \
+         the ledger's momentum carried in by the inlet and out by the particles leaving the box, the fluid's momentum, and the wall groups' forces; \
+         ṁ U is the inflow's momentum flux (ṁ the mass in per second over the window), U = 19.61 m/s.\n",
+        window[0] * 1e3,
+        window[1] * 1e3,
+        window[0] / du,
+        window[1] / du
+    );
+    let _ = writeln!(
+        o,
+        "| bucket force / ṁU (the run's wall forces) | the balance: (in − out − change held) / ṁU, less the inlet face's push | of which: out / ṁU | change held / ṁU | inlet face / ṁU | mean velocity along the jet of the water leaving / U | mass leaving / mass in |\n|---|---|---|---|---|---|---|\n| {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+        b.bucket, b.estimate, b.out, b.held, b.face, b.exit_speed, b.mass_ratio
+    );
+    let _ = writeln!(
+        o,
+        "A jet turned fully back leaves at −U along the jet and gives 2; water leaving at a mean velocity `w` along the jet gives `1 − w/U` in steady state.\n"
+    );
     o.push_str(&images);
     let _ = writeln!(o, "Table: `results/pelton_maps.csv`.\n");
     dest.publish("pelton-maps", &o, &[("pelton_maps.csv", &csv)])
+}
+
+/// The momentum account of a run over `window`, along the jet (−z), over `ṁU`.
+struct Balance {
+    /// Bucket force from the run's wall forces (time mean).
+    bucket: f64,
+    /// The same from the account: in − out − change held, less the inlet face's push.
+    estimate: f64,
+    /// Momentum carried out.
+    out: f64,
+    /// Change of the fluid's momentum.
+    held: f64,
+    /// Impulse of the fluid on the inlet's piston face.
+    face: f64,
+    /// Mean velocity along the jet of the water leaving, over U.
+    exit_speed: f64,
+    /// Mass leaving over mass entering in the window.
+    mass_ratio: f64,
+}
+
+/// [`Balance`] from a Pelton run's `series.csv` (rows every `series_every` steps: forces are
+/// sampled there, a mean over the rows; the ledger and the held momentum are cumulative).
+fn momentum_balance(series: &std::path::Path, window: [f64; 2]) -> Result<Balance, Error> {
+    let t = NumericTable::read(series).map_err(Error::Failed)?;
+    let fail = |e: String| Error::Failed(format!("{}: {e}", series.display()));
+    let c = |n: &str| t.column(n).map_err(fail);
+    let (ct, p, pin, pout) = (
+        c("t")?,
+        c("momentum_z")?,
+        c("momentum_in_z")?,
+        c("momentum_out_z")?,
+    );
+    let (min, mout, fb, ff) = (
+        c("mass_in")?,
+        c("mass_out")?,
+        c("force_z_bucket")?,
+        c("force_z_nozzle")?,
+    );
+    let rows: Vec<&Vec<f64>> = t
+        .rows
+        .iter()
+        .filter(|r| r[ct] >= window[0] && r[ct] <= window[1])
+        .collect();
+    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+        return Err(fail(format!("no rows in t ∈ {window:?}")));
+    };
+    let span = last[ct] - first[ct];
+    let d = |k: usize| last[k] - first[k];
+    let mean = |k: usize| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
+    let mdot = d(min) / span;
+    let u = 19.61;
+    let scale = mdot * u;
+    // Along the jet (−z): every z quantity changes sign.
+    let (inflow, out, held) = (-d(pin) / span, -d(pout) / span, -d(p) / span);
+    let face = -mean(ff);
+    Ok(Balance {
+        bucket: -mean(fb) / scale,
+        estimate: (inflow - out - held - face) / scale,
+        out: out / scale,
+        held: held / scale,
+        face: face / scale,
+        exit_speed: -d(pout) / d(mout) / u,
+        mass_ratio: d(mout) / d(min),
+    })
 }

@@ -40,7 +40,7 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 8] = *b"ALESPHCK";
 /// Layout version this build writes.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Oldest layout version this build reads.
 pub const OLDEST_READABLE: u32 = 1;
 /// Sections added after version 1, with the version that added them: [`Checkpoint::expect`]

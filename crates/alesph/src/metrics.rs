@@ -21,6 +21,17 @@ macro_rules! metrics {
                 /// The wall group's name.
                 group: String,
             },
+            /// Component `axis` of the momentum `Σ m v` the population changes brought in,
+            /// summed over the run (`momentum_in_x`).
+            MomentumIn {
+                /// 0, 1 or 2 (x, y, z).
+                axis: usize,
+            },
+            /// The same of what they removed (`momentum_out_x`).
+            MomentumOut {
+                /// 0, 1 or 2 (x, y, z).
+                axis: usize,
+            },
         }
 
         impl Metric {
@@ -34,6 +45,12 @@ macro_rules! metrics {
                     Metric::Force { axis, group } => {
                         Cow::Owned(format!("force_{}_{group}", ["x", "y", "z"][*axis]))
                     }
+                    Metric::MomentumIn { axis } => {
+                        Cow::Owned(format!("momentum_in_{}", ["x", "y", "z"][*axis]))
+                    }
+                    Metric::MomentumOut { axis } => {
+                        Cow::Owned(format!("momentum_out_{}", ["x", "y", "z"][*axis]))
+                    }
                 }
             }
 
@@ -42,6 +59,13 @@ macro_rules! metrics {
                 match name {
                     $($name => Some(Metric::$variant),)*
                     _ => {
+                        let axis_of = |a: &str| ["x", "y", "z"].iter().position(|x| *x == a);
+                        if let Some(a) = name.strip_prefix("momentum_in_") {
+                            return axis_of(a).map(|axis| Metric::MomentumIn { axis });
+                        }
+                        if let Some(a) = name.strip_prefix("momentum_out_") {
+                            return axis_of(a).map(|axis| Metric::MomentumOut { axis });
+                        }
                         let rest = name.strip_prefix("force_")?;
                         let (a, group) = rest.split_once('_')?;
                         let axis = ["x", "y", "z"].iter().position(|x| *x == a)?;
@@ -213,6 +237,16 @@ mod tests {
         assert_eq!(f.name(), "force_y_square_2");
         assert_eq!(Metric::parse("force_y_square_2"), Some(f));
         assert_eq!(Metric::parse("force_w_box"), None);
+        for axis in 0..3 {
+            for m in [Metric::MomentumIn { axis }, Metric::MomentumOut { axis }] {
+                assert_eq!(Metric::parse(&m.name()), Some(m));
+            }
+        }
+        assert_eq!(
+            Metric::parse("momentum_in_z").unwrap().name(),
+            "momentum_in_z"
+        );
+        assert_eq!(Metric::parse("momentum_out_w"), None);
         assert_eq!(Metric::parse("l2_q"), None);
     }
 }

@@ -27,6 +27,10 @@ pub struct Change {
     pub mass_in: f64,
     /// Mass of the removed particles, summed in storage order.
     pub mass_out: f64,
+    /// Momentum `Σ m v` of the appended particles (x, y, z; z is 0 in 2D), in storage order.
+    pub momentum_in: [f64; 3],
+    /// Momentum of the removed particles.
+    pub momentum_out: [f64; 3],
 }
 
 impl Change {
@@ -42,6 +46,8 @@ impl Change {
             removed: self.removed + o.removed,
             mass_in: self.mass_in + o.mass_in,
             mass_out: self.mass_out + o.mass_out,
+            momentum_in: add3(self.momentum_in, o.momentum_in),
+            momentum_out: add3(self.momentum_out, o.momentum_out),
         }
     }
 }
@@ -126,7 +132,26 @@ impl<const D: usize, T: PopulationAction<D> + Clone + 'static> CloneAction<D> fo
     }
 }
 
-/// Removes the particles without `keep[i]`, booking their mass (summed in storage order).
+/// `a + b`, component by component.
+fn add3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+/// `Σ m_i v_i` over the particles with `pick(i)`, in storage order, padded to three components.
+fn momentum<const D: usize>(particles: &Particles<D>, pick: impl Fn(usize) -> bool) -> [f64; 3] {
+    let mut s = [0.0; 3];
+    for (i, m) in particles.mom.iter().enumerate() {
+        if pick(i) {
+            for a in 0..D {
+                s[a] += m.0[a];
+            }
+        }
+    }
+    s
+}
+
+/// Removes the particles without `keep[i]`, booking their mass and momentum (summed in
+/// storage order).
 pub fn remove<const D: usize>(particles: &mut Particles<D>, keep: &[bool]) -> Change {
     assert_eq!(keep.len(), particles.len(), "one flag per particle");
     let mass_out = particles
@@ -136,16 +161,18 @@ pub fn remove<const D: usize>(particles: &mut Particles<D>, keep: &[bool]) -> Ch
         .filter(|(_, &k)| !k)
         .map(|(m, _)| m)
         .sum();
+    let momentum_out = momentum(particles, |i| !keep[i]);
     let removed = particles.retain(keep) as u64;
     Change {
         removed,
         mass_out,
+        momentum_out,
         ..Change::default()
     }
 }
 
-/// Appends `new` with fresh ids, booking its mass (summed in storage order). This is the
-/// primitive an inlet emits through.
+/// Appends `new` with fresh ids, booking its mass and momentum (summed in storage order).
+/// This is the primitive an inlet emits through.
 pub fn insert<const D: usize>(
     particles: &mut Particles<D>,
     new: &Particles<D>,
@@ -154,6 +181,7 @@ pub fn insert<const D: usize>(
     Ok(Change {
         inserted: new.len() as u64,
         mass_in: new.total_mass(),
+        momentum_in: momentum(new, |_| true),
         ..Change::default()
     })
 }
@@ -317,7 +345,9 @@ impl<const D: usize> PopulationAction<D> for Insert<D> {
 /// Cumulative mass and particle counts that entered and left, and the mass at the start:
 /// `mass_in − mass_out − (mass_now − initial_mass)` is zero to round-off when the scheme
 /// conserves mass between changes (the fluid fluxes do, pair by pair; the ACS with the
-/// paper's wall terms does not, by design).
+/// paper's wall terms does not, by design). The momentum carried in and out gives the
+/// momentum balance of an open flow: the force of the fluid on the walls is
+/// `(P_in − P_out) − ΔP_fluid` over the time, less the other forces on the fluid.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Ledger {
     /// Particles at the start.
@@ -332,6 +362,11 @@ pub struct Ledger {
     pub mass_in: f64,
     /// Mass removed.
     pub mass_out: f64,
+    /// Momentum inserted (x, y, z; NaN when continued from a checkpoint older than format
+    /// 5, which did not keep it).
+    pub momentum_in: [f64; 3],
+    /// Momentum removed.
+    pub momentum_out: [f64; 3],
 }
 
 impl Ledger {
@@ -350,6 +385,8 @@ impl Ledger {
         self.removed += c.removed;
         self.mass_in += c.mass_in;
         self.mass_out += c.mass_out;
+        self.momentum_in = add3(self.momentum_in, c.momentum_in);
+        self.momentum_out = add3(self.momentum_out, c.momentum_out);
     }
 
     pub(crate) fn save(&self, s: &mut SectionWriter) {
@@ -359,6 +396,9 @@ impl Ledger {
         s.u64(self.removed);
         s.f64(self.mass_in);
         s.f64(self.mass_out);
+        for v in self.momentum_in.iter().chain(&self.momentum_out) {
+            s.f64(*v);
+        }
     }
 
     pub(crate) fn load(r: &mut SectionReader) -> Result<Self, String> {
@@ -369,8 +409,18 @@ impl Ledger {
             removed: r.u64()?,
             mass_in: r.f64()?,
             mass_out: r.f64()?,
+            momentum_in: momentum3(r)?,
+            momentum_out: momentum3(r)?,
         })
     }
+}
+
+/// Three momentum components of a ledger (format 5 on; NaN before: unknown).
+fn momentum3(r: &mut SectionReader) -> Result<[f64; 3], String> {
+    if r.version() < 5 {
+        return Ok([f64::NAN; 3]);
+    }
+    Ok([r.f64()?, r.f64()?, r.f64()?])
 }
 
 /// The whole domain's mass account (see [`crate::solver::Simulation::mass_balance`]).

@@ -991,7 +991,8 @@ fn view<'a, const D: usize>(
 
 /// The case's metrics, and in an open domain the mass account: `mass_in`, `mass_out`, the
 /// particle count and `mass_balance_error` = |in − out − (now − start)| over the mass in (over
-/// the starting mass while nothing has entered: an outlet-only case).
+/// the starting mass while nothing has entered: an outlet-only case); and the momentum
+/// carried in and out (`momentum_in_x`, …, `momentum_out_x`, …).
 fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Metrics {
     let mut m = obs.metrics(sim);
     if !sim.actions().is_empty() {
@@ -1007,6 +1008,11 @@ fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Met
             (Metric::ParticleCount, sim.particle_count() as f64),
             (Metric::MassBalanceError, b.error().abs() / scale),
         ]);
+        // The momentum carried in and out: with the fluid's momentum (series.csv's
+        // momentum_*) and the wall forces, the open flow's momentum balance.
+        let l = &sim.ledger;
+        m.extend((0..D).map(|axis| (Metric::MomentumIn { axis }, l.momentum_in[axis])));
+        m.extend((0..D).map(|axis| (Metric::MomentumOut { axis }, l.momentum_out[axis])));
     }
     m
 }

@@ -1188,10 +1188,12 @@ impl<const D: usize> Simulation<D> {
     /// which every rank chooses its halo anew at the next step.
     fn population_changed(&mut self, mut c: Change) -> Change {
         if let Some(ranks) = &mut self.ranks {
-            let mut r = [c.removed as f64, c.mass_out];
+            let o = c.momentum_out;
+            let mut r = [c.removed as f64, c.mass_out, o[0], o[1], o[2]];
             self.comm.all_reduce_sum(&mut r);
             c.removed = r[0] as u64;
             c.mass_out = r[1];
+            c.momentum_out = [r[2], r[3], r[4]];
             if !c.is_empty() {
                 ranks.halo = None;
                 ranks.shift = None;

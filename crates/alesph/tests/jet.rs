@@ -1,4 +1,4 @@
-//! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass account closes
+//! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass and momentum accounts close
 //! to round-off, the coarse 2D jet of `cases/jet2d.toml` reaches the plate, pushes it with
 //! about the jet's momentum flux and loads it with Taylor's pressure, and its VTK frames carry
 //! the wall elements.
@@ -146,4 +146,56 @@ fn frames_list_the_wall_elements_and_the_free_surface_flag() {
         );
     }
     assert!(sim.walls.len() > 100, "{} wall elements", sim.walls.len());
+}
+
+/// The momentum account of an open flow: what the fluid holds changes by what the inlet
+/// brought in, less what the outflow took away, less the impulse the fluid gave the walls
+/// (the plate, the nozzle's sides and the inlet's piston face: Σ over the steps of each
+/// group's force times the step; no gravity, no shifting, inviscid). Run past the impact, with
+/// particles leaving the box, the account must close to round-off of the fluxes' pair sums.
+#[test]
+fn momentum_in_out_and_on_the_walls_close_the_account() {
+    let (s, out) = jet("jet-momentum", &["t_end=0.0032", "series_every=1"]);
+    assert!(
+        s.metric(&Metric::MassOut).unwrap() > 0.0,
+        "nothing left the box"
+    );
+    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| {
+        head.iter()
+            .position(|h| *h == n)
+            .unwrap_or_else(|| panic!("no column {n}"))
+    };
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let groups = ["plate", "nozzle_left", "nozzle_right", "nozzle"];
+    for (a, axis) in ["x", "y"].iter().enumerate() {
+        let p = col(&format!("momentum_{axis}"));
+        let (pin, pout) = (
+            col(&format!("momentum_in_{axis}")),
+            col(&format!("momentum_out_{axis}")),
+        );
+        let forces: Vec<usize> = groups
+            .iter()
+            .map(|g| col(&format!("force_{axis}_{g}")))
+            .collect();
+        let dt = col("dt");
+        let mut impulse = 0.0;
+        // The jet's momentum flux ρU²H over the run: the account's scale.
+        let scale = 1000.0 * 100.0 * 100.0 * 0.04 * 0.0032;
+        let mut worst: f64 = 0.0;
+        for r in &rows[1..] {
+            impulse += forces.iter().map(|&f| r[f]).sum::<f64>() * r[dt];
+            let gap = (r[p] - rows[0][p]) - (r[pin] - r[pout]) + impulse;
+            worst = worst.max(gap.abs() / scale);
+        }
+        eprintln!(
+            "momentum account along {}: largest gap {worst:.3e} of ρU²HT",
+            a
+        );
+        assert!(worst < 1e-9, "along {axis}: gap {worst:e} of ρU²HT");
+    }
 }
