@@ -16,6 +16,10 @@ use std::fmt::Write as _;
 const SECTION_X: f64 = 1.32 * 0.03;
 const LO: (f64, f64) = (-0.09, -0.03);
 const HI: (f64, f64) = (0.15, 0.09);
+/// The colour scale of h|∇C|: at D/Δ = 10 most particles of the section are within a support
+/// of a free surface, where h|∇C| is 0.1–0.6 by the truncation alone; the jet maps' 0–0.04
+/// would paint them all red.
+const RANGE: (f64, f64) = (0.0, 0.4);
 
 /// The Pelton maps at D/Δ = 10 to 20 ms (quick: D/Δ = 6 to 8 ms).
 pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
@@ -42,8 +46,8 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
         &format!(
             "The jet of `cases/pelton.toml` at D/Δ = {dd} (the paper's Fig. 24: 60), without shifting and with L-NIIPS + ACS (the case's). \
              Maps: h|∇C| (paper Eq. 9 with the wall terms and the symmetry plane's mirror ghosts) of the particles within 0.75Δ of the plane x = 1.32 D, \
-             seen along −x (y to the right, z up; the jet comes down from the nozzle at z = 2D), from 0 (blue) through 0.02 (white) to 0.04 and above (red; \
-             the shifting's threshold 0.004); grey: no particle. Quantiles over the interior particles (flagged neither surface nor second layer; `interior` counts them)."
+             seen along −x (y to the right, z up; the jet comes down from the nozzle at z = 2D), from 0 (blue) through 0.2 (white) to 0.4 and above (red; \
+             the shifting's threshold is 0.004, a truncated support near a free surface gives 0.1–0.6); grey: no particle. Quantiles over the interior particles (flagged neither surface nor second layer; `interior` counts them)."
         ),
     );
     let _ = writeln!(
@@ -110,7 +114,7 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
                     dx,
                     pos: &pos,
                     values: &v,
-                    range: (0.0, 0.04),
+                    range: RANGE,
                     width: 800,
                 },
             )
