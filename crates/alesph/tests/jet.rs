@@ -1,7 +1,7 @@
-//! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass and momentum accounts close
-//! to round-off, the coarse 2D jet of `cases/jet2d.toml` reaches the plate, pushes it with
-//! about the jet's momentum flux and loads it with Taylor's pressure, and its VTK frames carry
-//! the wall elements.
+//! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass and momentum
+//! accounts close to round-off, the coarse 2D jet of `cases/jet2d.toml` reaches the plate,
+//! pushes it with about the jet's momentum flux and loads it with Taylor's pressure, and its
+//! VTK frames carry the wall elements.
 
 mod support;
 
