@@ -7,7 +7,7 @@
 //! quantiles of `h|∇C|` over the particles off the free surface.
 
 use crate::jet::{go, header, JetRun};
-use crate::map::{quantile, roughness, write_map, Map, NumericTable};
+use crate::map::{quantile, roughness, Map, NumericTable};
 use crate::study::{m as metric, set_flags, Dest, Error, Options};
 use alesph::metrics::Metric;
 use alesph::run::snapshot_path;
@@ -111,10 +111,8 @@ fn paint(
         .field((0, 1), value, |_| true)
         .map_err(Error::Failed)?;
     let v: Vec<f64> = v.into_iter().map(f).collect();
-    dest.mkdir_results()?;
-    let png = dest.results(file);
-    write_map(
-        &png,
+    dest.map(
+        file,
         &Map {
             lo: LO,
             hi: HI,
@@ -125,7 +123,6 @@ fn paint(
             width: 1200,
         },
     )
-    .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))
 }
 
 fn table(path: &Path) -> Result<NumericTable, Error> {

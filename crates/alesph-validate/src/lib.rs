@@ -4,7 +4,7 @@
 //! paper's numbers they compare with (`data/`, one file a study).
 //!
 //! Modules, without cycles: [`plot`] and [`map`] (leaves); [`study`] (options, error,
-//! destinations, shared helpers; over `plot`); [`paper`] (the data files); the studies
+//! destinations, shared helpers; over `plot` and `map`); [`paper`] (the data files); the studies
 //! [`core_tgv`] (`validate core`), [`tgv`] (Table 1, Fig. 5–7, 9) and [`walls`] (moving square,
 //! cube), [`still_water`], [`jet`] (the jets), [`jet_maps`] (their maps), [`pelton`] and [`pelton_maps`], each over `study`, `paper`, `plot` and `map` only; this file holds the registry.
 #![warn(missing_docs)]

@@ -7,7 +7,7 @@
 //! gives the quantiles of `h|∇C|` over the interior particles.
 
 use crate::jet::{go, header};
-use crate::map::{quantile, write_map, Map, NumericTable};
+use crate::map::{quantile, Map, NumericTable};
 use crate::study::{set_flags, Dest, Error, Options};
 use alesph::run::snapshot_path;
 use std::fmt::Write as _;
@@ -104,10 +104,8 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
                 .field((1, 2), "h_grad_c", |r| (r[0] - SECTION_X).abs() < 0.75 * dx)
                 .map_err(Error::Failed)?;
             let file = format!("pelton_map_hgradc_{method}_{stage}.png");
-            dest.mkdir_results()?;
-            let png = dest.results(&file);
-            write_map(
-                &png,
+            dest.map(
+                &file,
                 &Map {
                     lo: LO,
                     hi: HI,
@@ -117,8 +115,7 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
                     range: RANGE,
                     width: 800,
                 },
-            )
-            .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))?;
+            )?;
             let _ = writeln!(
                 images,
                 "{method}, {stage} (tU/D = {:.1}): ![h|∇C| {method} {stage}](results/{file})\n",

@@ -2,6 +2,7 @@
 //! `validation.md` section, the tables and figures under `results/`, the run folders), reading
 //! `series.csv` columns, and the labels of generated headers (CPU, threads).
 
+use crate::map::{write_map, Map};
 use crate::plot::{write_png, Plot};
 use alesph::metrics::Metric;
 use alesph::run::Summary;
@@ -80,6 +81,13 @@ impl Dest {
         self.mkdir_results()?;
         let png = self.results(file);
         write_png(&png, plot).map_err(|e| Error::Failed(format!("{}: {e}", png.display())))
+    }
+
+    /// Paints the particle map `map` into `results/FILE`.
+    pub fn map(&self, file: &str, map: &Map) -> Result<(), Error> {
+        self.mkdir_results()?;
+        let png = self.results(file);
+        write_map(&png, map).map_err(|e| Error::Failed(format!("{}: {e}", png.display())))
     }
 
     /// Rewrites the study's section of `validation.md` with `body`, writes its tables

@@ -2,7 +2,7 @@
 //! the wall-bounded studies. Both take `--set` overrides of their case (e.g. a coarser `dx` on a
 //! small machine); the section written says which were used.
 
-use crate::map::{write_map, Map};
+use crate::map::Map;
 use crate::paper;
 use crate::plot::{Curve, Plot};
 use crate::study::{cpu_name, m as metric, read_columns, set_flags as sets_text, threads_label};
@@ -342,9 +342,8 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
             ("no_wall_terms", "without wall terms", &nowall_dir),
         ] {
             let (pos, v) = final_field(dir, field)?;
-            let png = dest.results(&format!("moving_square_{field}_{tag}.png"));
-            write_map(
-                &png,
+            dest.map(
+                &format!("moving_square_{field}_{tag}.png"),
                 &Map {
                     lo,
                     hi,
@@ -354,8 +353,7 @@ pub fn validate_moving_square(a: &Options, dest: &Dest) -> Result<(), Error> {
                     range,
                     width: 1000,
                 },
-            )
-            .map_err(|e| Error::Failed(format!("{}: {e}", png.display())))?;
+            )?;
             let _ = writeln!(
                 o,
                 "{name}, {label} ([{}, {}] ρU^k): ![{name} {label}](results/moving_square_{field}_{tag}.png)\n",

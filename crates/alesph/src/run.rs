@@ -410,14 +410,8 @@ impl Outputs {
         // The collective parts first, so that a rank whose write fails has joined them all.
         let (rho, vel, p) = sim.primitives();
         let id: Vec<f64> = sim.particles.id.iter().map(|&i| i as f64).collect();
-        // The free-surface flag (0 interior, 1 second layer, 2 surface) with the shifting's
-        // detection parameters, or the defaults.
-        let fs = sim
-            .params
-            .shifting
-            .and_then(|s| s.free_surface)
-            .unwrap_or_default();
-        let (detection, _) = sim.free_surface(&fs)?;
+        // The free-surface flag (0 interior, 1 second layer, 2 surface) and h|∇C|.
+        let detection = output_detection(sim)?;
         let flag: Vec<f64> = detection.flag.iter().map(|&f| f as u8 as f64).collect();
         let h_grad_c: Vec<f64> = detection
             .grad_c
@@ -1218,12 +1212,7 @@ const SHIFT_COLUMNS: [&str; 9] = [
 fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
     use std::fmt::Write as _;
     let (rho, vel, p) = sim.primitives();
-    let fs = sim
-        .params
-        .shifting
-        .and_then(|s| s.free_surface)
-        .unwrap_or_default();
-    let (detection, _) = sim.free_surface(&fs)?;
+    let detection = output_detection(sim)?;
     let h = sim.params.h;
     let mut text = String::new();
     let axes = ["x", "y", "z"];
@@ -1247,6 +1236,19 @@ fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
     std::fs::write(path, text).map_err(io_err(path))
+}
+
+/// The free-surface detection the outputs show (flags and `∇C`), with the shifting's
+/// detection parameters, or the defaults (collective on several ranks).
+fn output_detection<const D: usize>(
+    sim: &Simulation<D>,
+) -> Result<crate::free_surface::Detection<D>, Error> {
+    let fs = sim
+        .params
+        .shifting
+        .and_then(|s| s.free_surface)
+        .unwrap_or_default();
+    Ok(sim.free_surface(&fs)?.0)
 }
 
 /// Where the `k`-th entry of the case's `snapshots` is written.
