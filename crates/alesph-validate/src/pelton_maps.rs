@@ -63,6 +63,7 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
     let mut csv = String::from("run,stage,t,particles,interior,hgradc_median,hgradc_p99\n");
     let mut commands = Vec::new();
     let mut images = String::new();
+    let mut shifted = None;
     for method in ["none", "lniips"] {
         let mut sets = vec![
             format!("dx={dx}"),
@@ -75,7 +76,13 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
         let label = format!("d{dd}_{method}");
         let dir = dest.runs.join("validate-pelton-maps").join(&label);
         let reached = match go(dest, "pelton-maps", case_file, &label, sets, a.reuse) {
-            Ok(_) => "the end".to_string(),
+            Ok(r) => {
+                if method == "lniips" {
+                    // The balance's run and its jet speed.
+                    shifted = Some((r.dir.join("series.csv"), r.case.inlets[0].speed));
+                }
+                "the end".to_string()
+            }
             Err(Error::Failed(e)) => format!("stopped: {}", e.replace('\n', " ")),
             Err(e) => return Err(e),
         };
@@ -135,16 +142,27 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
     } else {
         [0.012, 0.02]
     };
-    let dir = dest
-        .runs
-        .join("validate-pelton-maps")
-        .join(format!("d{dd}_lniips"));
-    let b = momentum_balance(&dir.join("series.csv"), window)?;
+    match shifted {
+        Some((series, u)) => {
+            let b = momentum_balance(&series, window, u)?;
+            write_balance(&mut o, &b, window, du, u);
+        }
+        None => {
+            let _ = writeln!(o, "No momentum balance: the shifted run stopped.\n");
+        }
+    }
+    o.push_str(&images);
+    let _ = writeln!(o, "Table: `results/pelton_maps.csv`.\n");
+    dest.publish("pelton-maps", &o, &[("pelton_maps.csv", &csv)])
+}
+
+/// The section's paragraph and table of [`Balance`] `b` over `window` (`du` = D/U, `u` = U).
+fn write_balance(o: &mut String, b: &Balance, window: [f64; 2], du: f64, u: f64) {
     let _ = writeln!(
         o,
         "**Momentum balance of the shifted run** over t ∈ [{}, {}] ms (tU/D ∈ [{:.1}, {:.1}]), along the jet (−z), from `series.csv`: \
          the ledger's momentum carried in by the inlet and out by the particles leaving the box, the fluid's momentum, and the wall groups' forces; \
-         ṁ U is the inflow's momentum flux (ṁ the mass in per second over the window), U = 19.61 m/s.\n",
+         ṁ U is the inflow's momentum flux (ṁ the mass in per second over the window), U = {u} m/s.\n",
         window[0] * 1e3,
         window[1] * 1e3,
         window[0] / du,
@@ -159,9 +177,6 @@ pub fn validate_pelton_maps(a: &Options, dest: &Dest) -> Result<(), Error> {
         o,
         "A jet turned fully back leaves at −U along the jet and gives 2; water leaving at a mean velocity `w` along the jet gives `1 − w/U` in steady state.\n"
     );
-    o.push_str(&images);
-    let _ = writeln!(o, "Table: `results/pelton_maps.csv`.\n");
-    dest.publish("pelton-maps", &o, &[("pelton_maps.csv", &csv)])
 }
 
 /// The momentum account of a run over `window`, along the jet (−z), over `ṁU`.
@@ -184,7 +199,7 @@ struct Balance {
 
 /// [`Balance`] from a Pelton run's `series.csv` (rows every `series_every` steps: forces are
 /// sampled there, a mean over the rows; the ledger and the held momentum are cumulative).
-fn momentum_balance(series: &std::path::Path, window: [f64; 2]) -> Result<Balance, Error> {
+fn momentum_balance(series: &std::path::Path, window: [f64; 2], u: f64) -> Result<Balance, Error> {
     let t = NumericTable::read(series).map_err(Error::Failed)?;
     let fail = |e: String| Error::Failed(format!("{}: {e}", series.display()));
     let c = |n: &str| t.column(n).map_err(fail);
@@ -212,7 +227,6 @@ fn momentum_balance(series: &std::path::Path, window: [f64; 2]) -> Result<Balanc
     let d = |k: usize| last[k] - first[k];
     let mean = |k: usize| rows.iter().map(|r| r[k]).sum::<f64>() / rows.len() as f64;
     let mdot = d(min) / span;
-    let u = 19.61;
     let scale = mdot * u;
     // Along the jet (−z): every z quantity changes sign.
     let (inflow, out, held) = (-d(pin) / span, -d(pout) / span, -d(p) / span);

@@ -218,7 +218,8 @@ pub struct Detection<const D: usize> {
     /// from walls).
     pub gamma: Vec<f64>,
     /// `∇C_i` of each particle (paper Eq. 9 with the wall term), the sum the normal is taken
-    /// from; `h|∇C_i|` is the disorder map of the paper's Fig. 16 and 24.
+    /// from; `h|∇C_i|` is the disorder map of the paper's Fig. 16 and 24. With copies (a
+    /// rank's halo) only the owned rows hold it; the copies' rows are zero.
     pub grad_c: Vec<Vector<D>>,
 }
 
@@ -547,11 +548,12 @@ pub fn detect_with_copies<const D: usize, K: Kernel<D>>(
         div_r.resize(n, 0.0);
         gamma.resize(n, 0.0);
         normal.resize(n, Vector::ZERO);
+        // Only the owned rows are read (the outputs' maps): no exchange in the shifting's
+        // every-step detection for it.
         grad_c.resize(n, Vector::ZERO);
         c.scalars(&mut div_r);
         c.scalars(&mut gamma);
         c.vectors(&mut normal);
-        c.vectors(&mut grad_c);
     }
     let mut surface = per_particle(owned, par, |i| {
         let d = div_r[i];
