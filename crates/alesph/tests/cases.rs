@@ -109,7 +109,8 @@ fn every_case_file_runs_one_step() {
         let set_refs: Vec<&str> = sets.iter().map(String::as_str).collect();
         let case = load_case(&file, &set_refs);
         if lattice_case {
-            let mut opts = RunOptions::new(scratch(&format!("case-{name}")));
+            let out = scratch(&format!("case-{name}"));
+            let mut opts = RunOptions::new(out.to_path_buf());
             opts.frames = false;
             let s = run(&case, &full, &opts, &mut |_| {})
                 .unwrap_or_else(|e| panic!("{file}: one iteration: {e}"));

@@ -111,7 +111,7 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
             .map(|(comm, out)| {
                 let case = &case;
                 scope.spawn(move || {
-                    let mut opts = RunOptions::new(out.clone());
+                    let mut opts = RunOptions::new(out.to_path_buf());
                     opts.comm = Some(Arc::new(comm) as Arc<dyn Communicator>);
                     run(case, "cube3d.toml", &opts, &mut |_| {}).unwrap()
                 })
@@ -191,24 +191,23 @@ fn run_on_ranks(
     name: &str,
     size: usize,
     restart: Option<(&std::path::Path, &str)>,
-) -> (Vec<std::path::PathBuf>, Vec<alesph::run::Summary>) {
+) -> (support::Scratch, Vec<alesph::run::Summary>) {
     use alesph::run::{run, RunOptions};
     let dir = support::scratch(&format!("{name}-{size}"));
-    let outs = vec![dir; size];
     let restart = restart.map(|(from, ck)| {
-        copy_dir(from, &outs[0]);
-        outs[0].join("checkpoints").join(ck)
+        copy_dir(from, &dir);
+        dir.join("checkpoints").join(ck)
     });
     let restart = restart.as_deref();
-    let summaries = on_shared_ranks(size, |r, comm| {
-        let mut opts = RunOptions::new(outs[r].clone());
+    let summaries = on_shared_ranks(size, |_, comm| {
+        let mut opts = RunOptions::new(dir.to_path_buf());
         opts.frames = false;
         opts.restart = restart.map(|p| p.to_path_buf());
         opts.comm = Some(comm);
         let file = support::repo().join("cases").join(format!("{name}.toml"));
         run(case, &file.display().to_string(), &opts, &mut |_| {}).unwrap()
     });
-    (outs, summaries)
+    (dir, summaries)
 }
 
 /// Every file under `dir` (none when it does not exist), relative to it.
@@ -347,7 +346,7 @@ fn the_time_loop_on_two_ranks_is_the_one_rank_loop() {
         assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
         assert_eq!(s1[0].steps, s2[0].steps);
         assert_eq!(s2[0].particles, s1[0].particles);
-        let (d, col) = series_difference(&one[0], &two[0]);
+        let (d, col) = series_difference(&one, &two);
         eprintln!("{file}: 1 vs 2 ranks, largest difference {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
         // A rerun on 2 ranks repeats bit for bit: the reductions run in rank order.
@@ -359,10 +358,7 @@ fn the_time_loop_on_two_ranks_is_the_one_rank_loop() {
                 .map(|r| r.iter().map(|x| x.to_bits()).collect::<Vec<u64>>())
                 .collect::<Vec<_>>()
         };
-        assert!(
-            bits(&again[0]) == bits(&two[0]),
-            "{file}: a rerun on 2 ranks"
-        );
+        assert!(bits(&again) == bits(&two), "{file}: a rerun on 2 ranks");
     }
 }
 
@@ -386,17 +382,17 @@ fn a_two_rank_checkpoint_restarts_on_one_and_two_ranks() {
 /// the restarted run's own after them) to 1e-9 of each column's scale.
 fn restarts_as_uninterrupted(case: &alesph::config::Case, name: &str) {
     let (two, s) = run_on_ranks(case, &format!("{name}-ck"), 2, None);
-    let ck = std::fs::read_dir(two[0].join("checkpoints"))
+    let ck = std::fs::read_dir(two.join("checkpoints"))
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .min()
         .unwrap();
     for size in [1, 2] {
         let restarted = format!("{name}-restart");
-        let (outs, r) = run_on_ranks(case, &restarted, size, Some((&two[0], &ck)));
+        let (outs, r) = run_on_ranks(case, &restarted, size, Some((&two, &ck)));
         assert_eq!(r[0].steps, s[0].steps);
         assert_eq!(r[0].particles, s[0].particles);
-        let (d, col) = series_difference(&two[0], &outs[0]);
+        let (d, col) = series_difference(&two, &outs);
         eprintln!("{name} restart on {size} ranks from {ck}: {d:.1e} ({col})");
         assert!(d < 1e-9, "{name} restart on {size}: {col} differs by {d:e}");
     }
@@ -415,7 +411,7 @@ fn a_two_rank_checkpoint_is_one_file_per_rank() {
     ];
     let case = support::load_case("cases/tgv2d.toml", &sets);
     let (two, _) = run_on_ranks(&case, "tgv-pieces", 2, None);
-    let dir = two[0].join("checkpoints");
+    let dir = two.join("checkpoints");
     let mut files: Vec<String> = walk(&dir);
     files.sort();
     let heads: Vec<&String> = files.iter().filter(|f| !f.contains(".rank")).collect();
@@ -430,7 +426,7 @@ fn a_two_rank_checkpoint_is_one_file_per_rank() {
     );
     // Without rank 1's piece, a restart on 1 or 2 ranks names it.
     let broken = support::scratch("tgv-pieces-broken");
-    copy_dir(&two[0], &broken);
+    copy_dir(&two, &broken);
     std::fs::remove_file(
         broken
             .join("checkpoints")
@@ -444,8 +440,8 @@ fn a_two_rank_checkpoint_is_one_file_per_rank() {
             .display()
             .to_string();
         let errors = on_shared_ranks(size, |r, comm| {
-            let mut opts =
-                alesph::run::RunOptions::new(support::scratch(&format!("pieces-restart{r}")));
+            let out = support::scratch(&format!("pieces-restart{r}"));
+            let mut opts = alesph::run::RunOptions::new(out.to_path_buf());
             opts.frames = false;
             opts.restart = Some(ck.clone());
             opts.comm = Some(comm);
@@ -531,12 +527,13 @@ fn a_failure_of_rank_0_alone_stops_every_rank() {
     let case = support::load_case("cases/tgv2d.toml", &["dx=0.05", "t_end=0.01"]);
     let blocker = support::scratch("rank0-blocked");
     std::fs::write(&blocker, "a file where rank 0's output folder should go").unwrap();
+    let free = support::scratch("rank1-free");
     let (tx, rx) = mpsc::channel();
     for (r, comm) in ThreadComm::group(2).into_iter().enumerate() {
         let (case, tx) = (case.clone(), tx.clone());
         let out = match r {
             0 => blocker.join("out"),
-            _ => support::scratch("rank1-free"),
+            _ => free.to_path_buf(),
         };
         std::thread::spawn(move || {
             let mut opts = RunOptions::new(out);
@@ -755,10 +752,10 @@ fn open_flows_and_probes_on_two_ranks_are_the_one_rank_runs() {
         assert!(s1[0].steps >= 50, "{file}: {} steps", s1[0].steps);
         assert_eq!(s1[0].steps, s2[0].steps);
         assert_eq!(s2[0].particles, s1[0].particles);
-        let (d, col) = series_difference(&one[0], &two[0]);
+        let (d, col) = series_difference(&one, &two);
         eprintln!("{file}: 1 vs 2 ranks, series differ by {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
-        let (d, col) = probes_difference(&one[0], &two[0]);
+        let (d, col) = probes_difference(&one, &two);
         eprintln!("{file}: 1 vs 2 ranks, probes differ by {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: probe {col} differs by {d:e} of its scale");
         if file.contains("jet") {

@@ -9,7 +9,7 @@ use alesph::metrics::Metric;
 use alesph::run::{run, RunOptions};
 use support::{load_case, repo, scratch};
 
-fn jet(name: &str, sets: &[&str]) -> (alesph::run::Summary, std::path::PathBuf) {
+fn jet(name: &str, sets: &[&str]) -> (alesph::run::Summary, support::Scratch) {
     let case = load_case("cases/jet2d.toml", sets);
     let full = repo().join("cases/jet2d.toml").display().to_string();
     let out = scratch(name);

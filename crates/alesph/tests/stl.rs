@@ -94,10 +94,9 @@ fn walls_of(elements: &[Element<3>]) -> Walls<3> {
     w
 }
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("alesph-stl-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+/// A scratch file `alesph-stl-NAME-PID` in the temporary folder, removed when dropped.
+fn temp(name: &str) -> support::Scratch {
+    support::scratch(&format!("stl-{name}"))
 }
 
 #[test]

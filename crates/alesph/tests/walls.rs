@@ -491,12 +491,16 @@ fn wall_forces_balance_the_fluid_momentum() {
     );
 }
 
-fn run_case(file: &str, sets: &[&str], out: &str) -> alesph::run::Summary {
+fn run_case(file: &str, sets: &[&str], out: &str) -> (alesph::run::Summary, support::Scratch) {
     let case = load_case(&format!("cases/{file}"), sets);
     let path = repo().join("cases").join(file).display().to_string();
-    let mut opts = alesph::run::RunOptions::new(std::env::temp_dir().join(out));
+    let dir = support::scratch(out);
+    let mut opts = alesph::run::RunOptions::new(dir.to_path_buf());
     opts.frames = false;
-    alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap()
+    (
+        alesph::run::run(&case, &path, &opts, &mut |_| {}).unwrap(),
+        dir,
+    )
 }
 
 #[test]
@@ -505,7 +509,7 @@ fn walled_cube_recovers_regularity() {
     // L∞(∇C) must fall by at least 30 (paper at 10⁶ particles: 0.186 → 0.00406, a factor 46).
     // Periodic lattices reach 0.004 in under 10 iterations; here the floor of about 0.004 is
     // set next to the walls (the boundary-integral quadrature defect of the identity test).
-    let s = run_case("cube3d.toml", &["dx=0.0625"], "alesph-test-cube16");
+    let (s, _dir) = run_case("cube3d.toml", &["dx=0.0625"], "test-cube16");
     let m = &s.metrics;
     let (start, end) = (m["linf_gradc_initial"], m["linf_gradc"]);
     eprintln!(
@@ -540,12 +544,12 @@ fn coarse_moving_square_drag_follows_the_reference() {
     // with c0). At c0 = 10 U, said here since 40 U, which lowers the RMS error at Δ/L = 0.05
     // (0.92 to 0.53), adds wall-pressure noise at this resolution (the fast part of the error:
     // 0.12 at 10 U, 1.1–2.5 at 40 U; 0.33 at 40 U and Δ/L = 0.05).
-    let s = run_case(
+    let (s, dir) = run_case(
         "moving_square.toml",
         &["dx=0.1", "t_end=1.5", "series_every=1", "fluid.c0=10"],
-        "alesph-test-ms01",
+        "test-ms01",
     );
-    let (col, rows) = series("alesph-test-ms01");
+    let (col, rows) = series(&dir);
     let (ct, cd, cr) = (col("t"), col("cd"), col("cd_reference"));
     let peak = |c: usize| {
         rows.iter()
@@ -576,10 +580,9 @@ fn coarse_moving_square_drag_follows_the_reference() {
     assert!(worst_late < 0.8, "late drag error {worst_late}");
 }
 
-/// The `series.csv` of the run written to `out` under the temporary folder: the column index
-/// of a name, and the rows.
-fn series(out: &str) -> (impl Fn(&str) -> usize, Vec<Vec<f64>>) {
-    let path = std::env::temp_dir().join(out).join("series.csv");
+/// The `series.csv` of the run written to `out`: the column index of a name, and the rows.
+fn series(out: &std::path::Path) -> (impl Fn(&str) -> usize, Vec<Vec<f64>>) {
+    let path = out.join("series.csv");
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
@@ -597,12 +600,12 @@ fn series(out: &str) -> (impl Fn(&str) -> usize, Vec<Vec<f64>>) {
 /// U, so the fluid's centroid moves back): the largest departure over tU/L ∈ [1, 2] at Δ/L = 0.1.
 fn momentum_slosh(c0: &str, out: &str) -> f64 {
     let c0 = format!("fluid.c0={c0}");
-    run_case(
+    let (_, dir) = run_case(
         "moving_square.toml",
         &["dx=0.1", "t_end=2", "series_every=1", &c0],
         out,
     );
-    let (col, rows) = series(out);
+    let (col, rows) = series(&dir);
     let (ct, cm) = (col("t"), col("momentum_x"));
     rows.iter()
         .filter(|r| r[ct] >= 1.0)
@@ -617,8 +620,8 @@ fn the_box_sloshes_less_as_the_sound_speed_grows() {
     // from the incompressible −ρ0 L² U less as c0 grows (a smooth start excites the box's modes
     // less when its crossing time is short against the acceleration). Measured 2026-12-20:
     // 1.70 at c0 = 10 U (between about +0.4 and −2.7, period 2 s = 2 × 10/c0), 0.41 at 40 U.
-    let slow = momentum_slosh("10", "alesph-test-slosh10");
-    let fast = momentum_slosh("40", "alesph-test-slosh40");
+    let slow = momentum_slosh("10", "test-slosh10");
+    let fast = momentum_slosh("40", "test-slosh40");
     eprintln!(
         "momentum departure from −ρ0 L² U over tU/L ∈ [1, 2]: c0 = 10 U {slow:.3}, 40 U {fast:.3}"
     );
@@ -649,7 +652,7 @@ fn motion_laws_are_consistent() {
     }
     assert_eq!(with_x.at(0.0).0, 0.0);
     // Errors name the file and the line.
-    let bad = std::env::temp_dir().join("alesph-bad-motion.dat");
+    let bad = support::scratch("bad-motion.dat");
     std::fs::write(&bad, "t u\n0 0\n1 x\n").unwrap();
     let e = Law::from_table(&bad, 1, 2, None).unwrap_err().to_string();
     assert!(

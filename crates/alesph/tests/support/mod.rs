@@ -176,11 +176,38 @@ pub fn load_case(case_file: &str, sets: &[&str]) -> Case {
     Case::load(&repo().join(case_file), &sets).unwrap()
 }
 
-/// An empty scratch folder (not created) `alesph-NAME-PID` in the temporary directory.
-pub fn scratch(name: &str) -> PathBuf {
+/// An empty scratch folder (not created) `alesph-NAME-PID` in the temporary directory,
+/// removed when the guard is dropped unless the thread is panicking: a passing test leaves
+/// nothing behind, a failing one leaves its outputs to look at.
+pub fn scratch(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("alesph-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
-    d
+    Scratch(d)
+}
+
+/// A scratch folder's path that removes the folder (or file) when dropped ([`scratch`]).
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0).or_else(|_| std::fs::remove_file(&self.0));
+        }
+    }
 }
 
 /// The unit box (not periodic) filled with a cell-centred lattice of `n^D` particles and
