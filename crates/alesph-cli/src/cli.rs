@@ -208,7 +208,7 @@ fn run_cmd(a: Args, ranks: Option<Arc<dyn Communicator>>) -> Result<(), CliError
         let note = if c.same_conditions {
             ""
         } else {
-            " (not this run's resolution or end time)"
+            " (not this run's conditions: its resolution, Reynolds number or end time differ)"
         };
         println!("beside the paper, {}{note}:", c.source);
         for r in &c.rows {

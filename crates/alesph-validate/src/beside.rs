@@ -78,14 +78,17 @@ pub fn beside(case: &Case, metrics: &BTreeMap<String, f64>) -> Option<Comparison
                 source: "Fig. 13 (moving square, Re = 100, Δ/L = 0.02, tU/L = 5; the volume \
                          error is the paper's largest)"
                     .into(),
-                same_conditions: near(case.dx, 0.02) && near(case.t_end, 5.0),
+                same_conditions: near(case.dx, 0.02)
+                    && near(case.t_end, 5.0)
+                    && near(case.re, 100.0),
                 rows: vec![
                     row(metrics, "mass_error_pct", ms.mass_error_pct),
                     row(metrics, "volume_error_pct", ms.volume_error_pct),
                 ],
             })
         }
-        CaseKind::Jet if case.dimension == 2 => {
+        // Fig. 19 is the plate's pressure: a 2D jet on another body (a cup) has no figure.
+        CaseKind::Jet if case.dimension == 2 && case.walls.iter().any(|w| w.name == "plate") => {
             let width = case.inlets.first()?.width;
             let h_over_dx = width / case.dx;
             let jet = paper::jet();
@@ -164,9 +167,18 @@ mod tests {
         let ms = beside(&load("cases/moving_square.toml", &[]), &m).unwrap();
         assert!(ms.same_conditions);
         assert_eq!(ms.rows[0].paper, 0.0062);
+        let re50 = beside(&load("cases/moving_square.toml", &["re=50"]), &m).unwrap();
+        assert!(!re50.same_conditions, "Re = 50 is not the paper's Fig. 13");
         let jet = beside(&load("cases/jet2d.toml", &["dx=0.002"]), &m).unwrap();
         assert!(jet.same_conditions, "{}", jet.source);
         assert_eq!(jet.rows[0].paper, 0.0368);
+        let cup = load(
+            "cases/jet2d.toml",
+            &[
+                r#"walls=[{ name = "cup", shape = "polyline", vertices = [[-0.1, 0.0], [0.1, 0.0]] }]"#,
+            ],
+        );
+        assert_eq!(beside(&cup, &m), None, "no plate, no Fig. 19");
         let cube = beside(&load("cases/cube3d.toml", &[]), &m).unwrap();
         assert_eq!(cube.rows[1].paper, 0.00406);
         assert_eq!(beside(&load("cases/tank_hydrostatic.toml", &[]), &m), None);
