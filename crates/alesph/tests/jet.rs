@@ -1,7 +1,7 @@
 //! Jets fed by an inlet: the emitter's mass is the integrated inflow, the mass and momentum
 //! accounts close to round-off, the coarse 2D jet of `cases/jet2d.toml` reaches the plate,
-//! pushes it with about the jet's momentum flux and loads it with Taylor's pressure, and its
-//! VTK frames carry the wall elements.
+//! pushes it with about the jet's momentum flux and loads it with Taylor's pressure, its
+//! VTK frames carry the wall elements, and the cup of `cases/cup2d.toml` turns the jet back.
 
 mod support;
 
@@ -198,4 +198,37 @@ fn momentum_in_out_and_on_the_walls_close_the_account() {
         );
         assert!(worst < 1e-9, "along {axis}: gap {worst:e} of ρU²HT");
     }
+}
+
+#[test]
+fn the_cup_turns_the_jet_back() {
+    // `cases/cup2d.toml` (H/Δ = 10, L-NIIPS + ACS, the half jet on a cup that turns a sheet
+    // following its wall through 180°) to tU/H = 12.5, the force averaged over tU/H ∈
+    // [7.5, 12.5]; the first water leaves the box from tU/H ≈ 5. Measured: force 1.84 ρQU;
+    // the water leaving moves back against the jet at 1.08 U on average (part of it the
+    // splash of the first impact, faster than U). A turned jet gives 1 + w/U with w its
+    // exit velocity back: the test asks for more than a jet stopped dead (1) and for less
+    // than a full reversal (2) with a margin for the coarse run's transient, and for water
+    // leaving upward.
+    let case = load_case(
+        "cases/cup2d.toml",
+        &["t_end=0.005", "probes.average=[0.003,0.005]"],
+    );
+    let full = repo().join("cases/cup2d.toml").display().to_string();
+    let out = scratch("cup");
+    let mut o = RunOptions::new(out.to_path_buf());
+    o.frames = false;
+    let s = run(&case, &full, &o, &mut |_| {}).unwrap();
+    let m = |k: &str| s.metrics[k];
+    let r = m("force_ratio");
+    assert!(r > 1.3 && r < 2.2, "cup force over ρQU: {r}");
+    let (mass_out, up) = (m("mass_out"), m("momentum_out_y"));
+    assert!(mass_out > 0.0, "nothing left the box");
+    let exit = up / mass_out / 100.0;
+    assert!(exit > 0.5, "mean exit velocity along +y over U: {exit}");
+    assert!(
+        m("mass_balance_error") < 1e-12,
+        "{}",
+        m("mass_balance_error")
+    );
 }
