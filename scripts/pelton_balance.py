@@ -1,16 +1,17 @@
 #!/usr/bin/env python3
 """Momentum account of a Pelton run along the jet (-z), window by window.
 
-    python3 scripts/pelton_balance.py OUT/series.csv [U] [WINDOW] [START]
+    python3 scripts/pelton_balance.py OUT/series.csv [U] [WINDOW] [START] [AXIS]
 
 U: the jet speed (19.61 m/s, cases/pelton.toml); WINDOW: the window length in seconds (0.004);
-START: the first window's start in seconds (0).
+START: the first window's start in seconds (0); AXIS: the axis the jet runs down (z; y for the
+2D cup of cases/cup2d.toml).
 The same account as `alesph validate pelton-maps` (crates/alesph-validate/src/pelton_maps.rs,
 `momentum_balance`) over consecutive windows, each over m_dot U (m_dot the mass in per second
 over the window): the bucket force (mean of the sampled wall force), the balance (momentum
 in - out - change held, less the inlet face's push), the momentum out, the change held, the
-mean velocity along the jet of the water leaving over U, and the mass leaving over the mass
-entering. A jet turned fully back in steady state gives 2 for both forces, -1 for the exit
+mean velocity along the jet of the water leaving over U, its mean speed over U (the norm of
+the mean exit velocity, all components), and the mass leaving over the mass entering. A jet turned fully back in steady state gives 2 for both forces, -1 for the exit
 velocity and 1 for the mass ratio. Standard library only.
 """
 import csv
@@ -21,11 +22,13 @@ def main():
     rows = list(csv.DictReader(open(sys.argv[1])))
     u = float(sys.argv[2]) if len(sys.argv) > 2 else 19.61
     width = float(sys.argv[3]) if len(sys.argv) > 3 else 0.004
+    ax = sys.argv[5] if len(sys.argv) > 5 else "z"
+    outs = [k for k in ("momentum_out_x", "momentum_out_y", "momentum_out_z") if k in rows[0]]
     col = {k: [float(r[k]) for r in rows] for k in (
-        "t", "momentum_z", "momentum_in_z", "momentum_out_z", "mass_in", "mass_out",
-        "force_z_bucket", "force_z_nozzle")}
+        "t", "momentum_" + ax, "momentum_in_" + ax, "momentum_out_" + ax, "mass_in", "mass_out",
+        "force_" + ax + "_bucket", "force_" + ax + "_nozzle", *outs)}
     t = col["t"]
-    print("window ms      bucket  balance    out    held   exit/U  out/in")
+    print("window ms      bucket  balance    out    held   exit/U  speed/U  out/in")
     w0 = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0
     while w0 + width <= t[-1] + 1e-12:
         idx = [i for i in range(len(t)) if w0 <= t[i] <= w0 + width]
@@ -40,13 +43,17 @@ def main():
         if mdot <= 0.0:
             continue
         scale = mdot * u
-        inflow, out, held = -d("momentum_in_z") / span, -d("momentum_out_z") / span, -d("momentum_z") / span
-        face = -mean("force_z_nozzle")
+        inflow = -d("momentum_in_" + ax) / span
+        out, held = -d("momentum_out_" + ax) / span, -d("momentum_" + ax) / span
+        face = -mean("force_" + ax + "_nozzle")
         mout = d("mass_out")
-        exit_u = (-d("momentum_out_z") / mout / u) if mout > 0 else float("nan")
-        print(f"[{(w0 - width) * 1e3:4.0f}, {w0 * 1e3:4.0f}]  {-mean('force_z_bucket') / scale:7.3f}  "
+        nan = float("nan")
+        exit_u = (-d("momentum_out_" + ax) / mout / u) if mout > 0 else nan
+        speed = (sum(d(k) ** 2 for k in outs) ** 0.5 / mout / u) if mout > 0 else nan
+        print(f"[{(w0 - width) * 1e3:4.0f}, {w0 * 1e3:4.0f}]  "
+              f"{-mean('force_' + ax + '_bucket') / scale:7.3f}  "
               f"{(inflow - out - held - face) / scale:7.3f}  {out / scale:6.3f}  {held / scale:6.3f}  "
-              f"{exit_u:7.3f}  {mout / d('mass_in'):6.3f}")
+              f"{exit_u:7.3f}  {speed:7.3f}  {mout / d('mass_in'):6.3f}")
 
 
 if __name__ == "__main__":
