@@ -185,7 +185,8 @@ fn run_in(
 /// `run::run` of `case` on `size` thread ranks writing to one folder, as MPI processes do
 /// (rank 0 the outputs, every rank its checkpoint pieces), optionally restarting from
 /// checkpoint `restart.1` of the run in folder `restart.0` (copied into the folder, where a
-/// restart continues the series). The folder is returned once per rank.
+/// restart continues the series). Returns the folder's guard (it is removed when dropped) and
+/// each rank's summary.
 fn run_on_ranks(
     case: &alesph::config::Case,
     name: &str,
@@ -350,15 +351,18 @@ fn the_time_loop_on_two_ranks_is_the_one_rank_loop() {
         eprintln!("{file}: 1 vs 2 ranks, largest difference {d:.1e} ({col})");
         assert!(d < 1e-9, "{file}: {col} differs by {d:e} of its scale");
         // A rerun on 2 ranks repeats bit for bit: the reductions run in rank order.
-        let (again, _) = run_on_ranks(&case, name, 2, None);
-        // (Bits, so that a column without a reference, NaN, compares equal.)
+        // (Bits, so that a column without a reference, NaN, compares equal.) The first run's
+        // series is read before the rerun, which writes to the same folder.
         let bits = |d: &std::path::Path| {
             let (_, rows) = series(d);
             rows.iter()
                 .map(|r| r.iter().map(|x| x.to_bits()).collect::<Vec<u64>>())
                 .collect::<Vec<_>>()
         };
-        assert!(bits(&again) == bits(&two), "{file}: a rerun on 2 ranks");
+        let first = bits(&two);
+        drop(two);
+        let (again, _) = run_on_ranks(&case, name, 2, None);
+        assert!(bits(&again) == first, "{file}: a rerun on 2 ranks");
     }
 }
 

@@ -291,13 +291,13 @@ units = "m"
 fluid = "inside"
 "#;
 
-/// The case `text` written to a temporary file, its STL files named by absolute path.
+/// The case `text` parsed as if read from the file `name` in the temporary folder (nothing
+/// is written: building a case reads its file's name only, for relative paths and messages),
+/// its STL files named by absolute path.
 fn case_file(text: &str, name: &str) -> (Case, String) {
     let dir = data("");
     let text = text.replace("file = \"", &format!("file = \"{}/", dir.display()));
-    let path = temp(name);
-    std::fs::write(&path, &text).unwrap();
-    let file = path.display().to_string();
+    let file = std::env::temp_dir().join(name).display().to_string();
     let case = Case::parse(&text, &file, &[]).unwrap();
     (case, file)
 }
