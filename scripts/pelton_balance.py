@@ -10,8 +10,9 @@ The same account as `alesph validate pelton-maps` (crates/alesph-validate/src/pe
 `momentum_balance`) over consecutive windows, each over m_dot U (m_dot the mass in per second
 over the window): the bucket force (mean of the sampled wall force), the balance (momentum
 in - out - change held, less the inlet face's push), the momentum out, the change held, the
-mean velocity along the jet of the water leaving over U, its mean speed over U (the norm of
-the mean exit velocity, all components), and the mass leaving over the mass entering. A jet turned fully back in steady state gives 2 for both forces, -1 for the exit
+mean velocity along the jet of the water leaving over U, the norm of its mean velocity over U
+(all components: a lower bound of its mean speed, which water leaving in different directions
+lowers), and the mass leaving over the mass entering. A jet turned fully back in steady state gives 2 for both forces, -1 for the exit
 velocity and 1 for the mass ratio. Standard library only.
 """
 import csv
