@@ -70,7 +70,7 @@ fn coarse_taylor_green_meets_its_tolerance() {
     );
     assert!(
         stdout.contains("beside the paper, Table 1 Case 1")
-            && stdout.contains("not this run's resolution")
+            && stdout.contains("not this run's conditions")
             && stdout.contains("paper 0.0037"),
         "{stdout}"
     );
