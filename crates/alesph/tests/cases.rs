@@ -118,7 +118,6 @@ fn every_case_file_runs_one_step() {
                 assert!(!v.is_nan(), "{file}: metric {k} is NaN");
             }
             assert!(s.metrics["linf_gradc"].is_finite(), "{file}: L∞(∇C)");
-            let _ = std::fs::remove_dir_all(&opts.out);
         } else {
             let step = OneStep {
                 case: &case,

@@ -193,11 +193,10 @@ fn correction_next_to_walls_keeps_a_tank_at_uniform_pressure_still() {
         ];
         let case = support::load_case("cases/tank_hydrostatic.toml", &sets);
         let out = support::scratch(&format!("correction-tank-{correction}"));
-        let mut o = RunOptions::new(out.clone());
+        let mut o = RunOptions::new(out.to_path_buf());
         o.frames = false;
         let file = support::repo().join("cases/tank_hydrostatic.toml");
         let s = run(&case, &file.display().to_string(), &o, &mut |_| {}).unwrap();
-        let _ = std::fs::remove_dir_all(&out);
         (
             s.metric(&Metric::VolumeErrorPct).unwrap(),
             s.metric(&Metric::MaxSpeed).unwrap(),

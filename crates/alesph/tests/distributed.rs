@@ -97,7 +97,7 @@ fn a_distributed_run_writes_the_one_rank_outputs() {
     let serial = run(
         &case,
         "cube3d.toml",
-        &RunOptions::new(one.clone()),
+        &RunOptions::new(one.to_path_buf()),
         &mut |_| {},
     )
     .unwrap();

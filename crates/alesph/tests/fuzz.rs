@@ -206,5 +206,4 @@ fn checkpoint_reader_survives_corruption() {
     }
     // Flips in the length prefixes, tags and counts must be among the refused.
     assert!(refused > 0, "no re-checksummed mutation was refused");
-    let _ = std::fs::remove_dir_all(&root);
 }

@@ -9,11 +9,17 @@ use alesph::metrics::Metric;
 use alesph::run::{run, RunOptions};
 use support::{load_case, repo, scratch};
 
+/// `cases/jet2d.toml` with `sets`, run without frames into the scratch folder `name`.
 fn jet(name: &str, sets: &[&str]) -> (alesph::run::Summary, support::Scratch) {
-    let case = load_case("cases/jet2d.toml", sets);
-    let full = repo().join("cases/jet2d.toml").display().to_string();
+    run_case("cases/jet2d.toml", name, sets)
+}
+
+/// The case `file` with `sets`, run without frames into the scratch folder `name`.
+fn run_case(file: &str, name: &str, sets: &[&str]) -> (alesph::run::Summary, support::Scratch) {
+    let case = load_case(file, sets);
+    let full = repo().join(file).display().to_string();
     let out = scratch(name);
-    let mut o = RunOptions::new(out.clone());
+    let mut o = RunOptions::new(out.to_path_buf());
     o.frames = false;
     (run(&case, &full, &o, &mut |_| {}).unwrap(), out)
 }
@@ -116,7 +122,7 @@ fn frames_list_the_wall_elements_and_the_free_surface_flag() {
     );
     let full = repo().join("cases/jet2d.toml").display().to_string();
     let out = scratch("jet-frames");
-    let o = RunOptions::new(out.clone());
+    let o = RunOptions::new(out.to_path_buf());
     run(&case, &full, &o, &mut |_| {}).unwrap();
     let sim = alesph::run::build::<2>(&case, &full).unwrap();
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
@@ -210,15 +216,11 @@ fn the_cup_turns_the_jet_back() {
     // exit velocity back: the test asks for more than a jet stopped dead (1) and for less
     // than a full reversal (2) with a margin for the coarse run's transient, and for water
     // leaving upward.
-    let case = load_case(
+    let (s, _out) = run_case(
         "cases/cup2d.toml",
+        "cup",
         &["t_end=0.005", "probes.average=[0.003,0.005]"],
     );
-    let full = repo().join("cases/cup2d.toml").display().to_string();
-    let out = scratch("cup");
-    let mut o = RunOptions::new(out.to_path_buf());
-    o.frames = false;
-    let s = run(&case, &full, &o, &mut |_| {}).unwrap();
     let m = |k: &str| s.metrics[k];
     let r = m("force_ratio");
     assert!(r > 1.3 && r < 2.2, "cup force over ρQU: {r}");

@@ -15,7 +15,7 @@ fn outflow_and_outlets_balance_mass() {
     let case = load_case(CASE, &[]);
     let full = repo().join(CASE).display().to_string();
     let out = scratch("open-outflow");
-    let mut o = RunOptions::new(out.clone());
+    let mut o = RunOptions::new(out.to_path_buf());
     o.frames = false;
     let s = run(&case, &full, &o, &mut |_| {}).unwrap();
     let m = |k: Metric| s.metric(&k).unwrap();
@@ -58,7 +58,7 @@ fn a_closed_case_has_no_mass_account_columns() {
     case.outlets.clear();
     let full = repo().join(CASE).display().to_string();
     let out = scratch("open-closed");
-    let mut o = RunOptions::new(out.clone());
+    let mut o = RunOptions::new(out.to_path_buf());
     o.frames = false;
     let s = run(&case, &full, &o, &mut |_| {}).unwrap();
     assert!(s.metric(&Metric::MassOut).is_err());

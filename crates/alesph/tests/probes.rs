@@ -493,7 +493,6 @@ fn restart_with_probes_is_bit_for_bit() {
         "probes.csv from a periodic checkpoint"
     );
     assert_eq!(read(copy.join("probes_mean.csv")), mean0);
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 const TGV: &str = "cases/tgv2d.toml";

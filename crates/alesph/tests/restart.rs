@@ -152,7 +152,6 @@ pub fn assert_restart_is_exact(name: &str, case_file: &str, sets: &[&str], stop_
         series_without_wall(&copy.join("series.csv"))
     );
     assert_same_snapshots(&case, &straight, &copy);
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// Both runs wrote every snapshot of the case, with the same bytes.
@@ -294,7 +293,6 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
     std::fs::write(root.join("series.csv"), "t\n").unwrap();
     let e = restart_error(&case, &root, &ck);
     assert!(e.contains("series.csv"), "{e}");
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// The case text names its STL walls and motion tables, not what they hold: the checkpoint's
@@ -368,7 +366,6 @@ fn a_restart_after_its_motion_table_changed_is_refused() {
     std::fs::remove_file(&table).unwrap();
     let e = restart().unwrap_err().to_string();
     assert!(e.contains("Motion_Body.dat"), "{e}");
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// Past the checksum: a reader fed a valid-checksum file with wrong lengths or counts
@@ -395,7 +392,6 @@ fn inconsistent_sections_are_refused() {
         e.to_string().contains("crafted") && e.to_string().contains("PART"),
         "{e}"
     );
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// `checkpoint.wall_interval` alone schedules checkpoints (here after every step), and only
@@ -427,7 +423,6 @@ fn wall_clock_schedule_and_keep() {
         .map(|k| format!("checkpoint-{k:09}"))
         .collect();
     assert_eq!(left, want);
-    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// The moving square at Δ/L = 0.1 with shifting: wall motion (a function of time, re-evaluated

@@ -33,7 +33,7 @@ fn snapshots_land_on_their_times_and_carry_the_disorder_indicator() {
         ],
     );
     let out = scratch("snapshots");
-    let mut o = RunOptions::new(out.clone());
+    let mut o = RunOptions::new(out.to_path_buf());
     o.frames = false;
     o.final_state = true;
     let full = repo().join(case_file).display().to_string();
@@ -91,7 +91,6 @@ fn snapshots_land_on_their_times_and_carry_the_disorder_indicator() {
     for f in [0, 2] {
         assert!(flags.contains(&f), "no particle flagged {f}");
     }
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]

@@ -306,5 +306,4 @@ fn mass_is_exact_with_shifting_at_moving_and_curved_walls() {
         "Couette: mass {:.3e}",
         mass_drift(&h)
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
