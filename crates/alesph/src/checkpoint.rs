@@ -26,7 +26,7 @@
 //! `POP ` (population changes: mass in and out, the before-step actions' state); 3 replaces an
 //! inlet's reservoirs in `POP ` by its faces' lags and exterior densities (the piston face);
 //! 4 adds the section `RNKS`, the ranks that wrote the checkpoint; 5 the momentum in and out
-//! to the ledger in `POP `; 6 the ledger's count of particles put back through a wall.
+//! to the ledger in `POP `; 6 the ledger's counts of particles put back through a wall and of shifts undone there.
 //!
 //! A run on several ranks writes one file per rank: rank 0 the checkpoint itself (every
 //! section, its own particles in `PART`, and `RNKS` with the rank count), rank `k` the piece

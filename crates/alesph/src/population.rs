@@ -371,6 +371,9 @@ pub struct Ledger {
     /// ([`crate::walls::return_crossings`]; zero when continued from a checkpoint older than
     /// format 6, which did not count them).
     pub wall_returns: u64,
+    /// Shifts undone because they crossed a wall ([`crate::walls::hold_shifts`]; format 6 on,
+    /// as `wall_returns`).
+    pub shift_holds: u64,
 }
 
 impl Ledger {
@@ -404,6 +407,7 @@ impl Ledger {
             s.f64(*v);
         }
         s.u64(self.wall_returns);
+        s.u64(self.shift_holds);
     }
 
     pub(crate) fn load(r: &mut SectionReader) -> Result<Self, String> {
@@ -417,6 +421,7 @@ impl Ledger {
             momentum_in: momentum3(r)?,
             momentum_out: momentum3(r)?,
             wall_returns: if r.version() < 6 { 0 } else { r.u64()? },
+            shift_holds: if r.version() < 6 { 0 } else { r.u64()? },
         })
     }
 }

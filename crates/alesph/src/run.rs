@@ -1010,6 +1010,9 @@ fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Met
     }
     if !sim.walls.is_empty() {
         m.push((Metric::WallReturns, sim.ledger.wall_returns as f64));
+        if sim.params.shifting.is_some() {
+            m.push((Metric::ShiftHolds, sim.ledger.shift_holds as f64));
+        }
     }
     m
 }

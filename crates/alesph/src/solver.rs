@@ -1936,7 +1936,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Undoes the shifts that crossed a wall element ([`crate::walls::hold_shifts`]; the
     /// positions before the shift in `ws.pre_shift`, the walls and their mirror images at the
-    /// step's end) and counts them in the ledger. Collective on several ranks.
+    /// step's end) and counts them in the ledger (`shift_holds`). Collective on several ranks.
     fn hold_shifts_at_walls(&mut self) -> Result<(), Error> {
         let walls = match &self.symmetry {
             None => &self.walls,
@@ -1955,7 +1955,7 @@ impl<const D: usize> Simulation<D> {
             Some(_) => self.comm.sum(held as f64) as u64,
             None => held as u64,
         };
-        self.ledger.wall_returns += held;
+        self.ledger.shift_holds += held;
         Ok(())
     }
 
