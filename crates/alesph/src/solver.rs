@@ -1852,7 +1852,7 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
-        self.return_wall_crossings(dt, &mut forces);
+        let returned = self.return_wall_crossings(dt, &mut forces);
         if let Some(sym) = &self.symmetry {
             let p = &mut self.particles;
             sym.reflect_back(&mut p.pos, &mut p.mom);
@@ -1862,6 +1862,8 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
+        // Booked once the step stands (a restored step's returns are done again).
+        self.ledger.wall_returns += returned;
         self.wall_forces = forces;
         if self.walls.moving() {
             self.walls.set_time(self.t + dt);
@@ -1887,11 +1889,11 @@ impl<const D: usize> Simulation<D> {
     /// Puts back the particles that crossed a wall element within the step of length `dt`
     /// ([`walls::return_crossings`], against the walls and their mirror images as the last
     /// stage saw them), books the impulse on the step's wall `forces` (an image group's folded
-    /// back onto its group, reflected, as the stages' forces are) and the count in the
-    /// ledger. Collective on several ranks.
-    fn return_wall_crossings(&mut self, dt: f64, forces: &mut [WallForce<D>]) {
+    /// back onto its group, reflected, as the stages' forces are); returns how many, over
+    /// every rank. Collective on several ranks.
+    fn return_wall_crossings(&mut self, dt: f64, forces: &mut [WallForce<D>]) -> u64 {
         if self.walls.is_empty() {
-            return;
+            return 0;
         }
         let walls = match &self.symmetry {
             None => &self.walls,
@@ -1931,13 +1933,26 @@ impl<const D: usize> Simulation<D> {
         for (f, j) in forces.iter_mut().zip(&impulse) {
             f.pressure += *j * (1.0 / dt);
         }
-        self.ledger.wall_returns += returned as u64;
+        returned as u64
     }
 
     /// Undoes the shifts that crossed a wall element ([`crate::walls::hold_shifts`]; the
     /// positions before the shift in `ws.pre_shift`, the walls and their mirror images at the
     /// step's end) and counts them in the ledger (`shift_holds`). Collective on several ranks.
     fn hold_shifts_at_walls(&mut self) -> Result<(), Error> {
+        if let Some(sym) = &self.symmetry {
+            // The images at the step's end (on ranks the shifting mirrors the walls apart).
+            let (images, groups) = (
+                self.walls.len() << sym.planes().len(),
+                self.walls.groups.len() << sym.planes().len(),
+            );
+            let halo = &mut self.halo;
+            if halo.walls.len() != images || halo.walls.groups.len() != groups {
+                halo.walls = sym.mirror_walls(&self.walls);
+            } else if self.walls.moving() {
+                sym.refresh_walls(&self.walls, &mut halo.walls);
+            }
+        }
         let walls = match &self.symmetry {
             None => &self.walls,
             Some(_) => &self.halo.walls,

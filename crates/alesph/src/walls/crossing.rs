@@ -14,9 +14,11 @@
 //!
 //! A crossing of element `k` is recognised by the element's signed distance, `(x − r_k)·n_k`
 //! (`n_k` out of the fluid), going from ≤ 0 at the step's start to > 0 at its end, with the
-//! crossing point on the element: nearer to `r_k` than to any other element near the particle
-//! (the elements' Voronoi cells tile the surface), and within one element size of `r_k` (so a
-//! particle passing round an open sheet's edge is not taken for one through it). A particle
+//! crossing point on the element: within half the element's size of `r_k`, or, out to one
+//! size, nearer to `r_k` than to any other element near the particle, distances in units of
+//! each element's size (so a particle passing round an open sheet's edge or a convex corner
+//! is not taken for one through it, and a corner where elements of different sizes meet
+//! loses nothing). A particle
 //! already behind a wall at the step's start is left alone: this guards the step, it does not
 //! judge where particles were put.
 
@@ -53,7 +55,16 @@ fn crossed<const D: usize>(
     x: Vector<D>,
 ) -> Option<usize> {
     let step = domain.min_image(x - x0);
-    let mut best: Option<(usize, f64)> = None;
+    let size = |k: usize| {
+        if D == 2 {
+            walls.area[k]
+        } else {
+            walls.area[k].sqrt()
+        }
+    };
+    // Elements whose plane the path crossed, with the crossing point (the element's centre
+    // then as origin) and its distance from the centre within the plane.
+    let mut planes: Vec<(usize, Vector<D>, f64)> = Vec::new();
     for p in candidates.range(i) {
         let k = candidates.k[p] as usize;
         let n = walls.normal[k];
@@ -65,35 +76,29 @@ fn crossed<const D: usize>(
         if !(d0 <= 0.0 && d1 > 0.0) {
             continue;
         }
-        // Where the path met the element's plane, relative to the element then.
         let f = -d0 / (d1 - d0);
         let c = domain.min_image(x0 - a0) + (step - v * dt) * f;
         let lateral = (c - n * c.dot(&n)).norm();
-        let size = if D == 2 {
-            walls.area[k]
-        } else {
-            walls.area[k].sqrt()
-        };
-        if lateral > size {
-            continue;
-        }
-        if best.is_none_or(|(_, l)| lateral < l) {
-            best = Some((k, lateral));
+        if lateral <= size(k) {
+            planes.push((k, c, lateral));
         }
     }
-    let (k, _) = best?;
-    // On the element: no other element nearby is nearer to the crossing point (taken at the
-    // end of the step; the elements move little within one).
-    let d1 = domain.min_image(x - walls.pos[k]).dot(&walls.normal[k]);
-    let d0 = domain.min_image(x0 - walls.pos[k]).dot(&walls.normal[k]);
-    let f = if d1 > d0 { -d0 / (d1 - d0) } else { 1.0 };
-    let c = x0 + step * f.clamp(0.0, 1.0);
-    let dk = domain.min_image(c - walls.pos[k]).norm2();
-    let nearer = candidates.range(i).any(|p| {
-        let j = candidates.k[p] as usize;
-        j != k && domain.min_image(c - walls.pos[j]).norm2() < dk
-    });
-    (!nearer).then_some(k)
+    planes.sort_by(|a, b| a.2.total_cmp(&b.2).then(a.0.cmp(&b.0)));
+    planes.into_iter().find_map(|(k, c, lateral)| {
+        // On the element: within half its size of its centre (on a 2D segment exactly), or,
+        // out to one size, no other element nearby nearer to the crossing point in units of
+        // its own size (elements of different sizes meet at a corner or on an STL mesh).
+        if lateral <= 0.5 * size(k) * (1.0 + 1e-9) {
+            return Some(k);
+        }
+        let at = walls.pos[k] + c;
+        let dk = c.norm() / size(k);
+        let nearer = candidates.range(i).any(|p| {
+            let j = candidates.k[p] as usize;
+            j != k && domain.min_image(at - walls.pos[j]).norm() / size(j) < dk
+        });
+        (!nearer).then_some(k)
+    })
 }
 
 /// Puts back every particle that crossed a wall element within the step of length `dt`
@@ -250,6 +255,26 @@ mod tests {
         assert!((x[0] - x0[0]).norm() < 1e-15, "{:?}", x[0]);
         assert_eq!(mom[0].0, [0.0, 0.0]);
         assert_eq!(info.impulse[0].0, [-3.0, -3.2]);
+    }
+
+    /// A floor of 0.1 elements meets a wall of 0.02 ones: a particle through the floor next to
+    /// the corner, nearer to the wall's small elements' centres than to the floor's, is still
+    /// returned.
+    #[test]
+    fn elements_of_different_sizes_at_a_corner_lose_nothing() {
+        let mut e = polyline_2d(&[Vector([0.0, 0.0]), Vector([1.0, 0.0])], false, 0.1);
+        e.extend(polyline_2d(
+            &[Vector([0.0, 1.0]), Vector([0.0, 0.0])],
+            false,
+            0.02,
+        ));
+        let w = fixed(&e);
+        let x0 = [Vector([0.01, 0.005])];
+        let mut x = [Vector([0.01, -0.005])];
+        let mut mom = [Vector([0.0, -1.0])];
+        let info = run(&w, &x0, &mut x, &mut mom, 0.01);
+        assert_eq!(info.returned, 1);
+        assert!((x[0] - x0[0]).norm() < 1e-15, "{:?}", x[0]);
     }
 
     /// Round an open sheet's end, behind it from the start, or moving away: not a crossing.
