@@ -19,7 +19,7 @@ LIP_Y = C[1]
 
 
 def behind(x, y):
-    """Outside the arc by more than 0.1 mm, within its angular range."""
+    """(outside the arc by more than 0.1 mm within its angular range, distance outside it)."""
     dx, dy = x - C[0], y - C[1]
     angle = math.degrees(math.atan2(dy, dx)) % 360.0
     return 210.0 <= angle <= 360.0 and math.hypot(dx, dy) > R + 1e-4, math.hypot(dx, dy) - R
