@@ -145,6 +145,12 @@ metrics! {
     /// Open domains: |in − out − change in the domain| over the mass in (over the starting
     /// mass while nothing has entered).
     MassBalanceError => "mass_balance_error",
+    /// Walled cases: particles put back in front of a wall element they crossed within a
+    /// step, summed over the run ([`crate::walls::return_crossings`]).
+    WallReturns => "wall_returns",
+    /// Walled cases with shifting: shifts undone because they crossed a wall element, summed
+    /// over the run ([`crate::walls::hold_shifts`]).
+    ShiftHolds => "shift_holds",
     /// Jets: force on the wall group `plate` along the jet over the jet's momentum flux, now.
     PlateForceRatioInstant => "plate_force_ratio_instant",
     /// Jets: [`Metric::PlateForceRatioInstant`] averaged over the averaging window (the

@@ -367,6 +367,13 @@ pub struct Ledger {
     pub momentum_in: [f64; 3],
     /// Momentum removed.
     pub momentum_out: [f64; 3],
+    /// Particles put back in front of a wall they crossed within a step
+    /// ([`crate::walls::return_crossings`]; zero when continued from a checkpoint older than
+    /// format 6, which did not count them).
+    pub wall_returns: u64,
+    /// Shifts undone because they crossed a wall ([`crate::walls::hold_shifts`]; format 6 on,
+    /// as `wall_returns`).
+    pub shift_holds: u64,
 }
 
 impl Ledger {
@@ -399,6 +406,8 @@ impl Ledger {
         for v in self.momentum_in.iter().chain(&self.momentum_out) {
             s.f64(*v);
         }
+        s.u64(self.wall_returns);
+        s.u64(self.shift_holds);
     }
 
     pub(crate) fn load(r: &mut SectionReader) -> Result<Self, String> {
@@ -411,6 +420,8 @@ impl Ledger {
             mass_out: r.f64()?,
             momentum_in: momentum3(r)?,
             momentum_out: momentum3(r)?,
+            wall_returns: if r.version() < 6 { 0 } else { r.u64()? },
+            shift_holds: if r.version() < 6 { 0 } else { r.u64()? },
         })
     }
 }

@@ -1008,6 +1008,12 @@ fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Met
         m.extend((0..D).map(|axis| (Metric::MomentumIn { axis }, l.momentum_in[axis])));
         m.extend((0..D).map(|axis| (Metric::MomentumOut { axis }, l.momentum_out[axis])));
     }
+    if !sim.walls.is_empty() {
+        m.push((Metric::WallReturns, sim.ledger.wall_returns as f64));
+        if sim.params.shifting.is_some() {
+            m.push((Metric::ShiftHolds, sim.ledger.shift_holds as f64));
+        }
+    }
     m
 }
 

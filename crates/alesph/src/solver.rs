@@ -291,6 +291,8 @@ struct Workspace<const D: usize> {
     mass0: Vec<f64>,
     mom0: Vec<Vector<D>>,
     disp: Vec<Vector<D>>,
+    /// Positions before the step's shifting (walled cases: `walls::hold_shifts`).
+    pre_shift: Vec<Vector<D>>,
 }
 
 /// What [`Simulation::sampling_view`] returns: `[owned | ghost]` particle arrays and the walls
@@ -1636,6 +1638,7 @@ impl<const D: usize> Simulation<D> {
             + f(&ws.mass0)
             + vv(&ws.mom0)
             + vv(&ws.disp)
+            + vv(&ws.pre_shift)
             + vv(&self.halo.pos)
             + f(&self.halo.vol)
             + self.halo.walls.memory_bytes()
@@ -1849,6 +1852,7 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
+        let returned = self.return_wall_crossings(dt, &mut forces);
         if let Some(sym) = &self.symmetry {
             let p = &mut self.particles;
             sym.reflect_back(&mut p.pos, &mut p.mom);
@@ -1858,19 +1862,115 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
+        // Booked once the step stands (a restored step's returns are done again).
+        self.ledger.wall_returns += returned;
         self.wall_forces = forces;
         if self.walls.moving() {
             self.walls.set_time(self.t + dt);
         }
         if let Some(sp) = self.params.shifting {
             let t3 = std::time::Instant::now();
+            if !self.walls.is_empty() {
+                self.ws.pre_shift.clone_from(&self.particles.pos);
+            }
             let info = self.shift(&sp, true)?;
+            if !self.walls.is_empty() {
+                self.hold_shifts_at_walls()?;
+            }
             self.newton_iterations += info.newton_iterations;
             self.last_shift = Some(info);
             self.shifting_seconds += t3.elapsed().as_secs_f64();
         }
         self.t += dt;
         self.step += 1;
+        Ok(())
+    }
+
+    /// Puts back the particles that crossed a wall element within the step of length `dt`
+    /// ([`walls::return_crossings`], against the walls and their mirror images as the last
+    /// stage saw them), books the impulse on the step's wall `forces` (an image group's folded
+    /// back onto its group, reflected, as the stages' forces are); returns how many, over
+    /// every rank. Collective on several ranks.
+    fn return_wall_crossings(&mut self, dt: f64, forces: &mut [WallForce<D>]) -> u64 {
+        if self.walls.is_empty() {
+            return 0;
+        }
+        let walls = match &self.symmetry {
+            None => &self.walls,
+            Some(_) => &self.halo.walls,
+        };
+        let p = &mut self.particles;
+        let info = crate::walls::return_crossings(
+            &self.domain,
+            walls,
+            &self.ws.wl,
+            dt,
+            &self.ws.pos0,
+            &mut p.pos,
+            &p.mass,
+            &mut p.mom,
+        );
+        let groups = self.walls.groups.len();
+        let mut impulse = info.impulse[..groups].to_vec();
+        if let Some(g) = &self.symmetry {
+            for m in 1..info.impulse.len() / groups.max(1) {
+                let r = g.subset_reflection(m);
+                for (k, j) in impulse.iter_mut().enumerate() {
+                    *j += r.mul_vec(&info.impulse[m * groups + k]);
+                }
+            }
+        }
+        let mut returned = info.returned as f64;
+        if self.ranks.is_some() {
+            let mut v: Vec<f64> = impulse.iter().flat_map(|j| j.0).collect();
+            v.push(returned);
+            self.comm.all_reduce_sum(&mut v);
+            for (j, c) in impulse.iter_mut().zip(v.chunks_exact(D)) {
+                j.0.copy_from_slice(c);
+            }
+            returned = v[groups * D];
+        }
+        for (f, j) in forces.iter_mut().zip(&impulse) {
+            f.pressure += *j * (1.0 / dt);
+        }
+        returned as u64
+    }
+
+    /// Undoes the shifts that crossed a wall element ([`crate::walls::hold_shifts`]; the
+    /// positions before the shift in `ws.pre_shift`, the walls and their mirror images at the
+    /// step's end) and counts them in the ledger (`shift_holds`). Collective on several ranks.
+    fn hold_shifts_at_walls(&mut self) -> Result<(), Error> {
+        if let Some(sym) = &self.symmetry {
+            // The images at the step's end (on ranks the shifting mirrors the walls apart).
+            let (images, groups) = (
+                self.walls.len() << sym.planes().len(),
+                self.walls.groups.len() << sym.planes().len(),
+            );
+            let halo = &mut self.halo;
+            if halo.walls.len() != images || halo.walls.groups.len() != groups {
+                halo.walls = sym.mirror_walls(&self.walls);
+            } else if self.walls.moving() {
+                sym.refresh_walls(&self.walls, &mut halo.walls);
+            }
+        }
+        let walls = match &self.symmetry {
+            None => &self.walls,
+            Some(_) => &self.halo.walls,
+        };
+        let n = self.particles.len();
+        let before = &self.ws.pre_shift[..n];
+        let list = WallList::build(&self.domain, before, &walls.pos, self.support())?;
+        let held =
+            crate::walls::hold_shifts(&self.domain, walls, &list, before, &mut self.particles.pos);
+        if held > 0 {
+            // The shifting's last lists are of the positions before the hold.
+            self.ws.lists_at = None;
+        }
+        let held = match self.ranks {
+            Some(_) => self.comm.sum(held as f64) as u64,
+            None => held as u64,
+        };
+        self.ledger.shift_holds += held;
         Ok(())
     }
 

@@ -210,8 +210,8 @@ fn momentum_in_out_and_on_the_walls_close_the_account() {
 fn the_cup_turns_the_jet_back() {
     // `cases/cup2d.toml` (H/Δ = 10, L-NIIPS + ACS, the half jet on a cup that turns a sheet
     // following its wall through 180°) to tU/H = 12.5, the force averaged over tU/H ∈
-    // [7.5, 12.5]; the first water leaves the box at tU/H ≈ 6.4. Measured: force 1.84 ρQU;
-    // the water leaving moves back against the jet at 1.10 U on average (part of it the
+    // [7.5, 12.5]; the first water leaves the box at tU/H ≈ 6.4. Measured: force 1.87 ρQU;
+    // the water leaving moves back against the jet at 0.97 U on average (part of it the
     // splash of the first impact, faster than U). A turned jet gives 1 + w/U with w its
     // exit velocity back: the test asks for more than a jet stopped dead (1) and for less
     // than a full reversal (2) with a margin for the coarse run's transient, and for water
@@ -233,4 +233,52 @@ fn the_cup_turns_the_jet_back() {
         "{}",
         m("mass_balance_error")
     );
+}
+
+#[test]
+fn issue_14_no_water_is_left_behind_the_cup() {
+    // The cup of `cases/cup2d.toml` with the jet ramped as fast as jet2d's (0.5 H/U): before
+    // particles crossing a wall were put back (`walls::return_crossings`, `walls::hold_shifts`)
+    // the first impact left 9 particles behind the arc by 6 ms, and with the flow's step
+    // guarded alone the shifting took 17 through; now none, and the ledger counts the returns.
+    let dir = scratch("cup-behind");
+    std::fs::create_dir_all(&*dir).unwrap();
+    let text = std::fs::read_to_string(repo().join("cases/cup2d.toml")).unwrap();
+    assert!(
+        text.contains("\nramp = 0.0004 "),
+        "the cup's inlet ramp moved"
+    );
+    let file = dir.join("cup.toml");
+    std::fs::write(&file, text.replace("\nramp = 0.0004 ", "\nramp = 0.0002 ")).unwrap();
+    let sets = vec![
+        "t_end=0.006".to_string(),
+        "probes.average=[0.004,0.006]".into(),
+    ];
+    let case = alesph::config::Case::load(&file, &sets).unwrap();
+    let mut o = RunOptions::new(dir.join("out"));
+    o.frames = false;
+    o.final_state = true;
+    let s = run(&case, &file.display().to_string(), &o, &mut |_| {}).unwrap();
+    assert!(s.metrics["wall_returns"] > 0.0, "no particle was put back");
+    let csv = std::fs::read_to_string(dir.join("out/final_particles.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (cx, cy) = (col("x"), col("y"));
+    // The arc: radius R about C = R (cos 30°, sin 30°), from 210° to 360°.
+    let r = 0.04;
+    let c = [r * 30f64.to_radians().cos(), r * 30f64.to_radians().sin()];
+    let behind: Vec<[f64; 2]> = lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [v[cx], v[cy]]
+        })
+        .filter(|p| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let angle = dy.atan2(dx).to_degrees().rem_euclid(360.0);
+            (210.0..=360.0).contains(&angle) && dx.hypot(dy) > r + 1e-4
+        })
+        .collect();
+    assert!(behind.is_empty(), "behind the cup's arc: {behind:?}");
+    assert!(s.metrics["mass_balance_error"] < 1e-12);
 }
