@@ -514,6 +514,14 @@ pub struct SchemeSpec {
     /// gradient of the whole pressure).
     #[serde(default = "default_gravity_form")]
     pub gravity: GravityForm,
+    /// Walls whose crossings are put back (`walls::crossing`): `"fixed_walls"` (default),
+    /// `"all_walls"` (moving bodies too) or `"none"` (the paper's walls, pressure alone).
+    #[serde(default = "default_wall_guard")]
+    pub wall_guard: crate::walls::WallGuard,
+}
+
+fn default_wall_guard() -> crate::walls::WallGuard {
+    Scheme::default().wall_guard
 }
 
 /// How gravity enters the momentum equation (key `scheme.gravity`).
@@ -548,6 +556,7 @@ impl Default for SchemeSpec {
             correction: s.correction,
             volume_closure: s.volume_closure,
             gravity: default_gravity_form(),
+            wall_guard: s.wall_guard,
         }
     }
 }
@@ -1984,6 +1993,7 @@ impl Case {
             wall_pressure: self.scheme.wall_pressure,
             correction: self.scheme.correction,
             volume_closure: self.scheme.volume_closure,
+            wall_guard: self.scheme.wall_guard,
         }
     }
 }

@@ -4,7 +4,8 @@
 //! measured (docs/validation.md, "Defaults"); a case file adds what is valid only for it (the
 //! periodic TGV's volume closure, correction and unlimited MUSCL, for one). `"paper"` is the
 //! paper's scheme as printed (PVRS, minmod MUSCL, plain `∇W_ij`, Eq. 16's ACS volume flux,
-//! Eq. 20's ACS wall terms, Eq. 14's matrix, gravity as a body force, L-NIIPS with threshold
+//! Eq. 20's ACS wall terms, Eq. 14's matrix, gravity as a body force, walls held by their
+//! pressure alone (no `scheme.wall_guard`), L-NIIPS with threshold
 //! 0.004 and limit 2 % Δ). Each preset is a list of keys and values ([`ALESPH`], [`PAPER`]):
 //!
 //! - given with `--set`, a preset replaces the case file's values of its keys, so that
@@ -29,7 +30,7 @@ pub enum Preset {
 
 /// The library's defaults of the preset keys, as TOML (a test checks them against the case
 /// reader's own defaults).
-pub const ALESPH: [(&str, &str); 15] = [
+pub const ALESPH: [(&str, &str); 16] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"low_dissipation\""),
     ("scheme.beta_min", "0.0"),
@@ -39,6 +40,7 @@ pub const ALESPH: [(&str, &str); 15] = [
     ("scheme.correction", "\"none\""),
     ("scheme.volume_closure", "false"),
     ("scheme.gravity", "\"well_balanced\""),
+    ("scheme.wall_guard", "\"fixed_walls\""),
     ("shifting.method", "\"lniips\""),
     ("shifting.threshold", "0.004"),
     ("shifting.max_shift", "0.02"),
@@ -49,7 +51,7 @@ pub const ALESPH: [(&str, &str); 15] = [
 
 /// The paper's values of the same keys (paper §2 Eq. 1–3, §3 Eq. 14, §6 Eq. 16 and 20,
 /// Table 1 Case 1).
-pub const PAPER: [(&str, &str); 15] = [
+pub const PAPER: [(&str, &str); 16] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"pvrs\""),
     ("scheme.beta_min", "0.0"),
@@ -59,6 +61,7 @@ pub const PAPER: [(&str, &str); 15] = [
     ("scheme.correction", "\"none\""),
     ("scheme.volume_closure", "false"),
     ("scheme.gravity", "\"plain\""),
+    ("scheme.wall_guard", "\"none\""),
     ("shifting.method", "\"lniips\""),
     ("shifting.threshold", "0.004"),
     ("shifting.max_shift", "0.02"),

@@ -59,6 +59,8 @@ pub struct Scheme {
     pub correction: GradientCorrection,
     /// Remove the domain-mean volume rate (only for a domain filled with fluid).
     pub volume_closure: bool,
+    /// Which wall groups put back the particles that cross them (`walls::crossing`).
+    pub wall_guard: crate::walls::WallGuard,
 }
 
 /// Kernel-gradient correction of the fluxes (case key `scheme.correction`; see
@@ -95,6 +97,7 @@ impl Scheme {
             wall_pressure: WallPressure::Pvrs,
             correction: GradientCorrection::None,
             volume_closure: false,
+            wall_guard: crate::walls::WallGuard::None,
         }
     }
 }
@@ -105,6 +108,7 @@ impl Default for Scheme {
     fn default() -> Self {
         Self {
             riemann: RiemannChoice::LowDissipation,
+            wall_guard: crate::walls::WallGuard::FixedWalls,
             ..Self::paper()
         }
     }
@@ -1892,7 +1896,8 @@ impl<const D: usize> Simulation<D> {
     /// back onto its group, reflected, as the stages' forces are); returns how many, over
     /// every rank. Collective on several ranks.
     fn return_wall_crossings(&mut self, dt: f64, forces: &mut [WallForce<D>]) -> u64 {
-        if self.walls.is_empty() {
+        let guarded = self.params.scheme.wall_guard.groups(&self.walls);
+        if !guarded.contains(&true) {
             return 0;
         }
         let walls = match &self.symmetry {
@@ -1903,6 +1908,7 @@ impl<const D: usize> Simulation<D> {
         let info = crate::walls::return_crossings(
             &self.domain,
             walls,
+            &guarded,
             &self.ws.wl,
             dt,
             &self.ws.pos0,
@@ -1940,6 +1946,10 @@ impl<const D: usize> Simulation<D> {
     /// positions before the shift in `ws.pre_shift`, the walls and their mirror images at the
     /// step's end) and counts them in the ledger (`shift_holds`). Collective on several ranks.
     fn hold_shifts_at_walls(&mut self) -> Result<(), Error> {
+        let guarded = self.params.scheme.wall_guard.groups(&self.walls);
+        if !guarded.contains(&true) {
+            return Ok(());
+        }
         if let Some(sym) = &self.symmetry {
             // The images at the step's end (on ranks the shifting mirrors the walls apart).
             let (images, groups) = (
@@ -1960,8 +1970,14 @@ impl<const D: usize> Simulation<D> {
         let n = self.particles.len();
         let before = &self.ws.pre_shift[..n];
         let list = WallList::build(&self.domain, before, &walls.pos, self.support())?;
-        let held =
-            crate::walls::hold_shifts(&self.domain, walls, &list, before, &mut self.particles.pos);
+        let held = crate::walls::hold_shifts(
+            &self.domain,
+            walls,
+            &guarded,
+            &list,
+            before,
+            &mut self.particles.pos,
+        );
         if held > 0 {
             // The shifting's last lists are of the positions before the hold.
             self.ws.lists_at = None;

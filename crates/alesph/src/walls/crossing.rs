@@ -21,12 +21,50 @@
 //! loses nothing). A particle
 //! already behind a wall at the step's start is left alone: this guards the step, it does not
 //! judge where particles were put.
+//!
+//! Which groups are guarded is the case's choice ([`WallGuard`], key `scheme.wall_guard`);
+//! by default the fixed ones only. On a moving body the return is a collision: a particle
+//! the square's front face sweeps at its corner gives up its normal momentum within one
+//! step, and at Δ/L = 0.1 two of them put a spike of +6 on the square's drag coefficient in
+//! that step (late drag error 2.2 against 0.3 unguarded, docs/validation.md), while at
+//! Δ/L = 0.05 the guard left the drag's RMS error where it was (0.94 against 0.92). Keeping
+//! the momentum instead (the position put back alone) does not hold: the 2D cup then stops
+//! at 3.0 ms, a particle's density at 0.21 ρ0; and a tolerance of 0.2 element sizes
+//! behind the element before a return let two particles of the cup out through the arc by
+//! 12 ms (2.5 and 6.1 mm behind it).
 
 use super::Walls;
 use crate::domain::Domain;
 use crate::math::Vector;
 use crate::neighbors::WallList;
 use rayon::prelude::*;
+
+/// Which wall groups are guarded against crossings (case key `scheme.wall_guard`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallGuard {
+    /// The groups at rest (default; module doc).
+    FixedWalls,
+    /// Every group, moving bodies too.
+    AllWalls,
+    /// None: the paper's walls, held by their pressure alone.
+    None,
+}
+
+impl WallGuard {
+    /// Whether each of `walls`' groups is guarded.
+    pub fn groups<const D: usize>(self, walls: &Walls<D>) -> Vec<bool> {
+        walls
+            .groups
+            .iter()
+            .map(|g| match self {
+                WallGuard::FixedWalls => g.motion == super::Motion::Fixed,
+                WallGuard::AllWalls => true,
+                WallGuard::None => false,
+            })
+            .collect()
+    }
+}
 
 /// Elements a returned particle is put back through at most (a concave corner takes two).
 const MAX_ROUNDS: usize = 4;
@@ -45,9 +83,11 @@ pub struct Info<const D: usize> {
 /// `walls` placed at the middle of the step (the SSP-RK3 scheme's last stage) and moving at
 /// their velocities; `candidates` lists the elements near each particle (rows `0..x.len()`).
 /// Returns, per particle that crossed, the element whose plane it crossed on the element.
+#[allow(clippy::too_many_arguments)]
 fn crossed<const D: usize>(
     domain: &Domain<D>,
     walls: &Walls<D>,
+    guarded: &[bool],
     candidates: &WallList<D>,
     i: usize,
     dt: f64,
@@ -67,6 +107,9 @@ fn crossed<const D: usize>(
     let mut planes: Vec<(usize, Vector<D>, f64)> = Vec::new();
     for p in candidates.range(i) {
         let k = candidates.k[p] as usize;
+        if !guarded[walls.group[k] as usize % guarded.len()] {
+            continue;
+        }
         let n = walls.normal[k];
         let v = walls.vel[k];
         // The element at the step's start and end.
@@ -104,12 +147,14 @@ fn crossed<const D: usize>(
 /// Puts back every particle that crossed a wall element within the step of length `dt`
 /// (module doc): `pos0` the positions at the step's start, `pos`, `mom` the step's result
 /// (changed in place), `mass` the masses; `walls` at the middle of the step and `candidates`
-/// the elements near each particle (the last stage's wall list). Deterministic and
-/// independent of the thread count.
+/// the elements near each particle (the last stage's wall list); `guarded` whether each
+/// group is guarded (indexed by group modulo its length, so that the symmetry planes' image
+/// groups follow their originals). Deterministic and independent of the thread count.
 #[allow(clippy::too_many_arguments)]
 pub fn return_crossings<const D: usize>(
     domain: &Domain<D>,
     walls: &Walls<D>,
+    guarded: &[bool],
     candidates: &WallList<D>,
     dt: f64,
     pos0: &[Vector<D>],
@@ -121,12 +166,14 @@ pub fn return_crossings<const D: usize>(
         returned: 0,
         impulse: vec![Vector::ZERO; walls.groups.len()],
     };
-    if walls.is_empty() || candidates.is_empty() {
+    if walls.is_empty() || candidates.is_empty() || !guarded.contains(&true) {
         return info;
     }
     let hits: Vec<(usize, usize)> = (0..pos.len())
         .into_par_iter()
-        .filter_map(|i| crossed(domain, walls, candidates, i, dt, pos0[i], pos[i]).map(|k| (i, k)))
+        .filter_map(|i| {
+            crossed(domain, walls, guarded, candidates, i, dt, pos0[i], pos[i]).map(|k| (i, k))
+        })
         .collect();
     for (i, first) in hits {
         // Back to the element's side and to the distance from it the particle had at the
@@ -150,7 +197,7 @@ pub fn return_crossings<const D: usize>(
             }
             rounds += 1;
             k = if rounds < MAX_ROUNDS {
-                crossed(domain, walls, candidates, i, dt, pos0[i], pos[i])
+                crossed(domain, walls, guarded, candidates, i, dt, pos0[i], pos[i])
             } else {
                 None
             };
@@ -161,7 +208,8 @@ pub fn return_crossings<const D: usize>(
 }
 
 /// Undoes the shift of every particle whose shift, from `before` to `pos`, crossed a wall
-/// element (the walls at rest within the shifting): such a particle goes back to `before`.
+/// element of a `guarded` group (as in [`return_crossings`]; the walls at rest within the
+/// shifting): such a particle goes back to `before`.
 /// Returns how many. The shifting alone took particles through the 2D cup's arc, tens of them
 /// by 12 ms where the flow's step, returned by [`return_crossings`], took none through
 /// (docs/validation.md): a particle held at the shift limit against a wall, step after step,
@@ -172,16 +220,22 @@ pub fn return_crossings<const D: usize>(
 pub fn hold_shifts<const D: usize>(
     domain: &Domain<D>,
     walls: &Walls<D>,
+    guarded: &[bool],
     candidates: &WallList<D>,
     before: &[Vector<D>],
     pos: &mut [Vector<D>],
 ) -> usize {
-    if walls.is_empty() || candidates.is_empty() {
+    if walls.is_empty() || candidates.is_empty() || !guarded.contains(&true) {
         return 0;
     }
     let hits: Vec<usize> = (0..pos.len())
         .into_par_iter()
-        .filter(|&i| crossed(domain, walls, candidates, i, 0.0, before[i], pos[i]).is_some())
+        .filter(|&i| {
+            crossed(
+                domain, walls, guarded, candidates, i, 0.0, before[i], pos[i],
+            )
+            .is_some()
+        })
         .collect();
     for &i in &hits {
         pos[i] = before[i];
@@ -221,7 +275,7 @@ mod tests {
         };
         let list = WallList::build(&domain, x0, &walls.pos, 0.3).unwrap();
         let mass = vec![2.0; x.len()];
-        return_crossings(&domain, walls, &list, dt, x0, x, &mass, mom)
+        return_crossings(&domain, walls, &[true], &list, dt, x0, x, &mass, mom)
     }
 
     /// A particle through the floor of a box comes back to its starting height, without its
@@ -332,7 +386,10 @@ mod tests {
         let before = [Vector([0.42, 0.0005]), Vector([0.62, 0.0005])];
         let mut pos = [Vector([0.42, -0.0005]), Vector([0.6210, 0.0006])];
         let list = WallList::build(&domain, &before, &w.pos, 0.3).unwrap();
-        assert_eq!(hold_shifts(&domain, &w, &list, &before, &mut pos), 1);
+        assert_eq!(
+            hold_shifts(&domain, &w, &[true], &list, &before, &mut pos),
+            1
+        );
         assert_eq!(pos[0], before[0]);
         assert_eq!(pos[1].0, [0.6210, 0.0006]);
     }
@@ -365,5 +422,53 @@ mod tests {
         assert!((x[0].0[1] - 0.489).abs() < 1e-12, "{:?}", x[0]);
         assert!((mom[0].0[1] + 2.0).abs() < 1e-12);
         assert!((info.impulse[0].0[1] - 2.0).abs() < 1e-12);
+    }
+
+    /// The guard's choice of groups: by default a moving body is left alone (module doc), an
+    /// unguarded group returns nothing, and an image group follows its original.
+    #[test]
+    fn only_the_guarded_groups_return() {
+        let mut w = fixed(&box_2d(Vector([0.0, 0.0]), Vector([1.0, 1.0]), true, 0.1));
+        w.add_group(
+            WallGroup {
+                name: "body".into(),
+                motion: Motion::Translation {
+                    direction: Vector([1.0, 0.0]),
+                    law: crate::walls::Law::Constant { u: 0.0 },
+                },
+                slip: Slip::NoSlip,
+            },
+            &polyline_2d(&[Vector([0.3, 0.5]), Vector([0.7, 0.5])], false, 0.1),
+        );
+        assert_eq!(WallGuard::FixedWalls.groups(&w), [true, false]);
+        assert_eq!(WallGuard::AllWalls.groups(&w), [true, true]);
+        assert_eq!(WallGuard::None.groups(&w), [false, false]);
+        let domain = Domain {
+            lo: Vector([-1.0, -1.0]),
+            hi: Vector([2.0, 2.0]),
+            periodic: [false; 2],
+        };
+        // Through the floor (group 0) and down through the body's line (group 1).
+        let x0 = [Vector([0.42, 0.02]), Vector([0.52, 0.52])];
+        let list = WallList::build(&domain, &x0, &w.pos, 0.3).unwrap();
+        let mass = [1.0; 2];
+        for (guarded, returned) in [
+            (vec![true, false], 1),
+            (vec![true, true], 2),
+            (vec![false, false], 0),
+            (vec![true, false, true, false], 1),
+        ] {
+            let mut x = [Vector([0.42, -0.01]), Vector([0.52, 0.48])];
+            let mut mom = [Vector([0.0, -1.0]); 2];
+            let info = return_crossings(
+                &domain, &w, &guarded, &list, 0.01, &x0, &mut x, &mass, &mut mom,
+            );
+            assert_eq!(info.returned, returned, "{guarded:?}");
+            let mut x = [Vector([0.42, -0.01]), Vector([0.52, 0.48])];
+            assert_eq!(
+                hold_shifts(&domain, &w, &guarded, &list, &x0, &mut x),
+                returned
+            );
+        }
     }
 }

@@ -13,7 +13,7 @@ mod crossing;
 mod geometry;
 mod motion;
 
-pub use crossing::{hold_shifts, return_crossings, Info as CrossingInfo};
+pub use crossing::{hold_shifts, return_crossings, Info as CrossingInfo, WallGuard};
 pub use geometry::{box_2d, box_3d, disc_3d, planar_polygon, polyline_2d, slot_2d, Element};
 pub use motion::{inflow_distance, inflow_speed, Law, Motion, MotionError};
 
