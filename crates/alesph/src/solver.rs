@@ -297,6 +297,10 @@ struct Workspace<const D: usize> {
     disp: Vec<Vector<D>>,
     /// Positions before the step's shifting (walled cases: `walls::hold_shifts`).
     pre_shift: Vec<Vector<D>>,
+    /// Set by the step around its shifting: the shift leaves the symmetry planes' reflection
+    /// to the step, which first undoes the shifts that crossed a wall (a held particle must
+    /// not keep a momentum reflected for a crossing undone).
+    defer_reflect: bool,
 }
 
 /// What [`Simulation::sampling_view`] returns: `[owned | ghost]` particle arrays and the walls
@@ -818,7 +822,7 @@ impl<const D: usize> Simulation<D> {
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
         p.pos.copy_from_slice(&pos[..n]);
-        if let Some(sym) = &self.symmetry {
+        if let Some(sym) = self.symmetry.as_ref().filter(|_| !self.ws.defer_reflect) {
             sym.reflect_back(&mut p.pos, &mut p.mom);
         }
         self.ws.lists_at = None;
@@ -1874,12 +1878,25 @@ impl<const D: usize> Simulation<D> {
         }
         if let Some(sp) = self.params.shifting {
             let t3 = std::time::Instant::now();
-            if !self.walls.is_empty() {
+            let guard = self
+                .params
+                .scheme
+                .wall_guard
+                .groups(&self.walls)
+                .contains(&true);
+            if guard {
                 self.ws.pre_shift.clone_from(&self.particles.pos);
             }
-            let info = self.shift(&sp, true)?;
-            if !self.walls.is_empty() {
+            self.ws.defer_reflect = guard;
+            let info = self.shift(&sp, true);
+            self.ws.defer_reflect = false;
+            let info = info?;
+            if guard {
                 self.hold_shifts_at_walls()?;
+                if let Some(sym) = &self.symmetry {
+                    let p = &mut self.particles;
+                    sym.reflect_back(&mut p.pos, &mut p.mom);
+                }
             }
             self.newton_iterations += info.newton_iterations;
             self.last_shift = Some(info);
@@ -1969,7 +1986,14 @@ impl<const D: usize> Simulation<D> {
         };
         let n = self.particles.len();
         let before = &self.ws.pre_shift[..n];
-        let list = WallList::build(&self.domain, before, &walls.pos, self.support())?;
+        // A failure on one rank is every rank's, before the count's sum below.
+        let list = match WallList::build(&self.domain, before, &walls.pos, self.support()) {
+            Ok(list) => {
+                self.agree(Ok(()))?;
+                list
+            }
+            Err(e) => return self.agree(Err(e.into())),
+        };
         let held = crate::walls::hold_shifts(
             &self.domain,
             walls,
@@ -2040,6 +2064,7 @@ impl<const D: usize> Simulation<D> {
             nl,
             wl,
             lists_at,
+            defer_reflect,
             ..
         } = &mut self.ws;
         let sym = self.symmetry.as_ref();
@@ -2162,7 +2187,7 @@ impl<const D: usize> Simulation<D> {
         std::mem::swap(nl, &mut last.fluid);
         std::mem::swap(wl, &mut last.wall);
         *lists_at = Some((p.pos.clone(), self.walls.pos.clone()));
-        if let Some(g) = sym {
+        if let Some(g) = sym.filter(|_| !*defer_reflect) {
             // After the lists' positions are recorded: a reflected particle makes them stale.
             g.reflect_back(&mut p.pos, &mut p.mom);
         }
