@@ -297,10 +297,6 @@ struct Workspace<const D: usize> {
     disp: Vec<Vector<D>>,
     /// Positions before the step's shifting (walled cases: `walls::hold_shifts`).
     pre_shift: Vec<Vector<D>>,
-    /// Set by the step around its shifting: the shift leaves the symmetry planes' reflection
-    /// to the step, which first undoes the shifts that crossed a wall (a held particle must
-    /// not keep a momentum reflected for a crossing undone).
-    defer_reflect: bool,
 }
 
 /// What [`Simulation::sampling_view`] returns: `[owned | ghost]` particle arrays and the walls
@@ -644,6 +640,7 @@ impl<const D: usize> Simulation<D> {
         k: &K,
         sp: &shifting::Params,
         acs: bool,
+        reflect: bool,
     ) -> Result<shifting::Info, Error> {
         let dx = self.params.h / self.params.h_over_dx;
         // Two particles approaching each other by the limit each: twice the limit. Without a
@@ -822,7 +819,7 @@ impl<const D: usize> Simulation<D> {
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
         p.pos.copy_from_slice(&pos[..n]);
-        if let Some(sym) = self.symmetry.as_ref().filter(|_| !self.ws.defer_reflect) {
+        if let Some(sym) = self.symmetry.as_ref().filter(|_| reflect) {
             sym.reflect_back(&mut p.pos, &mut p.mom);
         }
         self.ws.lists_at = None;
@@ -1860,7 +1857,8 @@ impl<const D: usize> Simulation<D> {
             self.restore();
             return Err(err);
         }
-        let returned = self.return_wall_crossings(dt, &mut forces);
+        let guarded = self.params.scheme.wall_guard.groups(&self.walls);
+        let returned = self.return_wall_crossings(dt, &guarded, &mut forces);
         if let Some(sym) = &self.symmetry {
             let p = &mut self.particles;
             sym.reflect_back(&mut p.pos, &mut p.mom);
@@ -1878,21 +1876,15 @@ impl<const D: usize> Simulation<D> {
         }
         if let Some(sp) = self.params.shifting {
             let t3 = std::time::Instant::now();
-            let guard = self
-                .params
-                .scheme
-                .wall_guard
-                .groups(&self.walls)
-                .contains(&true);
+            let guard = guarded.contains(&true);
             if guard {
                 self.ws.pre_shift.clone_from(&self.particles.pos);
             }
-            self.ws.defer_reflect = guard;
-            let info = self.shift(&sp, true);
-            self.ws.defer_reflect = false;
-            let info = info?;
+            // Guarded, the symmetry planes' reflection waits for the hold: a held particle
+            // must not keep a momentum reflected for a crossing undone.
+            let info = self.shift_reflecting(&sp, true, !guard)?;
             if guard {
-                self.hold_shifts_at_walls()?;
+                self.hold_shifts_at_walls(&guarded)?;
                 if let Some(sym) = &self.symmetry {
                     let p = &mut self.particles;
                     sym.reflect_back(&mut p.pos, &mut p.mom);
@@ -1907,13 +1899,17 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Puts back the particles that crossed a wall element within the step of length `dt`
-    /// ([`walls::return_crossings`], against the walls and their mirror images as the last
-    /// stage saw them), books the impulse on the step's wall `forces` (an image group's folded
-    /// back onto its group, reflected, as the stages' forces are); returns how many, over
-    /// every rank. Collective on several ranks.
-    fn return_wall_crossings(&mut self, dt: f64, forces: &mut [WallForce<D>]) -> u64 {
-        let guarded = self.params.scheme.wall_guard.groups(&self.walls);
+    /// Puts back the particles that crossed an element of a `guarded` group within the step
+    /// of length `dt` ([`walls::return_crossings`], against the walls and their mirror images
+    /// as the last stage saw them), books the impulse on the step's wall `forces` (an image
+    /// group's folded back onto its group, reflected, as the stages' forces are); returns how
+    /// many, over every rank. Collective on several ranks.
+    fn return_wall_crossings(
+        &mut self,
+        dt: f64,
+        guarded: &[bool],
+        forces: &mut [WallForce<D>],
+    ) -> u64 {
         if !guarded.contains(&true) {
             return 0;
         }
@@ -1925,7 +1921,7 @@ impl<const D: usize> Simulation<D> {
         let info = crate::walls::return_crossings(
             &self.domain,
             walls,
-            &guarded,
+            guarded,
             &self.ws.wl,
             dt,
             &self.ws.pos0,
@@ -1959,14 +1955,11 @@ impl<const D: usize> Simulation<D> {
         returned as u64
     }
 
-    /// Undoes the shifts that crossed a wall element ([`crate::walls::hold_shifts`]; the
-    /// positions before the shift in `ws.pre_shift`, the walls and their mirror images at the
-    /// step's end) and counts them in the ledger (`shift_holds`). Collective on several ranks.
-    fn hold_shifts_at_walls(&mut self) -> Result<(), Error> {
-        let guarded = self.params.scheme.wall_guard.groups(&self.walls);
-        if !guarded.contains(&true) {
-            return Ok(());
-        }
+    /// Undoes the shifts that crossed an element of a `guarded` group
+    /// ([`crate::walls::hold_shifts`]; the positions before the shift in `ws.pre_shift`, the
+    /// walls and their mirror images at the step's end) and counts them in the ledger
+    /// (`shift_holds`). Collective on several ranks.
+    fn hold_shifts_at_walls(&mut self, guarded: &[bool]) -> Result<(), Error> {
         if let Some(sym) = &self.symmetry {
             // The images at the step's end (on ranks the shifting mirrors the walls apart).
             let (images, groups) = (
@@ -1997,7 +1990,7 @@ impl<const D: usize> Simulation<D> {
         let held = crate::walls::hold_shifts(
             &self.domain,
             walls,
-            &guarded,
+            guarded,
             &list,
             before,
             &mut self.particles.pos,
@@ -2016,14 +2009,25 @@ impl<const D: usize> Simulation<D> {
 
     /// L-NIIPS on the current arrangement (paper §3), then, with `acs`, the advection
     /// correction of volume, mass and momentum by the total shift (§6).
+    ///
+    /// Particles that the shift carried across a symmetry plane are reflected back onto the
+    /// kept side, with their momentum.
     pub fn shift(&mut self, sp: &shifting::Params, acs: bool) -> Result<shifting::Info, Error> {
+        self.shift_reflecting(sp, acs, true)
+    }
+
+    /// [`Self::shift`], with the reflection at the symmetry planes left to the caller where
+    /// `reflect` is false (the step: its hold at the walls comes first).
+    fn shift_reflecting(
+        &mut self,
+        sp: &shifting::Params,
+        acs: bool,
+        reflect: bool,
+    ) -> Result<shifting::Info, Error> {
+        let h = self.params.h;
         match self.params.scheme.kernel {
-            KernelChoice::WendlandC6 => {
-                self.shift_with(&WendlandC6::<D>::new(self.params.h), sp, acs)
-            }
-            KernelChoice::WendlandC2 => {
-                self.shift_with(&WendlandC2::<D>::new(self.params.h), sp, acs)
-            }
+            KernelChoice::WendlandC6 => self.shift_with(&WendlandC6::<D>::new(h), sp, acs, reflect),
+            KernelChoice::WendlandC2 => self.shift_with(&WendlandC2::<D>::new(h), sp, acs, reflect),
         }
     }
 
@@ -2032,6 +2036,7 @@ impl<const D: usize> Simulation<D> {
         k: &K,
         sp: &shifting::Params,
         acs: bool,
+        reflect: bool,
     ) -> Result<shifting::Info, Error> {
         if self.ranks.is_some() {
             // On ranks the start lists also count the ranks' loads and serve the ACS over the
@@ -2040,7 +2045,7 @@ impl<const D: usize> Simulation<D> {
                 keep_start_lists: true,
                 ..*sp
             };
-            return self.shift_on_ranks(k, sp, acs);
+            return self.shift_on_ranks(k, sp, acs, reflect);
         }
         // Only the ACS reads the lists of the shift's start: without it one list serves.
         let sp = &shifting::Params {
@@ -2064,7 +2069,6 @@ impl<const D: usize> Simulation<D> {
             nl,
             wl,
             lists_at,
-            defer_reflect,
             ..
         } = &mut self.ws;
         let sym = self.symmetry.as_ref();
@@ -2187,7 +2191,7 @@ impl<const D: usize> Simulation<D> {
         std::mem::swap(nl, &mut last.fluid);
         std::mem::swap(wl, &mut last.wall);
         *lists_at = Some((p.pos.clone(), self.walls.pos.clone()));
-        if let Some(g) = sym.filter(|_| !*defer_reflect) {
+        if let Some(g) = sym.filter(|_| reflect) {
             // After the lists' positions are recorded: a reflected particle makes them stale.
             g.reflect_back(&mut p.pos, &mut p.mom);
         }
