@@ -211,12 +211,12 @@ fn the_cup_turns_the_jet_back() {
     // `cases/cup2d.toml` (H/Δ = 10, L-NIIPS + ACS, the half jet on a cup that turns a sheet
     // following its wall through 180°) to tU/H = 12.5, the force averaged over tU/H ∈
     // [7.5, 12.5]; the first water leaves the box at tU/H ≈ 6.4. Measured: force 1.86 ρQU;
-    // the water leaving moves back against the jet at 1.12 U on average (part of it the
-    // splash of the first impact, faster than U; 1.88 and 0.98 U with the paper's ACS
-    // volume flux). A turned jet gives 1 + w/U with w its
-    // exit velocity back: the test asks for more than a jet stopped dead (1) and for less
-    // than a full reversal (2) with a margin for the coarse run's transient, and for water
-    // leaving upward.
+    // the water leaving moves back against the jet at 1.12 U on average (1.88 and 0.98 U
+    // with the paper's ACS volume flux). A steadily turned jet gives 1 + w/U with w its exit
+    // velocity back; here w averages everything that has left, the first impact's splash
+    // (faster than U) included, in a flow not yet steady, so 1 + w/U overstates the force.
+    // The test asks for more than a jet stopped dead (1) and for less than a full reversal
+    // (2) with a margin for the coarse run's transient, and for water leaving upward.
     let (s, _out) = run_case(
         "cases/cup2d.toml",
         "cup",
