@@ -819,8 +819,8 @@ impl<const D: usize> Simulation<D> {
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
         p.pos.copy_from_slice(&pos[..n]);
-        if let Some(sym) = self.symmetry.as_ref().filter(|_| reflect) {
-            sym.reflect_back(&mut p.pos, &mut p.mom);
+        if reflect {
+            self.reflect_at_planes();
         }
         self.ws.lists_at = None;
         Ok(info)
@@ -1859,10 +1859,7 @@ impl<const D: usize> Simulation<D> {
         }
         let guarded = self.params.scheme.wall_guard.groups(&self.walls);
         let returned = self.return_wall_crossings(dt, &guarded, &mut forces);
-        if let Some(sym) = &self.symmetry {
-            let p = &mut self.particles;
-            sym.reflect_back(&mut p.pos, &mut p.mom);
-        }
+        self.reflect_at_planes();
         self.timings.update += t2.elapsed().as_secs_f64();
         if let Err(err) = self.report_wall_pressures() {
             self.restore();
@@ -1885,10 +1882,7 @@ impl<const D: usize> Simulation<D> {
             let info = self.shift_reflecting(&sp, true, !guard)?;
             if guard {
                 self.hold_shifts_at_walls(&guarded)?;
-                if let Some(sym) = &self.symmetry {
-                    let p = &mut self.particles;
-                    sym.reflect_back(&mut p.pos, &mut p.mom);
-                }
+                self.reflect_at_planes();
             }
             self.newton_iterations += info.newton_iterations;
             self.last_shift = Some(info);
@@ -1897,6 +1891,15 @@ impl<const D: usize> Simulation<D> {
         self.t += dt;
         self.step += 1;
         Ok(())
+    }
+
+    /// Reflects the particles that crossed a symmetry plane back into the half domain,
+    /// position and momentum ([`Symmetry::reflect_back`]).
+    fn reflect_at_planes(&mut self) {
+        if let Some(sym) = &self.symmetry {
+            let p = &mut self.particles;
+            sym.reflect_back(&mut p.pos, &mut p.mom);
+        }
     }
 
     /// Puts back the particles that crossed an element of a `guarded` group within the step
