@@ -6,6 +6,7 @@
 
 use crate::fluxes::WallPressure;
 use crate::kernel::KernelChoice;
+use crate::linalg::Preconditioner;
 pub use crate::preset::Preset;
 use crate::reconstruct::LimiterChoice;
 use crate::riemann::RiemannChoice;
@@ -622,6 +623,12 @@ pub struct ShiftingSpec {
     /// BiCGSTAB iterations at most (100).
     #[serde(default = "default_max_iter")]
     pub max_iter: usize,
+    /// BiCGSTAB's preconditioner: `"none"` (the paper's Algorithm 1) or `"block_jacobi"`
+    /// (the inverted diagonal blocks on the right; needs `product = "stored"`). Left out of
+    /// the serialised case when `"none"`, so that the fingerprints of the cases written
+    /// before the key existed do not change.
+    #[serde(default, skip_serializing_if = "is_no_preconditioner")]
+    pub preconditioner: Preconditioner,
     /// Free-surface treatment of the shifting and the ACS (`shifting/surface.rs`): `"auto"`
     /// (default: on when [`Case::open_domain`] finds a side of the fluid that is neither
     /// periodic nor walled), `"on"` or `"off"`. It also decides whether the case has a free
@@ -665,6 +672,7 @@ impl Default for ShiftingSpec {
             acs_volume: default_acs_volume(),
             tol: default_tol(),
             max_iter: default_max_iter(),
+            preconditioner: Preconditioner::None,
             free_surface: FreeSurfaceMode::Auto,
         }
     }
@@ -687,6 +695,9 @@ fn default_min_decrease() -> f64 {
 }
 fn default_stop_at_limit() -> bool {
     shifting::Params::default().stop_at_limit
+}
+fn is_no_preconditioner(p: &Preconditioner) -> bool {
+    *p == Preconditioner::None
 }
 fn is_stored(p: &Product) -> bool {
     *p == Product::Stored
@@ -1252,6 +1263,12 @@ impl Case {
             ));
         }
         range("shifting.tol", sh.tol, 1e-14, 1.0)?;
+        if sh.preconditioner == Preconditioner::BlockJacobi && sh.product != Product::Stored {
+            return Err(clash(
+                &["shifting.preconditioner", "shifting.product"],
+                "`shifting.preconditioner` = \"block_jacobi\" inverts the stored matrix's diagonal blocks and needs `shifting.product` = \"stored\"",
+            ));
+        }
         range("shifting.min_decrease", sh.min_decrease, 0.0, 1.0)?;
         // The volume closure holds the total volume at the domain's measure, which only a
         // domain filled with fluid has: with a free surface the fluid's volume is not fixed by
@@ -1927,6 +1944,7 @@ impl Case {
                 tol: sh.tol,
                 max_iter: sh.max_iter,
             },
+            preconditioner: sh.preconditioner,
             free_surface: self
                 .has_free_surface()
                 .then(crate::free_surface::Params::default),

@@ -329,6 +329,35 @@ fn volume_closure_is_refused_with_a_free_surface() {
     assert_eq!(c.shifting.free_surface, FreeSurfaceMode::Auto);
 }
 
+/// The block-Jacobi preconditioner inverts the stored matrix's blocks: with the matrix-free
+/// product it is refused, naming both keys; with the stored one it reaches the shifting.
+#[test]
+fn block_jacobi_needs_the_stored_product() {
+    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
+    let bj = "shifting.preconditioner=block_jacobi";
+    let e = tank(
+        closed,
+        &["shifting.method=lniips", bj, "shifting.product=matrix_free"],
+    )
+    .unwrap_err();
+    assert_eq!(e.problem.key(), Some("shifting.preconditioner"), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("shifting.product") && msg.contains("tank.toml"),
+        "{msg}"
+    );
+    let c = tank(closed, &["shifting.method=lniips", bj]).unwrap();
+    assert_eq!(
+        c.shifting_params().unwrap().preconditioner,
+        alesph::linalg::Preconditioner::BlockJacobi
+    );
+    let c = tank(closed, &["shifting.method=lniips"]).unwrap();
+    assert_eq!(
+        c.shifting_params().unwrap().preconditioner,
+        alesph::linalg::Preconditioner::None
+    );
+}
+
 /// Every case file of `cases/` except the jets is closed or periodic: "auto" leaves them
 /// without detection (their series are unchanged bit for bit); a jet's open box has a free
 /// surface.

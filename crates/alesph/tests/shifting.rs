@@ -746,3 +746,61 @@ fn the_lean_shifting_is_the_stored_shifting() {
     eprintln!("matrix-free against stored: positions {:.1e} Δ", d / dx);
     assert!(d < 1e-12 * dx, "positions differ by {:e} Δ", d / dx);
 }
+
+/// The block-Jacobi preconditioner (`shifting.preconditioner = "block_jacobi"`) on the
+/// shifting matrix of a walled 3D patch with a third of the particles frozen: it solves the
+/// system to the same solution as the plain BiCGSTAB (both to a tight tolerance), every
+/// diagonal block is invertible, and the result is bit for bit the same on 1 and 2 threads.
+#[test]
+fn the_block_jacobi_solve_is_the_plain_solve() {
+    use alesph::linalg::{bicgstab, bicgstab_right, BlockCsr, BlockJacobi, Params};
+    let (domain, mut pos, vol, walls) = support::unit_tank::<3>(7);
+    let mut rng = XorShift64(11);
+    perturb(&domain, &mut pos, || {
+        (2.0 * rng.uniform() - 1.0) * 0.1 / 7.0
+    });
+    let (n, dx) = (pos.len(), 1.0 / 7.0);
+    let vol = vec![vol; n];
+    let k = WendlandC6::<3>::new(2.0 * dx);
+    let nl = neighbours(&domain, &pos, k.support());
+    let wl = WallList::build(&domain, &pos, &walls.pos, k.support()).unwrap();
+    let w = Some((&wl, &walls));
+    let mut g = vec![Vector::ZERO; n];
+    concentration_gradient(&nl, w, &k, &vol, &mut g);
+    let frozen: Vec<bool> = (0..n).map(|i| i % 3 == 0).collect();
+    let (index, flagged) = flag(&nl, k.h(), 0.0, &g, &frozen);
+    let (start, cols, blocks) =
+        assemble(&nl, w, &k, &vol, &index, &flagged, MatrixChoice::Paper, dx);
+    let a = BlockCsr::from_parts(start, cols, blocks, flagged.len()).unwrap();
+    let b: Vec<f64> = flagged
+        .iter()
+        .flat_map(|&i| (g[i as usize] * k.h()).0)
+        .collect();
+    let params = Params {
+        tol: 1e-10,
+        max_iter: 2000,
+    };
+    let mut plain = vec![0.0; b.len()];
+    bicgstab(&a, &b, &mut plain, &params, &SerialComm).unwrap();
+    let m = BlockJacobi::from_rows(&a, |r| index[flagged[r] as usize]);
+    assert_eq!(m.singular, 0);
+    let mut runs = Vec::new();
+    for threads in [1, 2] {
+        let mut x = vec![0.0; b.len()];
+        let info = with_threads(threads, || {
+            bicgstab_right(&a, &m, &b, &mut x, &params, &SerialComm).unwrap()
+        });
+        eprintln!(
+            "{threads} threads: {} iterations (plain solve: to the same tolerance)",
+            info.iterations
+        );
+        runs.push(x);
+    }
+    assert_eq!(runs[0], runs[1], "thread count");
+    let scale = plain.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let d = plain
+        .iter()
+        .zip(&runs[0])
+        .fold(0.0f64, |s, (p, q)| s.max((p - q).abs()));
+    assert!(d < 1e-7 * scale, "{d:e} of {scale:e}");
+}

@@ -5,6 +5,8 @@
 //! - [`bicgstab`]: the parallel BiCGSTAB of the paper's Algorithm 1 (van der Vorst 1992), with
 //!   the misprint of its line 8 corrected to `β = (ρ/ρ_old)(α/ω)` and a relative tolerance.
 //!
+//! - [`BlockJacobi`] and [`bicgstab_right`]: the inverted diagonal blocks as a right
+//!   preconditioner (`shifting.preconditioner = "block_jacobi"`).
 //! - [`HaloCsr`]: a row-distributed block matrix whose product exchanges only the halo, the
 //!   entries of other ranks its rows read (the default distributed product).
 //!
@@ -17,10 +19,12 @@
 mod bicgstab;
 mod block_csr;
 mod halo;
+mod jacobi;
 
 pub use bicgstab::{bicgstab, Error, Info, Params};
 pub use block_csr::{BlockCsr, BlockCsrError};
 pub use halo::{Error as HaloError, HaloCsr, HaloPlan};
+pub use jacobi::{bicgstab_right, BlockJacobi, Preconditioner};
 
 use crate::parallel::Communicator;
 

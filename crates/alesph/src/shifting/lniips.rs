@@ -21,7 +21,9 @@ use super::surface::Surface;
 use crate::domain::Domain;
 use crate::free_surface;
 use crate::kernel::Kernel;
-use crate::linalg::{self, bicgstab, BlockCsr, HaloCsr};
+use crate::linalg::{
+    self, bicgstab, bicgstab_right, BlockCsr, BlockJacobi, HaloCsr, Preconditioner,
+};
 use crate::math::Vector;
 use crate::neighbors::{self, NeighborList, WallList};
 use crate::parallel::{Communicator, Halo};
@@ -81,6 +83,8 @@ pub struct Params {
     pub keep_start_lists: bool,
     /// BiCGSTAB parameters (paper: tol 0.01, 100 iterations; relative tolerance here).
     pub solver: linalg::Params,
+    /// BiCGSTAB's preconditioner (paper: none). Block Jacobi needs the stored product.
+    pub preconditioner: Preconditioner,
     /// Free-surface treatment (`surface.rs`): detection with these parameters at the start of
     /// every call, then no shift of surface particles and no normal shift near them. `None`
     /// (default): no detection, for domains that are periodic or closed by walls, which then
@@ -101,6 +105,7 @@ impl Default for Params {
             keep_start_lists: true,
             acs_volume: super::AcsVolume::Paper,
             solver: linalg::Params::default(),
+            preconditioner: Preconditioner::None,
             free_surface: None,
         }
     }
@@ -462,6 +467,11 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
     let n = pos.len();
     let owned = n - ghosts.map_or(0, |g| g.ghosts()) - halo.map_or(0, |hl| hl.len());
     let h = kernel.h();
+    if params.preconditioner == Preconditioner::BlockJacobi && params.product != Product::Stored {
+        return Err(Error::Matrix(
+            "the block-Jacobi preconditioner needs the stored product".into(),
+        ));
+    }
     let limit = params.max_shift.map(|f| f * dx);
     // `held`: for the whole call (inlet band), unlike particles frozen on reaching the limit.
     // `surface`: the constraint of the call's start. `last`: the last iteration's step, kept
@@ -683,11 +693,18 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                     .map_err(|e| Error::Matrix(e.to_string()))?;
                 info.matrix_bytes = info.matrix_bytes.max(a.memory_bytes());
                 info.matrix_blocks = info.matrix_blocks.max(a.nnz_blocks());
+                // Row r's own column is its unknown's (global) index.
+                let m = (params.preconditioner == Preconditioner::BlockJacobi)
+                    .then(|| BlockJacobi::from_rows(&a, |r| index[flagged[r] as usize]));
+                let solve = |op: &dyn linalg::LinOp, x: &mut [f64]| match &m {
+                    None => bicgstab(op, &b, x, &params.solver, comm),
+                    Some(m) => bicgstab_right(op, m, &b, x, &params.solver, comm),
+                };
                 let (solved, a) = match halo {
                     None => {
                         info.seconds[1] += t1.elapsed().as_secs_f64();
                         let t2 = Instant::now();
-                        let solved = bicgstab(&a, &b, &mut x, &params.solver, comm);
+                        let solved = solve(&a, &mut x);
                         info.seconds[2] += t2.elapsed().as_secs_f64();
                         (solved, a)
                     }
@@ -695,7 +712,7 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
                         let op = HaloCsr::new(a, comm).map_err(|e| Error::Matrix(e.to_string()))?;
                         info.seconds[1] += t1.elapsed().as_secs_f64();
                         let t2 = Instant::now();
-                        let solved = bicgstab(&op, &b, &mut x, &params.solver, comm);
+                        let solved = solve(&op, &mut x);
                         info.seconds[2] += t2.elapsed().as_secs_f64();
                         (solved, op.into_local())
                     }
