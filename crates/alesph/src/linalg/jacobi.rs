@@ -1,9 +1,11 @@
 //! Block-Jacobi right preconditioning of [`bicgstab`] (case key `shifting.preconditioner`).
 //!
-//! Why: next to a free surface the shifting system's diagonal blocks span orders of
-//! magnitude (a particle with half its support missing against one in the bulk), and the
-//! unpreconditioned BiCGSTAB of the paper's Algorithm 1 then stops at its 100 iterations far
-//! from the tolerance (the Pelton bucket: every solve, `docs/validation.md`). With
+//! Why it exists: on the Pelton bucket the unpreconditioned BiCGSTAB of the paper's
+//! Algorithm 1 ends every solve at its 100 iterations far from the tolerance
+//! (`docs/validation.md`), and one guess was the spread of the diagonal blocks next to a free
+//! surface (a particle with half its support missing against one in the bulk). Measured, it
+//! halves the iterations of the 2D cup's solves but does not help the bucket's, so it is not
+//! the default. With
 //! `M = blockdiag(A_ii)` the solver works on `A M⁻¹ y = b` and returns `x = M⁻¹ y`: a right
 //! preconditioner leaves the residual `b − A x` the one tested against the tolerance, so
 //! `tol` means what it means without it. `M⁻¹` is applied to this rank's entries before the
@@ -118,8 +120,8 @@ mod tests {
     use super::*;
     use crate::parallel::SerialComm;
 
-    /// Preconditioned and plain solves reach the same solution, that of a direct solve, and a
-    /// system with badly scaled rows needs fewer iterations with the preconditioner.
+    /// The preconditioned solve reaches the direct solve's solution, and on a system with
+    /// badly scaled rows in fewer iterations than the plain one.
     #[test]
     fn block_jacobi_solves_as_the_direct_solver_in_fewer_iterations() {
         let n = 40;
