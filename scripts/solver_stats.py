@@ -9,7 +9,17 @@ many rows had a solve that did not reach the tolerance (`solver_failures` > 0), 
 largest relative residual (`bicgstab_residual`, the step's last solve), the median of
 L-inf(grad C) after the step over before it, and the shifting's seconds per row. A row
 describes its own step only, so these are samples of the run, not sums. Standard library only.
+
+Where `series.csv` has them (runs since 2026-12-24), a second table: the shifting rows with a
+step undone (`rejected_steps` > 0), and where the particle that sets L-inf(grad C) after the
+step sits (`linf_theta`: 1 within half a kernel radius of a free surface, between 0 and 1 in
+the ramp out to a kernel radius, 0 in the bulk or without a free surface).
+
+Where the run wrote snapshots (case key `snapshots`), a third table: per snapshot the count and
+the median and 90th percentile of h|grad C| of the particles that the output's detection
+marks interior (`free_surface` 0) and second layer (1).
 """
+import glob
 import csv
 import os
 import sys
@@ -25,6 +35,9 @@ def main(folders):
     print("|---|---|---|---|---|---|---|---|")
     for d in folders:
         rows = list(csv.DictReader(open(os.path.join(d, "series.csv"))))
+        if not rows or "newton_iterations" not in rows[0]:
+            print(f"| {os.path.basename(os.path.normpath(d))} | no shifting | | | | | | |")
+            continue
         act = [r for r in rows if float(r["newton_iterations"]) > 0]
         newton = sum(float(r["newton_iterations"]) for r in act)
         bicg = sum(float(r["bicgstab_iterations"]) for r in act)
@@ -44,7 +57,53 @@ def main(folders):
         )
 
 
+def layers(folders):
+    runs = []
+    for d in folders:
+        rows = list(csv.DictReader(open(os.path.join(d, "series.csv"))))
+        if rows and "linf_theta" in rows[0]:
+            runs.append((d, [r for r in rows if float(r["newton_iterations"]) > 0]))
+    if not runs:
+        return
+    print()
+    print("| run | shifting rows | a step undone | L∞ set at θ = 1 | at 0 < θ < 1 | at θ = 0 |")
+    print("|---|---|---|---|---|---|")
+    for d, act in runs:
+        theta = [float(r["linf_theta"]) for r in act]
+        undone = sum(1 for r in act if float(r["rejected_steps"]) > 0)
+        print(
+            f"| {os.path.basename(os.path.normpath(d))} | {len(act)} | {undone} | "
+            f"{sum(1 for t in theta if t >= 1.0)} | {sum(1 for t in theta if 0.0 < t < 1.0)} | "
+            f"{sum(1 for t in theta if t == 0.0)} |"
+        )
+
+
+def pct(v, q):
+    v = sorted(v)
+    return v[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
+
+
+def snapshots(folders):
+    lines = []
+    for d in folders:
+        for f in sorted(glob.glob(os.path.join(d, "snapshots", "particles_*.csv"))):
+            rows = list(csv.DictReader(open(f)))
+            cells = []
+            for flag in ("0", "1"):
+                v = [float(r["h_grad_c"]) for r in rows if r["free_surface"] == flag]
+                cells.append(f"{len(v)} | {pct(v, 0.5):.3f} | {pct(v, 0.9):.3f}")
+            name = os.path.basename(os.path.normpath(d))
+            lines.append(f"| {name} | {os.path.basename(f)} | {len(rows)} | " + " | ".join(cells) + " |")
+    if lines:
+        print()
+        print("| run | snapshot | particles | interior | median | 90 % | second layer | median | 90 % |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        print("\n".join(lines))
+
+
 if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit(__doc__)
     main(sys.argv[1:])
+    layers(sys.argv[1:])
+    snapshots(sys.argv[1:])

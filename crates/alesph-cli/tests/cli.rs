@@ -662,6 +662,8 @@ fn shifted_taylor_green_stays_regular() {
         "bicgstab_residual",
         "clamped",
         "shifting_step_seconds",
+        "rejected_steps",
+        "linf_theta",
     ] {
         assert!(header.split(',').any(|c| c == k), "series.csv lacks {k}");
     }

@@ -623,6 +623,12 @@ pub struct ShiftingSpec {
     /// BiCGSTAB iterations at most (100).
     #[serde(default = "default_max_iter")]
     pub max_iter: usize,
+    /// An unconverged BiCGSTAB solve gives its last iterate (`false`, default: the paper's
+    /// Algorithm 1) or its least-residual one (`true`). Left out of the serialised case when
+    /// `false`, so that the fingerprints of the cases written before the key existed do not
+    /// change.
+    #[serde(default = "default_keep_best", skip_serializing_if = "is_false")]
+    pub keep_best: bool,
     /// BiCGSTAB's preconditioner: `"none"` (the paper's Algorithm 1) or `"block_jacobi"`
     /// (the inverted diagonal blocks on the right; needs `product = "stored"`). Left out of
     /// the serialised case when `"none"`, so that the fingerprints of the cases written
@@ -672,6 +678,7 @@ impl Default for ShiftingSpec {
             acs_volume: default_acs_volume(),
             tol: default_tol(),
             max_iter: default_max_iter(),
+            keep_best: default_keep_best(),
             preconditioner: Preconditioner::None,
             free_surface: FreeSurfaceMode::Auto,
         }
@@ -710,6 +717,9 @@ fn default_tol() -> f64 {
 }
 fn default_max_iter() -> usize {
     shifting::Params::default().solver.max_iter
+}
+fn default_keep_best() -> bool {
+    shifting::Params::default().solver.keep_best
 }
 
 /// Initial state of the uniform and tank cases (key `[initial]`).
@@ -1943,6 +1953,7 @@ impl Case {
             solver: crate::linalg::Params {
                 tol: sh.tol,
                 max_iter: sh.max_iter,
+                keep_best: sh.keep_best,
             },
             preconditioner: sh.preconditioner,
             free_surface: self

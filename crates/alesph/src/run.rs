@@ -493,6 +493,8 @@ impl Outputs {
                 i.clamped as f64,
                 (i.unconverged_solves + i.failed_solves) as f64,
                 i.seconds.iter().sum::<f64>(),
+                i.rejected_steps as f64,
+                i.linf_theta,
             ]);
         }
         series.row(&row).map_err(io_err(&self.series_path))
@@ -1198,7 +1200,7 @@ fn summary(
 }
 
 /// Per-step shifting diagnostics in `series.csv` (the last step's L-NIIPS call).
-const SHIFT_COLUMNS: [&str; 9] = [
+const SHIFT_COLUMNS: [&str; 11] = [
     "linf_gradc_before",
     "linf_gradc_after",
     "flagged",
@@ -1208,6 +1210,8 @@ const SHIFT_COLUMNS: [&str; 9] = [
     "clamped",
     "solver_failures",
     "shifting_step_seconds",
+    "rejected_steps",
+    "linf_theta",
 ];
 
 /// The particles as CSV (`final_particles.csv`, the snapshots): position, pressure, speed,

@@ -1085,6 +1085,7 @@ fn an_unlimited_shift_with_a_surface_and_a_plane_on_ranks_is_the_one_rank_shift(
         solver: alesph::linalg::Params {
             tol: 1e-12,
             max_iter: 2000,
+            ..Default::default()
         },
         threshold: 0.0,
         min_decrease: 0.0,

@@ -147,12 +147,21 @@ fn drop_at_rest_keeps_its_volume_and_extent() {
 
 /// One L-NIIPS call (five Newton iterations) on a perturbed square in free space: the constraint it used, the total shifts and the L∞ history.
 fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
-    let (s, total, info) = call(amp, Some(0.02));
+    let (s, total, info, _) = call(amp, Some(0.02));
     (s, total, info.history)
 }
 
-/// [`one_call`] with the shift limit `limit` (fraction of Δ), returning the call's `Info`.
-fn call(amp: f64, limit: Option<f64>) -> (shifting::Surface<2>, Vec<Vector<2>>, shifting::Info) {
+/// [`one_call`] with the shift limit `limit` (fraction of Δ), returning the call's `Info` and
+/// the final positions.
+fn call(
+    amp: f64,
+    limit: Option<f64>,
+) -> (
+    shifting::Surface<2>,
+    Vec<Vector<2>>,
+    shifting::Info,
+    Vec<Vector<2>>,
+) {
     let (mut pos, vol) = square(amp, 3);
     let vol = vec![vol; pos.len()];
     let domain = open_box();
@@ -189,7 +198,7 @@ fn call(amp: f64, limit: Option<f64>) -> (shifting::Surface<2>, Vec<Vector<2>>, 
     .unwrap();
     let fs = info.free_surface.expect("the detection ran");
     assert_eq!(fs.surface, 4 * (N - 1), "{fs:?}");
-    (before.surface.expect("constraint kept"), total, info)
+    (before.surface.expect("constraint kept"), total, info, pos)
 }
 
 /// The backtracking of the constrained iteration (`shifting/lniips.rs`, `Step`): without the
@@ -199,7 +208,7 @@ fn call(amp: f64, limit: Option<f64>) -> (shifting::Surface<2>, Vec<Vector<2>>, 
 /// the call reports the rejections.
 #[test]
 fn constrained_steps_that_raise_linf_are_undone() {
-    let (_, _, info) = call(0.1, None);
+    let (_, _, info, _) = call(0.1, None);
     let h = &info.history;
     assert!(
         h.windows(2).all(|w| w[1] <= w[0]),
@@ -207,6 +216,33 @@ fn constrained_steps_that_raise_linf_are_undone() {
     );
     assert!(info.rejected_steps > 0, "no step was rejected: {h:?}");
     assert!(h[h.len() - 1] < 0.5 * h[0], "L∞ did not fall: {h:?}");
+}
+
+/// `Info::linf_theta` (series.csv's `linf_theta`) is `θ` of the particle that sets the call's
+/// final `L∞(P∇C)`, recomputed here from the final positions with the call's constraint.
+#[test]
+fn the_call_reports_where_its_final_residual_sits() {
+    let (s, _, info, pos) = call(0.1, Some(0.02));
+    let vol = vec![square(0.1, 3).1; pos.len()];
+    let k = WendlandC6::<2>::new(2.0 * DX);
+    let nl = neighbours(&open_box(), &pos, k.support());
+    let mut g = vec![Vector::<2>::ZERO; pos.len()];
+    shifting::concentration_gradient(&nl, None, &k, &vol, &mut g);
+    let h = 2.0 * DX;
+    let (mut worst, mut theta) = (0.0f64, -1.0f64);
+    for (i, gi) in g.iter().enumerate() {
+        let v = h * s.project(i, *gi).norm();
+        if v > worst {
+            (worst, theta) = (v, s.theta[i]);
+        }
+    }
+    assert!(
+        (worst - info.linf_after).abs() <= 1e-12 * worst,
+        "{worst} {}",
+        info.linf_after
+    );
+    assert_eq!(info.linf_theta, theta);
+    assert!((0.0..=1.0).contains(&theta), "{theta}");
 }
 
 #[test]
@@ -327,6 +363,22 @@ fn volume_closure_is_refused_with_a_free_surface() {
     let c = tank(obstacle, &["shifting.method=lniips"]).unwrap();
     assert!(c.shifting_params().unwrap().free_surface.is_some());
     assert_eq!(c.shifting.free_surface, FreeSurfaceMode::Auto);
+}
+
+/// `shifting.keep_best` (the least-residual iterate of an unconverged solve) is off by
+/// default, reaches the solver when set, stays out of the serialised case when off (so the
+/// fingerprints of older cases hold), and a value that is not a boolean names the key.
+#[test]
+fn keep_best_is_opt_in() {
+    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
+    let on = ["shifting.method=lniips", "shifting.keep_best=true"];
+    let c = tank(closed, &on[..1]).unwrap();
+    assert!(!c.shifting_params().unwrap().solver.keep_best);
+    assert!(!serde_json::to_string(&c).unwrap().contains("keep_best"));
+    let c = tank(closed, &on).unwrap();
+    assert!(c.shifting_params().unwrap().solver.keep_best);
+    let e = tank(closed, &["shifting.keep_best=often"]).unwrap_err();
+    assert!(e.to_string().contains("keep_best"), "{e}");
 }
 
 /// The block-Jacobi preconditioner inverts the stored matrix's blocks: with the matrix-free

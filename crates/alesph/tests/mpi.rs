@@ -126,6 +126,7 @@ fn distributed_bicgstab(comm: &MpiComm) {
             Params {
                 tol: 1e-8,
                 max_iter: 500,
+                ..Default::default()
             },
             false,
         ),

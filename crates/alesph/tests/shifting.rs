@@ -663,6 +663,7 @@ fn the_lean_shifting_is_the_stored_shifting() {
             solver: alesph::linalg::Params {
                 tol: 1e-10,
                 max_iter: 500,
+                ..Default::default()
             },
             ..Params::default()
         };
@@ -779,6 +780,7 @@ fn the_block_jacobi_solve_is_the_plain_solve() {
     let params = Params {
         tol: 1e-10,
         max_iter: 2000,
+        ..Default::default()
     };
     let mut plain = vec![0.0; b.len()];
     bicgstab(&a, &b, &mut plain, &params, &SerialComm).unwrap();

@@ -888,6 +888,7 @@ fn the_matrix_free_product_next_to_a_plane_is_the_stored_matrix() {
         solver: alesph::linalg::Params {
             tol: 1e-10,
             max_iter: 500,
+            ..Default::default()
         },
         ..Default::default()
     };

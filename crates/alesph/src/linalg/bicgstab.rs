@@ -32,14 +32,23 @@ pub struct Params {
     pub tol: f64,
     /// Maximum number of iterations (loop passes of Algorithm 1).
     pub max_iter: usize,
+    /// After `max_iter` passes without convergence, leave in `x` the iterate of least
+    /// residual seen (`x₀ = 0` included) instead of the last one. BiCGSTAB's residual is not
+    /// monotone: on the Pelton bucket's systems the last iterate's residual reached 798 ‖b‖
+    /// while earlier ones were below ‖b‖. A converged solve is the same either way (its
+    /// iterate is the least). Algorithm 1 returns the last (`false`, default: on the bucket
+    /// the best iterate halved the median residual and left `L∞(∇C)` where it was,
+    /// docs/validation.md).
+    pub keep_best: bool,
 }
 
 impl Default for Params {
-    /// The paper's Algorithm 1: `tol = 0.01`, `maxIter = 100`.
+    /// The paper's Algorithm 1: `tol = 0.01`, `maxIter = 100`, the last iterate.
     fn default() -> Self {
         Params {
             tol: 0.01,
             max_iter: 100,
+            keep_best: false,
         }
     }
 }
@@ -58,9 +67,9 @@ pub struct Info {
     pub matvecs: usize,
 }
 
-/// Why a solve failed. In every case `x` holds the last finite iterate (for
-/// [`Error::NoConvergence`] and [`Error::Breakdown`] the caller may still use it; the
-/// residual it reached is in the `info`).
+/// Why a solve failed. `x` holds the last finite iterate, or for [`Error::NoConvergence`] with
+/// [`Params::keep_best`] the least-residual one (for [`Error::NoConvergence`] and
+/// [`Error::Breakdown`] the caller may still use it; the residual it reached is in the `info`).
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum Error {
     /// A quantity the next step divides by is exactly zero.
@@ -161,7 +170,8 @@ fn zip3(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64, f64) -> f64 
 /// # Errors
 /// [`Error::Breakdown`] when `ρ`, `r̂ᵀv`, `tᵀt` (with `s` not yet converged) or `ω` is zero;
 /// [`Error::NonFinite`] when a reduced quantity is NaN or infinite; [`Error::NoConvergence`]
-/// after `max_iter` passes. In all three `x` keeps the last finite iterate.
+/// after `max_iter` passes. In all three `x` keeps the last finite iterate, except that with
+/// `keep_best` an unconverged solve leaves the least-residual one (its residual in `info`).
 ///
 /// # Panics
 /// If `b` or `x` does not have `op.nrows()` entries, or the gathered vector does not have
@@ -207,6 +217,8 @@ pub fn bicgstab(
     let (mut rho_old, mut alpha, mut omega) = (1.0f64, 1.0f64, 1.0f64);
     // Line 6's ρ = r̂ᵀr of the first pass: r̂ = r = b.
     let mut rho = bb;
+    // The least residual of a full pass so far and its iterate (`None`: `x₀ = 0`).
+    let mut best = (bnorm, None::<Vec<f64>>);
 
     let mut gather_apply = |local: &[f64], out: &mut [f64], info: &mut Info| {
         op.gather(comm, local, &mut global);
@@ -305,9 +317,23 @@ pub fn bicgstab(
         if rnorm <= target {
             return Ok(info);
         }
+        if params.keep_best && rnorm < best.0 {
+            best.0 = rnorm;
+            match &mut best.1 {
+                Some(v) => v.copy_from_slice(x),
+                None => best.1 = Some(x.to_vec()),
+            }
+        }
         // Line 27.
         rho_old = rho;
         rho = rr_rhat_r[1];
+    }
+    if params.keep_best && best.0 < info.residual * bnorm {
+        match &best.1 {
+            Some(v) => x.copy_from_slice(v),
+            None => x.fill(0.0),
+        }
+        info.residual = best.0 / bnorm;
     }
     Err(Error::NoConvergence { info })
 }
@@ -353,6 +379,7 @@ mod tests {
         let params = Params {
             tol: 1e-10,
             max_iter: 200,
+            ..Default::default()
         };
         let info = bicgstab(&a, &b, &mut x, &params, &SerialComm).unwrap();
         assert!(rel_err(&x, &exact) < 1e-8, "{}", rel_err(&x, &exact));
@@ -385,7 +412,8 @@ mod tests {
             Params::default(),
             Params {
                 tol: 0.01,
-                max_iter: 100
+                max_iter: 100,
+                keep_best: false,
             }
         );
         for scale in [1e-6, 1.0, 1e6] {
@@ -423,6 +451,7 @@ mod tests {
             let params = Params {
                 tol: 1e-10,
                 max_iter: n,
+                ..Default::default()
             };
             let info = bicgstab(&a, &b, &mut x, &params, &SerialComm)
                 .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
@@ -496,6 +525,7 @@ mod tests {
         let params = Params {
             tol: 1e-12,
             max_iter: 1,
+            ..Default::default()
         };
         let err = bicgstab(&a, &b, &mut x, &params, &SerialComm).unwrap_err();
         let Error::NoConvergence { info } = err else {
@@ -507,6 +537,44 @@ mod tests {
         assert_eq!(info.initial_residual, norm(&b));
         // x is the iterate reached, and info.residual is its residual.
         assert!((residual_of(&a, &b, &x) - info.residual).abs() < 1e-12);
+    }
+
+    /// An unconverged solve with `keep_best` leaves the least-residual iterate: its true
+    /// residual is the one reported, never above ‖b‖ (`x₀ = 0`) nor above the last
+    /// iterate's, and strictly below the last one on some of these indefinite systems.
+    #[test]
+    fn an_unconverged_solve_keeps_its_best_iterate() {
+        let mut strictly = 0;
+        for seed in 0..12 {
+            let a = random_matrix::<3>(40, 4, 0.0, 100 + seed);
+            let b = random_vec(a.nrows(), 200 + seed);
+            let solve = |keep_best| {
+                let params = Params {
+                    tol: 1e-12,
+                    max_iter: 15,
+                    keep_best,
+                };
+                let mut x = vec![0.0; a.nrows()];
+                match bicgstab(&a, &b, &mut x, &params, &SerialComm) {
+                    Err(Error::NoConvergence { info }) => Some((x, info)),
+                    _ => None,
+                }
+            };
+            let (Some((xb, ib)), Some((xl, il))) = (solve(true), solve(false)) else {
+                continue;
+            };
+            let (rb, rl) = (residual_of(&a, &b, &xb), residual_of(&a, &b, &xl));
+            assert!(
+                (rb - ib.residual).abs() <= 1e-9 * rb.max(1.0),
+                "{rb} {ib:?}"
+            );
+            assert!(rb <= 1.0 + 1e-12 && rb <= rl * (1.0 + 1e-9), "{rb} {rl}");
+            assert_eq!((ib.iterations, ib.matvecs), (il.iterations, il.matvecs));
+            if rb < 0.5 * rl {
+                strictly += 1;
+            }
+        }
+        assert!(strictly > 0, "no system where the last iterate was worse");
     }
 
     #[test]
@@ -544,6 +612,7 @@ mod tests {
         let params = Params {
             tol: 1e-8,
             max_iter: 100,
+            ..Default::default()
         };
         let run = |threads| {
             with_threads(threads, || {
@@ -569,6 +638,7 @@ mod tests {
         let params = Params {
             tol: 1e-10,
             max_iter: 100,
+            ..Default::default()
         };
         let mut xs = vec![0.0; a.nrows()];
         let serial = bicgstab(&a, &b, &mut xs, &params, &SerialComm).unwrap();
@@ -598,6 +668,7 @@ mod tests {
         let params = Params {
             tol: 1e-10,
             max_iter: 200,
+            ..Default::default()
         };
         let mut xs = vec![0.0; a.nrows()];
         let serial = bicgstab(&a, &b, &mut xs, &params, &SerialComm).unwrap();

@@ -140,6 +140,7 @@ mod tests {
         let params = Params {
             tol: 1e-10,
             max_iter: 1000,
+            ..Default::default()
         };
         let m = BlockJacobi::from_rows(&a, |r| r as u32);
         assert_eq!(m.singular, 0);

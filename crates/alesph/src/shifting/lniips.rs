@@ -133,6 +133,10 @@ pub struct Info {
     /// Steps of the constrained (free-surface) iteration undone because they raised `L∞(∇C)`
     /// (each halving counts one).
     pub rejected_steps: usize,
+    /// With a free surface, `θ` (`surface.rs`) of the particle that sets `L∞(∇C)` after the
+    /// call: 0 in the bulk, 1 within half a kernel radius of the surface (shifted only
+    /// tangentially), between in the ramp. 0 without the free-surface treatment.
+    pub linf_theta: f64,
     /// Solves that did not reach the tolerance (their iterate was still used).
     pub unconverged_solves: usize,
     /// Solves that broke down (the iteration stopped there).
@@ -843,6 +847,9 @@ fn lniips_rows<const D: usize, K: Kernel<D>>(
         }
         debug_assert!(index.len() == n);
     }
+    if let Some(sf) = &surface {
+        info.linf_theta = linf_theta(comm, h, sf, &grad_c[..owned], info.linf_after);
+    }
     before.surface = surface;
     if let Some(hl) = halo {
         hl.fill_vectors(comm, &mut total);
@@ -900,6 +907,24 @@ fn release_held<const D: usize>(held: &[bool], grad_c: &mut [Vector<D>]) {
             *g = Vector::ZERO;
         }
     }
+}
+
+/// `θ` of the particle that sets `l = L∞(P∇C)` over all ranks (the largest where several
+/// do): where the residual that the call leaves sits relative to a free surface.
+fn linf_theta<const D: usize>(
+    comm: &dyn Communicator,
+    h: f64,
+    sf: &Surface<D>,
+    grad_c: &[Vector<D>],
+    l: f64,
+) -> f64 {
+    let local = grad_c
+        .iter()
+        .zip(&sf.theta)
+        .filter(|(g, _)| h * g.norm() == l)
+        .map(|(_, &t)| t)
+        .fold(-1.0, f64::max);
+    comm.all_reduce_max(local).max(0.0)
 }
 
 /// Halvings of a rejected step before the iteration stops (a step of a quarter length).
