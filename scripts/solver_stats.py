@@ -19,10 +19,17 @@ Where the run wrote snapshots (case key `snapshots`), a third table: per snapsho
 the median and 90th percentile of h|grad C| of the particles that the output's detection
 marks interior (`free_surface` 0) and second layer (1).
 """
+import functools
 import glob
 import csv
 import os
 import sys
+
+
+@functools.lru_cache(maxsize=None)
+def series(d):
+    """The rows of `d/series.csv` (read once for both tables)."""
+    return list(csv.DictReader(open(os.path.join(d, "series.csv"))))
 
 
 def median(v):
@@ -34,7 +41,7 @@ def main(folders):
     print("| run | shifting rows | Newton / row | BiCGSTAB / Newton | rows unconverged | residual median / max | L∞ after / before, median | shifting s / row |")
     print("|---|---|---|---|---|---|---|---|")
     for d in folders:
-        rows = list(csv.DictReader(open(os.path.join(d, "series.csv"))))
+        rows = series(d)
         if not rows or "newton_iterations" not in rows[0]:
             print(f"| {os.path.basename(os.path.normpath(d))} | no shifting | | | | | | |")
             continue
@@ -60,7 +67,7 @@ def main(folders):
 def layers(folders):
     runs = []
     for d in folders:
-        rows = list(csv.DictReader(open(os.path.join(d, "series.csv"))))
+        rows = series(d)
         if rows and "linf_theta" in rows[0]:
             runs.append((d, [r for r in rows if float(r["newton_iterations"]) > 0]))
     if not runs:

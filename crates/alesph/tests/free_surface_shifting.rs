@@ -329,6 +329,9 @@ fn acs_volume_is_not_created_across_the_surface() {
     assert!(dv_on.abs() < dv_off.abs(), "{dv_on} vs {dv_off}");
 }
 
+/// The wall group that closes the tank of [`tank`]: a box around `[0, 1]²`, fluid inside.
+const CLOSED: &str = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
+
 /// A small tank case: walls `walls` (TOML), domain `[0, 1]²` not periodic, `extra` keys.
 fn tank(walls: &str, extra: &[&str]) -> Result<Case, alesph::config::Error> {
     let text = format!(
@@ -340,11 +343,10 @@ fn tank(walls: &str, extra: &[&str]) -> Result<Case, alesph::config::Error> {
 
 #[test]
 fn volume_closure_is_refused_with_a_free_surface() {
-    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
     let obstacle = "[[walls]]\nname = \"block\"\nshape = \"box\"\nlo = [0.4, 0.4]\nhi = [0.6, 0.6]\nfluid = \"outside\"\n";
     let closure = "scheme.volume_closure=true";
     // Closed: allowed, and no free surface.
-    let c = tank(closed, &[closure]).unwrap();
+    let c = tank(CLOSED, &[closure]).unwrap();
     assert!(!c.has_free_surface());
     // Open (the domain's sides are free): refused, naming the key.
     let e = tank(obstacle, &[closure]).unwrap_err();
@@ -355,7 +357,7 @@ fn volume_closure_is_refused_with_a_free_surface() {
         "{msg}"
     );
     // Declared on a closed case: refused too; declared off on the open one: the user's call.
-    let e = tank(closed, &[closure, "shifting.free_surface=on"]).unwrap_err();
+    let e = tank(CLOSED, &[closure, "shifting.free_surface=on"]).unwrap_err();
     assert_eq!(e.problem.key(), Some("scheme.volume_closure"), "{e}");
     let c = tank(obstacle, &[closure, "shifting.free_surface=off"]).unwrap();
     assert!(!c.has_free_surface());
@@ -370,14 +372,13 @@ fn volume_closure_is_refused_with_a_free_surface() {
 /// fingerprints of older cases hold), and a value that is not a boolean names the key.
 #[test]
 fn keep_best_is_opt_in() {
-    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
     let on = ["shifting.method=lniips", "shifting.keep_best=true"];
-    let c = tank(closed, &on[..1]).unwrap();
+    let c = tank(CLOSED, &on[..1]).unwrap();
     assert!(!c.shifting_params().unwrap().solver.keep_best);
     assert!(!serde_json::to_string(&c).unwrap().contains("keep_best"));
-    let c = tank(closed, &on).unwrap();
+    let c = tank(CLOSED, &on).unwrap();
     assert!(c.shifting_params().unwrap().solver.keep_best);
-    let e = tank(closed, &["shifting.keep_best=often"]).unwrap_err();
+    let e = tank(CLOSED, &["shifting.keep_best=often"]).unwrap_err();
     assert!(e.to_string().contains("keep_best"), "{e}");
 }
 
@@ -385,10 +386,9 @@ fn keep_best_is_opt_in() {
 /// product it is refused, naming both keys; with the stored one it reaches the shifting.
 #[test]
 fn block_jacobi_needs_the_stored_product() {
-    let closed = "[[walls]]\nname = \"box\"\nshape = \"box\"\nlo = [0.0, 0.0]\nhi = [1.0, 1.0]\nfluid = \"inside\"\n";
     let bj = "shifting.preconditioner=block_jacobi";
     let e = tank(
-        closed,
+        CLOSED,
         &["shifting.method=lniips", bj, "shifting.product=matrix_free"],
     )
     .unwrap_err();
@@ -398,12 +398,12 @@ fn block_jacobi_needs_the_stored_product() {
         msg.contains("shifting.product") && msg.contains("tank.toml"),
         "{msg}"
     );
-    let c = tank(closed, &["shifting.method=lniips", bj]).unwrap();
+    let c = tank(CLOSED, &["shifting.method=lniips", bj]).unwrap();
     assert_eq!(
         c.shifting_params().unwrap().preconditioner,
         alesph::linalg::Preconditioner::BlockJacobi
     );
-    let c = tank(closed, &["shifting.method=lniips"]).unwrap();
+    let c = tank(CLOSED, &["shifting.method=lniips"]).unwrap();
     assert_eq!(
         c.shifting_params().unwrap().preconditioner,
         alesph::linalg::Preconditioner::None
