@@ -4,7 +4,7 @@
 //! Unknown keys, wrong types and out-of-range values are errors naming the file, the key and
 //! what is allowed; nothing falls back silently.
 
-use crate::fluxes::WallPressure;
+use crate::fluxes::{WallExtrapolation, WallPressure};
 use crate::kernel::KernelChoice;
 use crate::linalg::Preconditioner;
 pub use crate::preset::Preset;
@@ -502,6 +502,11 @@ pub struct SchemeSpec {
     /// solver on the mirror problem) or `"extrapolated"` (no impermeability term).
     #[serde(default = "default_wall_pressure")]
     pub wall_pressure: WallPressure,
+    /// Extrapolation of the particle's state to the wall plane: `"bounded"` (default: by the
+    /// largest difference to a fluid neighbour, `reconstruct::Spread`) or `"unbounded"` (the
+    /// gradient's, as printed in the paper).
+    #[serde(default = "default_wall_extrapolation")]
+    pub wall_extrapolation: WallExtrapolation,
     /// `"none"` (default, the paper's `∇W_ij`) or `"symmetric"` (`½(L_i⁻¹ + L_j⁻¹)∇W_ij` in
     /// the volume rate and the pressure flux).
     #[serde(default = "default_correction")]
@@ -543,6 +548,10 @@ fn default_wall_pressure() -> WallPressure {
     Scheme::default().wall_pressure
 }
 
+fn default_wall_extrapolation() -> WallExtrapolation {
+    Scheme::default().wall_extrapolation
+}
+
 impl Default for SchemeSpec {
     fn default() -> Self {
         let s = Scheme::default();
@@ -554,6 +563,7 @@ impl Default for SchemeSpec {
             limiter: s.limiter,
             volume: s.volume,
             wall_pressure: s.wall_pressure,
+            wall_extrapolation: s.wall_extrapolation,
             correction: s.correction,
             volume_closure: s.volume_closure,
             gravity: default_gravity_form(),
@@ -2020,6 +2030,7 @@ impl Case {
             limiter: self.scheme.limiter,
             volume: self.scheme.volume,
             wall_pressure: self.scheme.wall_pressure,
+            wall_extrapolation: self.scheme.wall_extrapolation,
             correction: self.scheme.correction,
             volume_closure: self.scheme.volume_closure,
             wall_guard: self.scheme.wall_guard,

@@ -5,7 +5,8 @@
 //! periodic TGV's volume closure, correction and unlimited MUSCL, for one). `"paper"` is the
 //! paper's scheme as printed (PVRS, minmod MUSCL, plain `∇W_ij`, Eq. 16's ACS volume flux,
 //! Eq. 20's ACS wall terms, Eq. 14's matrix, gravity as a body force, walls held by their
-//! pressure alone (no `scheme.wall_guard`), L-NIIPS with threshold
+//! pressure alone (no `scheme.wall_guard`), the unbounded extrapolation to walls
+//! (`scheme.wall_extrapolation`), L-NIIPS with threshold
 //! 0.004 and limit 2 % Δ). Each preset is a list of keys and values ([`ALESPH`], [`PAPER`]):
 //!
 //! - given with `--set`, a preset replaces the case file's values of its keys, so that
@@ -30,13 +31,14 @@ pub enum Preset {
 
 /// The library's defaults of the preset keys, as TOML (a test checks them against the case
 /// reader's own defaults).
-pub const ALESPH: [(&str, &str); 16] = [
+pub const ALESPH: [(&str, &str); 17] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"low_dissipation\""),
     ("scheme.beta_min", "0.0"),
     ("scheme.limiter", "\"minmod\""),
     ("scheme.volume", "\"paper\""),
     ("scheme.wall_pressure", "\"pvrs\""),
+    ("scheme.wall_extrapolation", "\"bounded\""),
     ("scheme.correction", "\"none\""),
     ("scheme.volume_closure", "false"),
     ("scheme.gravity", "\"well_balanced\""),
@@ -51,13 +53,14 @@ pub const ALESPH: [(&str, &str); 16] = [
 
 /// The paper's values of the same keys (paper §2 Eq. 1–3, §3 Eq. 14, §6 Eq. 16 and 20,
 /// Table 1 Case 1).
-pub const PAPER: [(&str, &str); 16] = [
+pub const PAPER: [(&str, &str); 17] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"pvrs\""),
     ("scheme.beta_min", "0.0"),
     ("scheme.limiter", "\"minmod\""),
     ("scheme.volume", "\"paper\""),
     ("scheme.wall_pressure", "\"pvrs\""),
+    ("scheme.wall_extrapolation", "\"unbounded\""),
     ("scheme.correction", "\"none\""),
     ("scheme.volume_closure", "false"),
     ("scheme.gravity", "\"plain\""),

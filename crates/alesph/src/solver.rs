@@ -8,7 +8,7 @@ use crate::domain::Domain;
 use crate::eos::Tait;
 use crate::fluxes::{
     ale_fluid_fluxes, ale_wall_fluxes, FluxFields, FluxOutput, FluxParams, HydrostaticFields,
-    WallForce, WallPressure,
+    WallExtrapolation, WallForce, WallPressure,
 };
 use crate::free_surface::{self, Detection};
 use crate::hydrostatic::Hydrostatic;
@@ -20,8 +20,8 @@ use crate::parallel::{self, Communicator, SerialComm};
 use crate::particles::Particles;
 use crate::population::{self, Change, Ledger, PopulationAction, StepStart};
 use crate::reconstruct::{
-    renormalised_gradients_and_matrices, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited,
-    VanAlbada,
+    neighbour_spread, renormalised_gradients_and_matrices, FirstOrder, Limiter, LimiterChoice,
+    Minmod, Spread, Unlimited, VanAlbada,
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
 use crate::shifting::{self, Pairs};
@@ -55,6 +55,9 @@ pub struct Scheme {
     pub volume: VolumeRate,
     /// Wall pressure (the mirror Riemann problem).
     pub wall_pressure: WallPressure,
+    /// Whether the extrapolation of the particle's state to a wall is bounded by its
+    /// neighbour spread.
+    pub wall_extrapolation: WallExtrapolation,
     /// Kernel-gradient correction of the volume rate and the pressure flux.
     pub correction: GradientCorrection,
     /// Remove the domain-mean volume rate (only for a domain filled with fluid).
@@ -95,6 +98,7 @@ impl Scheme {
             limiter: LimiterChoice::Minmod,
             volume: VolumeRate::Paper,
             wall_pressure: WallPressure::Pvrs,
+            wall_extrapolation: WallExtrapolation::Unbounded,
             correction: GradientCorrection::None,
             volume_closure: false,
             wall_guard: crate::walls::WallGuard::None,
@@ -109,6 +113,7 @@ impl Default for Scheme {
         Self {
             riemann: RiemannChoice::LowDissipation,
             wall_guard: crate::walls::WallGuard::FixedWalls,
+            wall_extrapolation: WallExtrapolation::Bounded,
             ..Self::paper()
         }
     }
@@ -281,6 +286,8 @@ struct Workspace<const D: usize> {
     vel: Vec<Vector<D>>,
     grad_rho: Vec<Vector<D>>,
     grad_vel: Vec<Matrix<D>>,
+    /// Each walled row's neighbour spread, the bound of its extrapolation to the walls.
+    spread: Vec<Spread<D>>,
     l_inv: Vec<Matrix<D>>,
     /// Hydrostatic reference at the particles: potential, density, and `ρ − ρ_h` (whose
     /// gradient is the MUSCL slope of the well-balanced form).
@@ -2707,6 +2714,14 @@ impl<const D: usize> Simulation<D> {
         };
         ale_fluid_fluxes(&ws.nl, k, r, l, &params, &fields, out);
         if !walls.is_empty() {
+            let rho_slope = match self.hydrostatic {
+                Some(_) => &ws.rho_dev,
+                None => &ws.rho,
+            };
+            let bounded = s.wall_extrapolation == WallExtrapolation::Bounded;
+            if bounded {
+                neighbour_spread(&ws.nl, Some(&ws.wl), rho_slope, &ws.vel, n, &mut ws.spread);
+            }
             // Owned rows only: the ghosts' wall terms are their sources' (reflected).
             ws.stage_forces = ale_wall_fluxes(
                 &ws.wl,
@@ -2717,6 +2732,7 @@ impl<const D: usize> Simulation<D> {
                 s.wall_pressure,
                 &params,
                 &fields,
+                bounded.then_some(&ws.spread[..]),
                 &mut ws.dvol[..n],
                 &mut ws.dmom[..n],
             );

@@ -36,7 +36,8 @@ use crate::kernel::{Kernel, KernelChoice, WendlandC2, WendlandC6};
 use crate::math::{Matrix, Vector};
 use crate::neighbors::{self, CellGrid, NeighborList, WallList};
 use crate::reconstruct::{
-    renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Unlimited, VanAlbada,
+    neighbour_spread, renormalised_gradients, FirstOrder, Limiter, LimiterChoice, Minmod, Spread,
+    Unlimited, VanAlbada,
 };
 use crate::riemann::{LowDissipationPvrs, Pvrs, RiemannChoice, RiemannSolver};
 use crate::solver::Simulation;
@@ -158,8 +159,11 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     let n = pos.len();
     let grid = CellGrid::build(domain, pos, support)?;
     // The gradients of the solver's MUSCL step (with the hydrostatic reference, of the
-    // density's departure from it), with its no-slip wall velocities.
+    // density's departure from it), with its no-slip wall velocities, and the neighbour
+    // spreads that bound their extrapolation.
     let (mut grad_rho, mut grad_vel) = (vec![Vector::<D>::ZERO; n], vec![Matrix::<D>::ZERO; n]);
+    let bounded = sim.params.scheme.wall_extrapolation == crate::fluxes::WallExtrapolation::Bounded;
+    let mut spread = vec![Spread::<D>::default(); if bounded { n } else { 0 }];
     let hs = sim.hydrostatic.as_ref();
     let rho_h: Vec<f64> = match hs {
         Some(hs) => pos
@@ -195,6 +199,9 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
             &mut grad_rho,
             &mut grad_vel,
         );
+        if bounded {
+            neighbour_spread(&nl, None, &slope, vel, n, &mut spread);
+        }
     }
     let eos = sim.params.eos;
     let choice = sim.params.scheme.wall_pressure;
@@ -231,6 +238,7 @@ fn at_points<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
                     grad_rho[i],
                     vel[i],
                     &grad_vel[i],
+                    bounded.then(|| &spread[i]),
                     nk,
                     vk,
                     d,
@@ -340,6 +348,7 @@ fn from_pairs<const D: usize, K: Kernel<D>, R: RiemannSolver>(
                 Vector::ZERO,
                 vel[i],
                 &Matrix::ZERO,
+                None,
                 walls.normal[k],
                 walls.vel[k],
                 0.0,

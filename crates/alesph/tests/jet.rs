@@ -283,3 +283,46 @@ fn issue_14_no_water_is_left_behind_the_cup() {
     assert!(behind.is_empty(), "behind the cup's arc: {behind:?}");
     assert!(s.metrics["mass_balance_error"] < 1e-12);
 }
+
+#[test]
+fn issue_14_a_sheet_one_particle_thick_stays_on_the_cup() {
+    // `cases/cup2d.toml` at H/Δ = 20 (its default is 10): after the impact a sheet one
+    // particle thick runs along the arc at 2.6 U. Its particles' neighbours lie almost on a
+    // line, so their renormalised gradients across the sheet were 10³ times what the support
+    // holds, and the unbounded extrapolation to the wall put 1.4e9 Pa into the wall's
+    // acoustic term: one particle went from 263 to 3000 m/s in a few steps (without
+    // shifting 6300 m/s), and the shifted run stopped at 1.44 ms with ρ/ρ0 = 4.8e5 on the
+    // arc. The extrapolation is now bounded by the neighbour spread
+    // (`reconstruct::neighbour_spread`); the run passes the spot, with peaks of 3.6–5.1 U
+    // that vary between runs whose steps differ (513 m/s in this one at 1.38 ms, 363 m/s in
+    // the same case run to 3 ms).
+    let dir = scratch("cup-sheet");
+    let file = repo().join("cases/cup2d.toml");
+    let sets = vec![
+        "dx=0.002".to_string(),
+        "t_end=0.0016".into(),
+        "series_every=1".into(),
+        "probes.average=[0.0012,0.0016]".into(),
+    ];
+    let case = alesph::config::Case::load(&file, &sets).unwrap();
+    let mut o = RunOptions::new(dir.join("out"));
+    o.frames = false;
+    let s = run(&case, &file.display().to_string(), &o, &mut |_| {}).unwrap();
+    let series = std::fs::read_to_string(dir.join("out/series.csv")).unwrap();
+    let mut lines = series.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (ct, cs) = (
+        head.iter().position(|h| *h == "t").unwrap(),
+        head.iter().position(|h| *h == "max_speed").unwrap(),
+    );
+    let (mut t_end, mut peak) = (0.0f64, 0.0f64);
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        t_end = t_end.max(v[ct]);
+        peak = peak.max(v[cs]);
+    }
+    assert!(t_end >= 0.0016 - 1e-9, "stopped at {t_end}");
+    // The jet's U is 100 m/s; the runaway reached 30–63 U, the peaks now 3.6–5.1 U.
+    assert!(peak < 800.0, "max_speed {peak} m/s");
+    assert!(s.metrics["mass_balance_error"] < 1e-12);
+}

@@ -20,7 +20,8 @@
 //!   then `μ ∂v/∂n` (the factor 2 compensates for the half kernel, `Σ_i ω_i W_ik ≈ ½`).
 //!
 //! The state of `i` is extrapolated along the normal to the wall plane,
-//! `φ_L = φ_i + lim(∇φ_i·n_k d_k)`, with the renormalised gradients of the MUSCL step (the
+//! `φ_L = φ_i + lim(∇φ_i·n_k d_k, ±S_φ,i)`, with the renormalised gradients of the MUSCL step
+//! bounded by the particle's neighbour spread `S_φ,i` ([`crate::reconstruct::Spread`]; the
 //! first-order scheme uses `φ_i`). The force on each wall group is the opposite of what its
 //! elements give the fluid: pressure `Σ 2 ω_i p* W_ik s_k n_k` and the viscous part.
 //!
@@ -41,7 +42,7 @@ use crate::fluxes::FluxFields;
 use crate::kernel::Kernel;
 use crate::math::{Matrix, Vector};
 use crate::neighbors::WallList;
-use crate::reconstruct::Limiter;
+use crate::reconstruct::{Limiter, Spread};
 use crate::riemann::{RiemannSolver, Side};
 use crate::walls::{Slip, Walls};
 use rayon::prelude::*;
@@ -59,6 +60,19 @@ pub enum WallPressure {
     Extrapolated,
 }
 
+/// How far the particle's state is extrapolated to a wall (case key
+/// `scheme.wall_extrapolation`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallExtrapolation {
+    /// The gradient's extrapolation bounded by the particle's neighbour spread (default;
+    /// [`crate::reconstruct::Spread`]).
+    Bounded,
+    /// The gradient's extrapolation as it is (the paper's; a sheet one particle thick on a
+    /// wall can then throw particles off, docs/validation.md).
+    Unbounded,
+}
+
 /// Force of the fluid on one wall group.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WallForce<const D: usize> {
@@ -70,8 +84,13 @@ pub struct WallForce<const D: usize> {
 
 /// The wall pressure `p*` that particle `i` and the element `k` (normal `n`, velocity `v_k`,
 /// at the distance `d` from the particle along `n`) exchange: the particle's state
-/// extrapolated along `n` to the wall plane, `ρ_L = ρ_base + lim(∇ρ·n d)`,
-/// `v_L = v_i + lim(∇v·n d)`, then the mirror Riemann problem of `choice`. `ρ_base` is the
+/// extrapolated along `n` to the wall plane, `ρ_L = ρ_base + lim(∇ρ·n d, ±S_ρ)`,
+/// `v_L = v_i + lim(∇v·n d, ±S_v)`, then the mirror Riemann problem of `choice`. The second
+/// argument of the limiter is the particle's [`Spread`] (the largest difference to a fluid
+/// neighbour) with the sign of the first: as a fluid pair's MUSCL step limits its
+/// extrapolation by the pair's difference, the wall's is limited by the largest difference
+/// the support holds (with `scheme.limiter = "none"` it stays unlimited). Without a spread
+/// (`scheme.wall_extrapolation = "unbounded"`) the second argument is the first. `ρ_base` is the
 /// particle's density (with the hydrostatic reference, the reference at the foot plus the
 /// particle's departure). One function for the fluxes and for the wall-pressure probes
 /// (`crate::wall_pressure`), so that what a probe reads is what the wall feels.
@@ -86,15 +105,17 @@ pub fn wall_interface_pressure<const D: usize, R: RiemannSolver, L: Limiter>(
     grad_rho: Vector<D>,
     v_i: Vector<D>,
     grad_vel: &Matrix<D>,
+    spread: Option<&Spread<D>>,
     n: Vector<D>,
     vk: Vector<D>,
     d: f64,
 ) -> f64 {
-    let rho_l = rho_base + limiter.limit(grad_rho.dot(&n) * d, grad_rho.dot(&n) * d);
+    let s = grad_rho.dot(&n) * d;
+    let rho_l = rho_base + limiter.limit(s, spread.map_or(s, |b| b.rho.copysign(s)));
     let mut v_l = v_i;
     for c in 0..D {
         let s = Vector(grad_vel.0[c]).dot(&n) * d;
-        v_l.0[c] += limiter.limit(s, s);
+        v_l.0[c] += limiter.limit(s, spread.map_or(s, |b| b.vel.0[c].copysign(s)));
     }
     let u = (v_l - vk).dot(&n);
     let (pl, cl) = (eos.pressure(rho_l), eos.sound_speed(rho_l));
@@ -113,6 +134,8 @@ pub fn wall_interface_pressure<const D: usize, R: RiemannSolver, L: Limiter>(
 }
 
 /// Adds the fluid–wall terms to `dvol` and `dmom` and returns the force on each wall group.
+/// `spread` bounds each row's extrapolation to the walls
+/// ([`crate::reconstruct::neighbour_spread`]; `None`: unbounded).
 #[allow(clippy::too_many_arguments)]
 pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limiter>(
     wl: &WallList<D>,
@@ -123,6 +146,7 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
     wall_pressure: WallPressure,
     params: &FluxParams,
     f: &FluxFields<D>,
+    spread: Option<&[Spread<D>]>,
     dvol: &mut [f64],
     dmom: &mut [Vector<D>],
 ) -> Vec<WallForce<D>> {
@@ -143,8 +167,14 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
             if wl.range(i).is_empty() {
                 return row;
             }
-            let (rho_i, v_i, gr_i, gv_i, w_i) =
-                (f.rho[i], f.vel[i], f.grad_rho[i], &f.grad_vel[i], f.vol[i]);
+            let (rho_i, v_i, gr_i, gv_i, w_i, sp_i) = (
+                f.rho[i],
+                f.vel[i],
+                f.grad_rho[i],
+                &f.grad_vel[i],
+                f.vol[i],
+                spread.map(|s| &s[i]),
+            );
             for p in wl.range(i) {
                 let k = wl.k[p] as usize;
                 let (n, vk, g) = (walls.normal[k], walls.vel[k], walls.group[k]);
@@ -170,6 +200,7 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
                     gr_i,
                     v_i,
                     gv_i,
+                    sp_i,
                     n,
                     vk,
                     d,
@@ -218,4 +249,79 @@ pub fn ale_wall_fluxes<const D: usize, K: Kernel<D>, R: RiemannSolver, L: Limite
         }
     }
     forces
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reconstruct::{Minmod, Unlimited};
+    use crate::riemann::Pvrs;
+
+    fn p_star(grad_rho: Vector<2>, grad_vel: Matrix<2>, spread: Spread<2>) -> f64 {
+        let eos = Tait::new(1000.0, 1000.0, 7.0);
+        wall_interface_pressure(
+            &Pvrs,
+            &Minmod,
+            WallPressure::Pvrs,
+            &eos,
+            1001.0,
+            grad_rho,
+            Vector([200.0, 0.0]),
+            &grad_vel,
+            Some(&spread),
+            Vector([0.0, -1.0]),
+            Vector::ZERO,
+            0.0006,
+        )
+    }
+
+    /// The wall's extrapolation is bounded by the particle's neighbour spread: a gradient far
+    /// larger than any difference the support holds (the nearly singular `L_i` of a sheet one
+    /// particle thick) moves `p*` no further than the spread allows, with no spread the state
+    /// is the particle's own (first order), and within the spread the extrapolation is the
+    /// gradient's, as before.
+    #[test]
+    fn the_extrapolation_to_a_wall_is_bounded_by_the_neighbour_spread() {
+        let eos = Tait::new(1000.0, 1000.0, 7.0);
+        let own = eos.pressure(1001.0); // u·n = 0: the acoustic term vanishes.
+                                        // What a sheet's gradient gave next to the cup: |∇v| h = 7.7e3 m/s, |∇ρ| h = 1.8e3.
+        let h = 0.004;
+        let wild_rho = Vector([0.0, -1.8e3 / h]);
+        let wild_vel = Matrix([[0.0, 0.0], [0.0, 7.7e3 / h]]);
+        let none = Spread::default();
+        assert_eq!(p_star(wild_rho, wild_vel, none), own);
+        let spread = Spread {
+            rho: 0.5,
+            vel: Vector([3.0, 2.0]),
+        };
+        let (rho_l, u) = (1001.0 + 0.5, 2.0);
+        let bounded = eos.pressure(rho_l) + rho_l * eos.sound_speed(rho_l) * u;
+        let got = p_star(wild_rho, wild_vel, spread);
+        assert!(
+            (got - bounded).abs() < 1e-9 * bounded,
+            "{got} against {bounded}"
+        );
+        // Unbounded before: 1.8e3/h · 0.6 mm = 270 kg/m³ and 1155 m/s into the wall.
+        let unlimited = wall_interface_pressure(
+            &Pvrs,
+            &Unlimited,
+            WallPressure::Pvrs,
+            &eos,
+            1001.0,
+            wild_rho,
+            Vector([200.0, 0.0]),
+            &wild_vel,
+            None,
+            Vector([0.0, -1.0]),
+            Vector::ZERO,
+            0.0006,
+        );
+        assert!(unlimited > 100.0 * got, "{unlimited}");
+        // A gentle gradient inside the spread: the plain extrapolation.
+        let (g_rho, g_v) = (Vector([0.0, -100.0]), Matrix([[0.0, 0.0], [0.0, 1000.0]]));
+        let (rho_l, u) = (1001.0 + 0.06, 0.6);
+        let plain = eos.pressure(rho_l) + rho_l * eos.sound_speed(rho_l) * u;
+        let got = p_star(g_rho, g_v, spread);
+        assert!((got - plain).abs() < 1e-9 * plain, "{got} against {plain}");
+    }
 }

@@ -5,4 +5,6 @@ mod ale_fluid;
 mod ale_wall;
 
 pub use ale_fluid::{ale_fluid_fluxes, FluxFields, FluxOutput, FluxParams, HydrostaticFields};
-pub use ale_wall::{ale_wall_fluxes, wall_interface_pressure, WallForce, WallPressure};
+pub use ale_wall::{
+    ale_wall_fluxes, wall_interface_pressure, WallExtrapolation, WallForce, WallPressure,
+};
