@@ -3,12 +3,12 @@
 //! hydrostatic reference) and each velocity component.
 //!
 //! Why: the MUSCL step of a fluid pair limits the gradient's extrapolation by the pair's own
-//! difference (`Limiter::limit(∇φ_i·r_ji/2, (φ_j − φ_i)/2)`), so a wrong gradient costs
+//! difference (`½ Limiter::limit(∇φ_i·r_ji, φ_j − φ_i)`), so a wrong gradient costs
 //! nothing there. The extrapolation to a wall (`fluxes::wall_interface_pressure`) has no
 //! second value on the wall's side; without a bound, the renormalised gradient of a particle
 //! whose neighbours lie almost on a line (a sheet one particle thick running along a wall:
 //! `L_i` nearly singular across it) extrapolated velocities of 10³ m/s and densities of
-//! twice ρ0 over less than Δ, and the wall's acoustic term `ρ_L c_L u_L` then threw the
+//! 0.3 ρ0 over less than Δ, and the wall's acoustic term `ρ_L c_L u_L` then threw the
 //! particle off at 30 times the jet's speed (docs/validation.md, "The wall extrapolation of a
 //! sheet one particle thick"). The spread bounds it as the largest difference the support
 //! holds: a linear field is still extrapolated exactly wherever a neighbour lies at least as
