@@ -257,18 +257,24 @@ mod tests {
     use crate::reconstruct::{Minmod, Unlimited};
     use crate::riemann::Pvrs;
 
-    fn p_star(grad_rho: Vector<2>, grad_vel: Matrix<2>, spread: Spread<2>) -> f64 {
+    /// `p*` of a particle at ρ = 1001 moving at 200 m/s along a wall below it, 0.6 mm away.
+    fn p_star<L: Limiter>(
+        limiter: &L,
+        grad_rho: Vector<2>,
+        grad_vel: Matrix<2>,
+        spread: Option<&Spread<2>>,
+    ) -> f64 {
         let eos = Tait::new(1000.0, 1000.0, 7.0);
         wall_interface_pressure(
             &Pvrs,
-            &Minmod,
+            limiter,
             WallPressure::Pvrs,
             &eos,
             1001.0,
             grad_rho,
             Vector([200.0, 0.0]),
             &grad_vel,
-            Some(&spread),
+            spread,
             Vector([0.0, -1.0]),
             Vector::ZERO,
             0.0006,
@@ -283,45 +289,33 @@ mod tests {
     #[test]
     fn the_extrapolation_to_a_wall_is_bounded_by_the_neighbour_spread() {
         let eos = Tait::new(1000.0, 1000.0, 7.0);
-        let own = eos.pressure(1001.0); // u·n = 0: the acoustic term vanishes.
-                                        // What a sheet's gradient gave next to the cup: |∇v| h = 7.7e3 m/s, |∇ρ| h = 1.8e3.
+        // The particle's own state moves along the wall (u·n = 0): no acoustic term.
+        let own = eos.pressure(1001.0);
+        // What a sheet's gradient gave next to the cup: |∇v| h = 7.7e3 m/s, |∇ρ| h = 1.8e3.
         let h = 0.004;
         let wild_rho = Vector([0.0, -1.8e3 / h]);
         let wild_vel = Matrix([[0.0, 0.0], [0.0, 7.7e3 / h]]);
         let none = Spread::default();
-        assert_eq!(p_star(wild_rho, wild_vel, none), own);
+        assert_eq!(p_star(&Minmod, wild_rho, wild_vel, Some(&none)), own);
         let spread = Spread {
             rho: 0.5,
             vel: Vector([3.0, 2.0]),
         };
         let (rho_l, u) = (1001.0 + 0.5, 2.0);
         let bounded = eos.pressure(rho_l) + rho_l * eos.sound_speed(rho_l) * u;
-        let got = p_star(wild_rho, wild_vel, spread);
+        let got = p_star(&Minmod, wild_rho, wild_vel, Some(&spread));
         assert!(
             (got - bounded).abs() < 1e-9 * bounded,
             "{got} against {bounded}"
         );
         // Unbounded before: 1.8e3/h · 0.6 mm = 270 kg/m³ and 1155 m/s into the wall.
-        let unlimited = wall_interface_pressure(
-            &Pvrs,
-            &Unlimited,
-            WallPressure::Pvrs,
-            &eos,
-            1001.0,
-            wild_rho,
-            Vector([200.0, 0.0]),
-            &wild_vel,
-            None,
-            Vector([0.0, -1.0]),
-            Vector::ZERO,
-            0.0006,
-        );
+        let unlimited = p_star(&Unlimited, wild_rho, wild_vel, None);
         assert!(unlimited > 100.0 * got, "{unlimited}");
         // A gentle gradient inside the spread: the plain extrapolation.
         let (g_rho, g_v) = (Vector([0.0, -100.0]), Matrix([[0.0, 0.0], [0.0, 1000.0]]));
         let (rho_l, u) = (1001.0 + 0.06, 0.6);
         let plain = eos.pressure(rho_l) + rho_l * eos.sound_speed(rho_l) * u;
-        let got = p_star(g_rho, g_v, spread);
+        let got = p_star(&Minmod, g_rho, g_v, Some(&spread));
         assert!((got - plain).abs() < 1e-9 * plain, "{got} against {plain}");
     }
 }

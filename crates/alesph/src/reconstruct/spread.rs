@@ -59,6 +59,7 @@ pub fn neighbour_spread<const D: usize>(
 mod tests {
     use super::*;
     use crate::domain::Domain;
+    use crate::linalg::test_util::Lcg;
     use crate::neighbors::CellGrid;
 
     /// Against a direct scan over every pair within the radius, on a random cloud next to a
@@ -70,13 +71,8 @@ mod tests {
             hi: Vector([1.0, 1.0]),
             periodic: [false, false],
         };
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = Lcg(7);
+        let mut rnd = || 0.5 * (rng.next() + 1.0);
         let pos: Vec<Vector<2>> = (0..300).map(|_| Vector([rnd(), rnd()])).collect();
         let rho: Vec<f64> = (0..300).map(|_| 1000.0 + 10.0 * rnd()).collect();
         let vel: Vec<Vector<2>> = (0..300).map(|_| Vector([rnd(), -3.0 * rnd()])).collect();
