@@ -293,9 +293,8 @@ fn issue_14_a_sheet_one_particle_thick_stays_on_the_cup() {
     // acoustic term: one particle went from 263 to 3000 m/s in a few steps (without
     // shifting 6300 m/s), and the shifted run stopped at 1.44 ms with ρ/ρ0 = 4.8e5 on the
     // arc. The extrapolation is now bounded by the neighbour spread
-    // (`reconstruct::neighbour_spread`); the run passes the spot, with peaks of 3.6–5.1 U
-    // that vary between runs whose steps differ (513 m/s in this one at 1.38 ms, 363 m/s in
-    // the same case run to 3 ms).
+    // (`reconstruct::neighbour_spread`); the run passes the spot, with a peak of 5.1 U
+    // (513 m/s at 1.38 ms; 366 m/s without shifting).
     let dir = scratch("cup-sheet");
     let file = repo().join("cases/cup2d.toml");
     let sets = vec![
@@ -322,7 +321,7 @@ fn issue_14_a_sheet_one_particle_thick_stays_on_the_cup() {
         peak = peak.max(v[cs]);
     }
     assert!(t_end >= 0.0016 - 1e-9, "stopped at {t_end}");
-    // The jet's U is 100 m/s; the runaway reached 30–63 U, the peaks now 3.6–5.1 U.
+    // The jet's U is 100 m/s; the runaway reached 30–63 U, the peak now 5.1 U.
     assert!(peak < 800.0, "max_speed {peak} m/s");
     assert!(s.metrics["mass_balance_error"] < 1e-12);
 }
