@@ -653,6 +653,11 @@ pub struct ShiftingSpec {
     /// before the key existed do not change.
     #[serde(default, skip_serializing_if = "FreeSurfaceMode::is_auto")]
     pub free_surface: FreeSurfaceMode,
+    /// With the free-surface treatment: `"floor"` (default) floors the density of the
+    /// surface particles and their second layer at `ρ0 (1 − 10⁻³)` after the ACS, by their volume
+    /// (`shifting/surface_density.rs`); `"free"` leaves it (the paper).
+    #[serde(default = "default_surface_density")]
+    pub surface_density: shifting::SurfaceDensity,
 }
 
 /// Free-surface treatment (key `shifting.free_surface`).
@@ -691,8 +696,13 @@ impl Default for ShiftingSpec {
             keep_best: default_keep_best(),
             preconditioner: Preconditioner::None,
             free_surface: FreeSurfaceMode::Auto,
+            surface_density: default_surface_density(),
         }
     }
+}
+
+fn default_surface_density() -> shifting::SurfaceDensity {
+    shifting::SurfaceDensity::Floor
 }
 
 fn default_threshold() -> f64 {
@@ -1969,6 +1979,7 @@ impl Case {
             free_surface: self
                 .has_free_surface()
                 .then(crate::free_surface::Params::default),
+            surface_density: sh.surface_density,
         })
     }
 

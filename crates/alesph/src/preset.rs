@@ -6,7 +6,8 @@
 //! paper's scheme as printed (PVRS, minmod MUSCL, plain `∇W_ij`, Eq. 16's ACS volume flux,
 //! Eq. 20's ACS wall terms, Eq. 14's matrix, gravity as a body force, walls held by their
 //! pressure alone (no `scheme.wall_guard`), the unbounded extrapolation to walls
-//! (`scheme.wall_extrapolation`), L-NIIPS with threshold
+//! (`scheme.wall_extrapolation`), no density floor at a free surface
+//! (`shifting.surface_density`), L-NIIPS with threshold
 //! 0.004 and limit 2 % Δ). Each preset is a list of keys and values ([`ALESPH`], [`PAPER`]):
 //!
 //! - given with `--set`, a preset replaces the case file's values of its keys, so that
@@ -31,7 +32,7 @@ pub enum Preset {
 
 /// The library's defaults of the preset keys, as TOML (a test checks them against the case
 /// reader's own defaults).
-pub const ALESPH: [(&str, &str); 17] = [
+pub const ALESPH: [(&str, &str); 18] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"low_dissipation\""),
     ("scheme.beta_min", "0.0"),
@@ -48,12 +49,13 @@ pub const ALESPH: [(&str, &str); 17] = [
     ("shifting.max_shift", "0.02"),
     ("shifting.matrix", "\"paper\""),
     ("shifting.acs_volume", "\"paper\""),
+    ("shifting.surface_density", "\"floor\""),
     ("acs.walls", "\"impermeable\""),
 ];
 
 /// The paper's values of the same keys (paper §2 Eq. 1–3, §3 Eq. 14, §6 Eq. 16 and 20,
 /// Table 1 Case 1).
-pub const PAPER: [(&str, &str); 17] = [
+pub const PAPER: [(&str, &str); 18] = [
     ("kernel", "\"wendland_c6\""),
     ("scheme.riemann", "\"pvrs\""),
     ("scheme.beta_min", "0.0"),
@@ -70,6 +72,7 @@ pub const PAPER: [(&str, &str); 17] = [
     ("shifting.max_shift", "0.02"),
     ("shifting.matrix", "\"paper\""),
     ("shifting.acs_volume", "\"paper\""),
+    ("shifting.surface_density", "\"free\""),
     ("acs.walls", "\"paper\""),
 ];
 

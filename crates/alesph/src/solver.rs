@@ -825,6 +825,12 @@ impl<const D: usize> Simulation<D> {
             p.mass.copy_from_slice(&ext.mass[..n]);
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
+        if sp.surface_density == shifting::SurfaceDensity::Floor {
+            if let Some(surface) = before.surface.as_ref() {
+                // The owned rows (first in `[owned | halo | ghost]`).
+                shifting::floor_surface_density(surface, self.params.eos.rho0, &p.mass, &mut p.vol);
+            }
+        }
         p.pos.copy_from_slice(&pos[..n]);
         if reflect {
             self.reflect_at_planes();
@@ -2187,6 +2193,13 @@ impl<const D: usize> Simulation<D> {
                     p.mass.copy_from_slice(&ext.mass[..n]);
                     p.mom.copy_from_slice(&ext.mom[..n]);
                 }
+            }
+        }
+        if sp.surface_density == shifting::SurfaceDensity::Floor {
+            if let Some(surface) = before_shift.surface.as_ref() {
+                // After the ACS, whose exchanges are computed on the arrangement the flags
+                // belong to (`shifting/surface_density.rs`).
+                shifting::floor_surface_density(surface, self.params.eos.rho0, &p.mass, &mut p.vol);
             }
         }
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`

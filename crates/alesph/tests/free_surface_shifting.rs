@@ -76,6 +76,11 @@ struct Drift {
 /// The square drop (positions perturbed by ±0.05Δ, volumes Δ², density ρ0, at rest, no
 /// gravity; c0 = 10, ρ0 = 1) advanced `steps` CFL steps with shifting.
 fn drop_run(free: bool, steps: usize) -> Drift {
+    drop_run_with(free, shifting::SurfaceDensity::Free, steps)
+}
+
+/// [`drop_run`] with the surface's density treatment `density`.
+fn drop_run_with(free: bool, density: shifting::SurfaceDensity, steps: usize) -> Drift {
     let (pos, vol) = square(0.05, 7);
     let n = pos.len();
     let c = pos.iter().fold(Vector::ZERO, |s, x| s + *x) * (1.0 / n as f64);
@@ -86,7 +91,10 @@ fn drop_run(free: bool, steps: usize) -> Drift {
     };
     let parts = Particles::new(pos, vec![vol; n], &vec![1.0; n], &vec![Vector::ZERO; n]);
     let mut params = flow_params::<2>(tait(), DX, Scheme::default());
-    params.shifting = Some(shifting_params(free));
+    params.shifting = Some(Params {
+        surface_density: density,
+        ..shifting_params(free)
+    });
     params.acs_walls = shifting::AcsWalls::Impermeable;
     let mut sim = Simulation::new(open_box(), parts, params);
     let v0: f64 = sim.particles.vol.iter().sum();
@@ -143,6 +151,23 @@ fn drop_at_rest_keeps_its_volume_and_extent() {
         off.volume_max > 10.0 * on.volume_max && off.outward > 10.0 * on.outward.abs(),
         "the treatment should do better than none: on {on:?}, off {off:?}"
     );
+}
+
+/// The drop of [`drop_at_rest_keeps_its_volume_and_extent`] with the density floor at the
+/// surface (`shifting.surface_density = "floor"`, the case files' default). The floor only
+/// lowers volumes, so it could ratchet the drop's volume down through its acoustic
+/// oscillation (every dip of a surface particle below the floor is cut off; the floor's
+/// slack, `shifting::SurfaceDensity`'s module, is what keeps that small). Measured
+/// (2026-12-24): volume drift at the end 3.9e-4, largest 8.7e-4, half-width growth 0.008Δ
+/// (with the floor at `ρ0` itself 0.059Δ, and 0.096Δ over 2000 steps); without the floor
+/// 4.0e-4, 9.1e-4 and 0.0046Δ. The bounds are the test above's.
+#[test]
+fn drop_at_rest_keeps_its_volume_with_the_density_floor() {
+    let floor = drop_run_with(true, shifting::SurfaceDensity::Floor, 1000);
+    eprintln!("floor: {floor:?}");
+    assert!(floor.mass.abs() < 1e-12, "{floor:?}");
+    assert!(floor.volume_max < 2e-3, "floor: {floor:?}");
+    assert!(floor.outward.abs() < 0.05, "floor: {floor:?}");
 }
 
 /// One L-NIIPS call (five Newton iterations) on a perturbed square in free space: the constraint it used, the total shifts and the L∞ history.

@@ -294,7 +294,8 @@ fn issue_14_a_sheet_one_particle_thick_stays_on_the_cup() {
     // shifting 6300 m/s), and the shifted run stopped at 1.44 ms with ρ/ρ0 = 4.8e5 on the
     // arc. The extrapolation is now bounded by the neighbour spread
     // (`reconstruct::neighbour_spread`); the run passes the spot, with a peak of 5.1 U
-    // (513 m/s at 1.38 ms; 366 m/s without shifting).
+    // (513 m/s at 1.38 ms; 366 m/s without shifting); with the density floor at the free
+    // surface (`shifting.surface_density`) 339 m/s by 1.6 ms.
     let dir = scratch("cup-sheet");
     let file = repo().join("cases/cup2d.toml");
     let sets = vec![
@@ -323,5 +324,54 @@ fn issue_14_a_sheet_one_particle_thick_stays_on_the_cup() {
     assert!(t_end >= 0.0016 - 1e-9, "stopped at {t_end}");
     // The jet's U is 100 m/s; the runaway reached 30–63 U, the peak now 5.1 U.
     assert!(peak < 800.0, "max_speed {peak} m/s");
+    assert!(s.metrics["mass_balance_error"] < 1e-12);
+}
+
+#[test]
+fn issue_12_the_3d_jet_sheet_holds_no_tension() {
+    // `cases/jet3d.toml` (H/Δ = 6) with L-NIIPS + ACS to tU/H = 7. The radial sheet on the
+    // plate is thinner than a particle beyond r ≈ 0.75D, so the continuity sees its
+    // stretching and not its thinning: without the density floor at the free surface
+    // (`shifting.surface_density = "free"`) its particles fell to 830 kg/m³ (Cp −20), the
+    // wall's negative pressure pulled them onto the plate, and the plate force over tU/H ∈
+    // [5, 7] swung between −0.36 and 2.57 ρU²πD²/4 (standard deviation 0.505 over the rows of
+    // `series_every = 5`); with the floor (the default) between 0.76 and 1.33, deviation
+    // 0.116, mean 1.024 (2026-12-24).
+    let (s, out) = run_case(
+        "cases/jet3d.toml",
+        "jet3d-sheet",
+        &[
+            "shifting.method=lniips",
+            "shifting.acs_volume=consistent",
+            "t_end=0.0105",
+            "probes.average=[0.0075,0.0105]",
+            "series_every=5",
+        ],
+    );
+    let series = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let mut lines = series.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (ct, cs, cf) = (col("t"), col("max_speed"), col("plate_force_ratio_instant"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let peak = rows.iter().map(|v| v[cs]).fold(0.0, f64::max);
+    assert!(peak < 45.0, "max_speed {peak} m/s (U = 20 m/s)");
+    // tU/H ∈ [5, 7]: t ∈ [0.0075, 0.0105] s.
+    let f: Vec<f64> = rows
+        .iter()
+        .filter(|v| v[ct] >= 0.0075)
+        .map(|v| v[cf])
+        .collect();
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / f.len() as f64).sqrt();
+    let low = f.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(f.len() > 50, "{} rows in the window", f.len());
+    assert!(
+        sd < 0.25 && low > 0.5,
+        "plate force: mean {mean}, deviation {sd}, lowest {low}"
+    );
+    assert!((mean - 1.0).abs() < 0.15, "plate force: mean {mean}");
     assert!(s.metrics["mass_balance_error"] < 1e-12);
 }

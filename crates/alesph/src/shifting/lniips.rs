@@ -90,6 +90,9 @@ pub struct Params {
     /// (default): no detection, for domains that are periodic or closed by walls, which then
     /// pay nothing for it (case key `shifting.free_surface`).
     pub free_surface: Option<free_surface::Params>,
+    /// What the step does after the ACS to the density of the particles the detection
+    /// flagged (`surface_density.rs`; paper: nothing, [`super::SurfaceDensity::Free`]).
+    pub surface_density: super::SurfaceDensity,
 }
 
 impl Default for Params {
@@ -107,6 +110,7 @@ impl Default for Params {
             solver: linalg::Params::default(),
             preconditioner: Preconditioner::None,
             free_surface: None,
+            surface_density: super::SurfaceDensity::Free,
         }
     }
 }

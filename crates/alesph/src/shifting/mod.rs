@@ -18,6 +18,7 @@ mod lniips;
 mod localisation;
 mod matrix_free;
 mod surface;
+mod surface_density;
 
 pub use acs::{advection_correction, advection_correction_at, AcsVolume, AcsWalls};
 pub use concentration::{concentration_gradient, linf};
@@ -29,3 +30,4 @@ pub use lniips::{
 pub use localisation::{flag, NOT_FLAGGED};
 pub use matrix_free::{FreeArrays, MatrixFree, Product};
 pub use surface::{ramp, Surface};
+pub use surface_density::{floor_surface_density, SurfaceDensity};
