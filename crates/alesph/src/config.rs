@@ -654,8 +654,8 @@ pub struct ShiftingSpec {
     #[serde(default, skip_serializing_if = "FreeSurfaceMode::is_auto")]
     pub free_surface: FreeSurfaceMode,
     /// With the free-surface treatment: `"floor"` (default) floors the density of the
-    /// surface particles and their second layer at `ρ0 (1 − 10⁻³)` after the ACS, by their volume
-    /// (`shifting/surface_density.rs`); `"free"` leaves it (the paper).
+    /// surface particles and their second layer at `ρ0 (1 − 10⁻³)` after the ACS, by their
+    /// volume (`shifting/surface_density.rs`); `"free"` leaves it (the paper).
     #[serde(default = "default_surface_density")]
     pub surface_density: shifting::SurfaceDensity,
 }

@@ -12,9 +12,9 @@
 //! tU/H = 15) and particles at 5U.
 //!
 //! After the ACS of every shifting call, a flagged particle (surface or second layer) whose
-//! density `m/ω` is below `ρ_f = ρ0 (1 − SLACK)` gets `ω = m/ρ_f`: its mass and momentum stay, so the mass ledger
-//! and the momentum are untouched, and the volume it gives up is what the sheet's thinning
-//! would have taken from it. The sum of the volumes is then no longer conserved at a free
+//! density `m/ω` is below `ρ_f = ρ0 (1 − SLACK)` gets `ω = m/ρ_f`: its mass and momentum
+//! stay, so the mass ledger and the momentum are untouched, and the volume it gives up is
+//! what the sheet's thinning would have taken from it. The sum of the volumes is then no longer conserved at a free
 //! surface (it is not a conserved quantity of an open flow; `volume_closure` is refused
 //! there). One-sided: a compressed surface particle (an impact) keeps its density; the
 //! floor sits a little below `ρ0` ([`SLACK`]) so that it does not rectify the surface's
@@ -46,8 +46,9 @@ pub enum SurfaceDensity {
 pub const SLACK: f64 = 1e-3;
 
 /// Floors the density of the flagged rows of `surface` at `rho0 (1 − SLACK)` by lowering
-/// their volumes (`vol[i] = mass[i]/(rho0 (1 − SLACK))`); rows past `mass.len()` (ghosts, halo) are left alone. Returns
-/// how many rows it changed and the volume they gave up.
+/// their volumes (`vol[i] = mass[i]/(rho0 (1 − SLACK))`); rows past `mass.len()` (ghosts,
+/// halo) are left alone. Returns how many rows it changed and the volume they gave up (the
+/// solver does not book them yet: a ledger column is the next step).
 pub fn floor_surface_density<const D: usize>(
     surface: &Surface<D>,
     rho0: f64,
