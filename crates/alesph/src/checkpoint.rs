@@ -26,7 +26,8 @@
 //! `POP ` (population changes: mass in and out, the before-step actions' state); 3 replaces an
 //! inlet's reservoirs in `POP ` by its faces' lags and exterior densities (the piston face);
 //! 4 adds the section `RNKS`, the ranks that wrote the checkpoint; 5 the momentum in and out
-//! to the ledger in `POP `; 6 the ledger's counts of particles put back through a wall and of shifts undone there.
+//! to the ledger in `POP `; 6 the ledger's counts of particles put back through a wall and of shifts undone there;
+//! 7 the ledger's count and volume of the density floor at a free surface.
 //!
 //! A run on several ranks writes one file per rank: rank 0 the checkpoint itself (every
 //! section, its own particles in `PART`, and `RNKS` with the rank count), rank `k` the piece
@@ -41,7 +42,7 @@ use std::path::{Path, PathBuf};
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 8] = *b"ALESPHCK";
 /// Layout version this build writes.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 /// Oldest layout version this build reads.
 pub const OLDEST_READABLE: u32 = 1;
 /// Sections added after version 1, with the version that added them: [`Checkpoint::expect`]

@@ -151,6 +151,12 @@ metrics! {
     /// Walled cases with shifting: shifts undone because they crossed a wall element, summed
     /// over the run ([`crate::walls::hold_shifts`]).
     ShiftHolds => "shift_holds",
+    /// Shifted cases with the density floor at a free surface: particles whose volume the
+    /// floor lowered, counted once per shifting call and summed over the run
+    /// ([`crate::shifting::floor_surface_density`]).
+    SurfaceFloored => "surface_floored",
+    /// The volume the floor took from them, summed over the run (m³ in 3D, m² in 2D).
+    SurfaceFloorVolume => "surface_floor_volume",
     /// Jets: force on the wall group `plate` along the jet over the jet's momentum flux, now.
     PlateForceRatioInstant => "plate_force_ratio_instant",
     /// Jets: [`Metric::PlateForceRatioInstant`] averaged over the averaging window (the

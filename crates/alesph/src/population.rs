@@ -374,6 +374,12 @@ pub struct Ledger {
     /// Shifts undone because they crossed a wall ([`crate::walls::hold_shifts`]; format 6 on,
     /// as `wall_returns`).
     pub shift_holds: u64,
+    /// Particles whose volume the density floor at a free surface lowered, counted once per
+    /// shifting call ([`crate::shifting::floor_surface_density`]; format 7 on, zero before).
+    pub surface_floored: u64,
+    /// The volume the floor took from them: what a sheet thinner than the kernel would have
+    /// lost by thinning, which the continuity equation does not see (format 7 on).
+    pub surface_floor_volume: f64,
 }
 
 impl Ledger {
@@ -408,6 +414,8 @@ impl Ledger {
         }
         s.u64(self.wall_returns);
         s.u64(self.shift_holds);
+        s.u64(self.surface_floored);
+        s.f64(self.surface_floor_volume);
     }
 
     pub(crate) fn load(r: &mut SectionReader) -> Result<Self, String> {
@@ -422,6 +430,8 @@ impl Ledger {
             momentum_out: momentum3(r)?,
             wall_returns: if r.version() < 6 { 0 } else { r.u64()? },
             shift_holds: if r.version() < 6 { 0 } else { r.u64()? },
+            surface_floored: if r.version() < 7 { 0 } else { r.u64()? },
+            surface_floor_volume: if r.version() < 7 { 0.0 } else { r.f64()? },
         })
     }
 }

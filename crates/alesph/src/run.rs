@@ -1016,6 +1016,14 @@ fn observe<const D: usize>(obs: &dyn cases::Case<D>, sim: &Simulation<D>) -> Met
             m.push((Metric::ShiftHolds, sim.ledger.shift_holds as f64));
         }
     }
+    let floored = sim.params.shifting.is_some_and(|s| {
+        s.free_surface.is_some() && s.surface_density == crate::shifting::SurfaceDensity::Floor
+    });
+    if floored {
+        let l = &sim.ledger;
+        m.push((Metric::SurfaceFloored, l.surface_floored as f64));
+        m.push((Metric::SurfaceFloorVolume, l.surface_floor_volume));
+    }
     m
 }
 
@@ -1216,8 +1224,10 @@ const SHIFT_COLUMNS: [&str; 11] = [
 
 /// The particles as CSV (`final_particles.csv`, the snapshots): position, pressure, speed,
 /// density, `h|∇C|` (Eq. 9 with the wall terms and the mirror ghosts: the disorder maps of the
-/// paper's Fig. 16 and 24) and the free-surface flag (0 interior, 1 second layer, 2 surface;
-/// the shifting's detection parameters, or the defaults). `sim` holds every particle (one
+/// paper's Fig. 16 and 24), the free-surface flag (0 interior, 1 second layer, 2 surface;
+/// the shifting's detection parameters, or the defaults), then the velocity's components and
+/// the volume (last, so that readers by position keep their columns; the components tell
+/// where a splash goes, which the speed alone does not). `sim` holds every particle (one
 /// rank, or the gathered state).
 fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result<(), Error> {
     use std::fmt::Write as _;
@@ -1227,12 +1237,16 @@ fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result
     let mut text = String::new();
     let axes = ["x", "y", "z"];
     text.push_str(&axes[..D].join(","));
-    text.push_str(",pressure,speed,density,h_grad_c,free_surface\n");
+    text.push_str(",pressure,speed,density,h_grad_c,free_surface");
+    for axis in &axes[..D] {
+        let _ = write!(text, ",velocity_{axis}");
+    }
+    text.push_str(",volume\n");
     for i in 0..rho.len() {
         for a in 0..D {
             let _ = write!(text, "{:.6e},", sim.particles.pos[i].0[a]);
         }
-        let _ = writeln!(
+        let _ = write!(
             text,
             "{:.6e},{:.6e},{:.6e},{:.6e},{}",
             p[i],
@@ -1241,6 +1255,10 @@ fn write_final_state<const D: usize>(path: &Path, sim: &Simulation<D>) -> Result
             h * detection.grad_c[i].norm(),
             detection.flag[i] as u8
         );
+        for a in 0..D {
+            let _ = write!(text, ",{:.6e}", vel[i].0[a]);
+        }
+        let _ = writeln!(text, ",{:.6e}", sim.particles.vol[i]);
     }
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;

@@ -826,10 +826,9 @@ impl<const D: usize> Simulation<D> {
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
         if sp.surface_density == shifting::SurfaceDensity::Floor {
-            if let Some(surface) = before.surface.as_ref() {
-                // The owned rows (first in `[owned | halo | ghost]`).
-                shifting::floor_surface_density(surface, self.params.eos.rho0, &p.mass, &mut p.vol);
-            }
+            // The owned rows (first in `[owned | halo | ghost]`).
+            let rho0 = self.params.eos.rho0;
+            floor_surface(&mut self.ledger, comm, before.surface.as_ref(), rho0, p);
         }
         p.pos.copy_from_slice(&pos[..n]);
         if reflect {
@@ -2196,11 +2195,17 @@ impl<const D: usize> Simulation<D> {
             }
         }
         if sp.surface_density == shifting::SurfaceDensity::Floor {
-            if let Some(surface) = before_shift.surface.as_ref() {
-                // After the ACS, whose exchanges are computed on the arrangement the flags
-                // belong to (`shifting/surface_density.rs`).
-                shifting::floor_surface_density(surface, self.params.eos.rho0, &p.mass, &mut p.vol);
-            }
+            // After the ACS, whose exchanges are computed on the arrangement the flags
+            // belong to (`shifting/surface_density.rs`).
+            let rho0 = self.params.eos.rho0;
+            let comm = self.comm.as_ref();
+            floor_surface(
+                &mut self.ledger,
+                comm,
+                before_shift.surface.as_ref(),
+                rho0,
+                p,
+            );
         }
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
         // when it evaluated ∇C once (nothing moved) or kept no start lists, `shift_scratch`
@@ -2780,4 +2785,27 @@ impl<const D: usize> Simulation<D> {
         }
         self.timings.fluxes += t1.elapsed().as_secs_f64();
     }
+}
+
+/// The density floor at a free surface over the owned rows of `p` (the first `p.len()` of
+/// `surface`'s rows), after the ACS of a shifting call, booked in `ledger`: the count and
+/// volume summed over the ranks (collective: every rank calls it, with or without a
+/// surface).
+fn floor_surface<const D: usize>(
+    ledger: &mut Ledger,
+    comm: &dyn Communicator,
+    surface: Option<&shifting::Surface<D>>,
+    rho0: f64,
+    p: &mut Particles<D>,
+) {
+    let (count, volume) = surface.map_or((0, 0.0), |s| {
+        shifting::floor_surface_density(s, rho0, &p.mass, &mut p.vol)
+    });
+    let (count, volume) = if comm.size() == 1 {
+        (count as u64, volume)
+    } else {
+        (comm.sum(count as f64) as u64, comm.sum(volume))
+    };
+    ledger.surface_floored += count;
+    ledger.surface_floor_volume += volume;
 }

@@ -170,6 +170,58 @@ fn drop_at_rest_keeps_its_volume_with_the_density_floor() {
     assert!(floor.outward.abs() < 0.05, "floor: {floor:?}");
 }
 
+/// The floor's count and volume are booked: a drop started at 0.99 ρ0 (below the floor of
+/// `ρ0 (1 − 1e-3)`) has its surface and second-layer particles floored at the step's
+/// shifting call, the last change of their volumes in the step, so the ledger's count is the
+/// number of particles at the floor's density after it (to round-off), fewer than all (the
+/// interior is not touched). Its volume is the drop's loss of volume over the step to within
+/// the flow's own change: the floor takes 0.9 % of the flagged rows' volume, the flow's
+/// inward acceleration under the start's tension about 0.1 % (measured: 7.02e-3 booked,
+/// 7.18e-3 lost). Without the floor nothing is booked.
+#[test]
+fn the_density_floor_books_its_count_and_volume() {
+    let run = |density| {
+        let (pos, vol) = square(0.0, 7);
+        let n = pos.len();
+        let parts = Particles::new(pos, vec![vol; n], &vec![0.99; n], &vec![Vector::ZERO; n]);
+        let mut params = flow_params::<2>(tait(), DX, Scheme::default());
+        params.shifting = Some(Params {
+            surface_density: density,
+            ..shifting_params(true)
+        });
+        params.acs_walls = shifting::AcsWalls::Impermeable;
+        let mut sim = Simulation::new(open_box(), parts, params);
+        let v0: f64 = sim.particles.vol.iter().sum();
+        let dt = sim.time_step();
+        sim.advance(dt).expect("stable step");
+        let p = &sim.particles;
+        let v: f64 = p.vol.iter().sum();
+        let at_floor = (0..n)
+            .filter(|&i| (p.rho(i) / (1.0 - shifting::SURFACE_DENSITY_SLACK) - 1.0).abs() < 1e-12)
+            .count() as u64;
+        let l = &sim.ledger;
+        (
+            n,
+            at_floor,
+            v0 - v,
+            l.surface_floored,
+            l.surface_floor_volume,
+        )
+    };
+    let (n, at_floor, lost, count, volume) = run(shifting::SurfaceDensity::Floor);
+    eprintln!(
+        "floor: {count} of {n} floored ({at_floor} at the floor), {volume:e} booked, {lost:e} lost"
+    );
+    assert!(count > 0 && count < n as u64, "{count} of {n}");
+    assert_eq!(count, at_floor);
+    assert!(
+        volume > 0.0 && ((lost - volume) / volume).abs() < 0.05,
+        "{volume:e} against {lost:e}"
+    );
+    let (_, _, _, count, volume) = run(shifting::SurfaceDensity::Free);
+    assert_eq!((count, volume), (0, 0.0));
+}
+
 /// One L-NIIPS call (five Newton iterations) on a perturbed square in free space: the constraint it used, the total shifts and the L∞ history.
 fn one_call(amp: f64) -> (shifting::Surface<2>, Vec<Vector<2>>, Vec<f64>) {
     let (s, total, info, _) = call(amp, Some(0.02));

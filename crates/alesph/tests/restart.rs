@@ -253,12 +253,16 @@ fn corrupt_or_mismatched_checkpoints_are_refused() {
         e.contains(&name) && e.contains("not an alesph checkpoint"),
         "{e}"
     );
-    // Another format version.
+    // A format version newer than this build's.
+    let newer = alesph::checkpoint::FORMAT_VERSION + 1;
     let mut b = good.clone();
-    b[8] = 7;
+    b[8..12].copy_from_slice(&newer.to_le_bytes());
     std::fs::write(&bad, &b).unwrap();
     let e = restart_error(&case, &root, &bad);
-    assert!(e.contains(&name) && e.contains("format version 7"), "{e}");
+    assert!(
+        e.contains(&name) && e.contains(&format!("format version {newer}")),
+        "{e}"
+    );
     // Another case (a physics key changed); t_end and the schedule may change.
     let other = load_case(
         "cases/tgv2d.toml",

@@ -62,7 +62,10 @@ fn snapshots_land_on_their_times_and_carry_the_disorder_indicator() {
             "speed",
             "density",
             "h_grad_c",
-            "free_surface"
+            "free_surface",
+            "velocity_x",
+            "velocity_y",
+            "volume"
         ]
     );
     let (_, middle) = read_csv(&files[1]);

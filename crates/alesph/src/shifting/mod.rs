@@ -30,4 +30,4 @@ pub use lniips::{
 pub use localisation::{flag, NOT_FLAGGED};
 pub use matrix_free::{FreeArrays, MatrixFree, Product};
 pub use surface::{ramp, Surface};
-pub use surface_density::{floor_surface_density, SurfaceDensity};
+pub use surface_density::{floor_surface_density, SurfaceDensity, SLACK as SURFACE_DENSITY_SLACK};

@@ -48,7 +48,7 @@ pub const SLACK: f64 = 1e-3;
 /// Floors the density of the flagged rows of `surface` at `rho0 (1 − SLACK)` by lowering
 /// their volumes (`vol[i] = mass[i]/(rho0 (1 − SLACK))`); rows past `mass.len()` (ghosts,
 /// halo) are left alone. Returns how many rows it changed and the volume they gave up (the
-/// solver does not book them yet: a ledger column is the next step).
+/// solver books both in its ledger: `surface_floored`, `surface_floor_volume`).
 pub fn floor_surface_density<const D: usize>(
     surface: &Surface<D>,
     rho0: f64,
