@@ -654,10 +654,19 @@ pub struct ShiftingSpec {
     #[serde(default, skip_serializing_if = "FreeSurfaceMode::is_auto")]
     pub free_surface: FreeSurfaceMode,
     /// With the free-surface treatment: `"floor"` (default) floors the density of the
-    /// surface particles and their second layer at `ρ0 (1 − 10⁻³)` after the ACS, by their
-    /// volume (`shifting/surface_density.rs`); `"free"` leaves it (the paper).
+    /// surface particles and their second layer at `ρ0 (1 − surface_density_slack)` after the
+    /// ACS, by their volume (`shifting/surface_density.rs`); `"free"` leaves it (the paper).
     #[serde(default = "default_surface_density")]
     pub surface_density: shifting::SurfaceDensity,
+    /// How far below `ρ0` the floor sits, as a fraction of `ρ0` (0 ≤ slack ≤ 0.1; default
+    /// [`shifting::SURFACE_DENSITY_SLACK`] = 3e-3, the best measured on the 3D jet). Left out of the serialised case
+    /// at the default, so that the fingerprints of the cases written before the key existed
+    /// do not change.
+    #[serde(
+        default = "default_surface_density_slack",
+        skip_serializing_if = "is_default_surface_density_slack"
+    )]
+    pub surface_density_slack: f64,
 }
 
 /// Free-surface treatment (key `shifting.free_surface`).
@@ -697,12 +706,19 @@ impl Default for ShiftingSpec {
             preconditioner: Preconditioner::None,
             free_surface: FreeSurfaceMode::Auto,
             surface_density: default_surface_density(),
+            surface_density_slack: default_surface_density_slack(),
         }
     }
 }
 
 fn default_surface_density() -> shifting::SurfaceDensity {
     shifting::SurfaceDensity::Floor
+}
+fn default_surface_density_slack() -> f64 {
+    shifting::SURFACE_DENSITY_SLACK
+}
+fn is_default_surface_density_slack(x: &f64) -> bool {
+    *x == shifting::SURFACE_DENSITY_SLACK
 }
 
 fn default_threshold() -> f64 {
@@ -1300,6 +1316,12 @@ impl Case {
             ));
         }
         range("shifting.min_decrease", sh.min_decrease, 0.0, 1.0)?;
+        range(
+            "shifting.surface_density_slack",
+            sh.surface_density_slack,
+            0.0,
+            0.1,
+        )?;
         // The volume closure holds the total volume at the domain's measure, which only a
         // domain filled with fluid has: with a free surface the fluid's volume is not fixed by
         // the domain (and a drop's volume rate need not vanish), so removing the mean rate
@@ -1980,6 +2002,7 @@ impl Case {
                 .has_free_surface()
                 .then(crate::free_surface::Params::default),
             surface_density: sh.surface_density,
+            surface_density_slack: sh.surface_density_slack,
         })
     }
 
@@ -2207,6 +2230,13 @@ periodic = [true, true]
         );
         let e = Case::parse(TGV, "tgv.toml", &["shifting.thresold=0.1".into()]).unwrap_err();
         assert!(e.to_string().contains("thresold"), "{e}");
+        let slack = ["shifting.surface_density_slack=0.5".into()];
+        let e = Case::parse(TGV, "tgv.toml", &slack).unwrap_err();
+        assert!(
+            e.to_string().contains("shifting.surface_density_slack")
+                && e.to_string().contains("0.1"),
+            "{e}"
+        );
         let e = Case::parse(TGV, "tgv.toml", &["scheme.limiter=superbee".into()]).unwrap_err();
         assert!(
             e.to_string().contains("superbee") && e.to_string().contains("minmod"),

@@ -827,8 +827,8 @@ impl<const D: usize> Simulation<D> {
         }
         if sp.surface_density == shifting::SurfaceDensity::Floor {
             // The owned rows (first in `[owned | halo | ghost]`).
-            let rho0 = self.params.eos.rho0;
-            floor_surface(&mut self.ledger, comm, before.surface.as_ref(), rho0, p);
+            let rho = (self.params.eos.rho0, sp.surface_density_slack);
+            floor_surface(&mut self.ledger, comm, before.surface.as_ref(), rho, p);
         }
         p.pos.copy_from_slice(&pos[..n]);
         if reflect {
@@ -2197,15 +2197,10 @@ impl<const D: usize> Simulation<D> {
         if sp.surface_density == shifting::SurfaceDensity::Floor {
             // After the ACS, whose exchanges are computed on the arrangement the flags
             // belong to (`shifting/surface_density.rs`).
-            let rho0 = self.params.eos.rho0;
+            let rho = (self.params.eos.rho0, sp.surface_density_slack);
             let comm = self.comm.as_ref();
-            floor_surface(
-                &mut self.ledger,
-                comm,
-                before_shift.surface.as_ref(),
-                rho0,
-                p,
-            );
+            let surface = before_shift.surface.as_ref();
+            floor_surface(&mut self.ledger, comm, surface, rho, p);
         }
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
         // when it evaluated ∇C once (nothing moved) or kept no start lists, `shift_scratch`
@@ -2788,18 +2783,18 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// The density floor at a free surface over the owned rows of `p` (the first `p.len()` of
-/// `surface`'s rows), after the ACS of a shifting call, booked in `ledger`: the count and
-/// volume summed over the ranks (collective: every rank calls it, with or without a
-/// surface).
+/// `surface`'s rows), after the ACS of a shifting call, with `(ρ0, slack)` = `rho`, booked
+/// in `ledger`: the count and volume summed over the ranks (collective: every rank calls
+/// it, with or without a surface).
 fn floor_surface<const D: usize>(
     ledger: &mut Ledger,
     comm: &dyn Communicator,
     surface: Option<&shifting::Surface<D>>,
-    rho0: f64,
+    (rho0, slack): (f64, f64),
     p: &mut Particles<D>,
 ) {
     let (count, volume) = surface.map_or((0, 0.0), |s| {
-        shifting::floor_surface_density(s, rho0, &p.mass, &mut p.vol)
+        shifting::floor_surface_density(s, rho0, slack, &p.mass, &mut p.vol)
     });
     let (count, volume) = if comm.size() == 1 {
         (count as u64, volume)

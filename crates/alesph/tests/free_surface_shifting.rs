@@ -76,11 +76,11 @@ struct Drift {
 /// The square drop (positions perturbed by ±0.05Δ, volumes Δ², density ρ0, at rest, no
 /// gravity; c0 = 10, ρ0 = 1) advanced `steps` CFL steps with shifting.
 fn drop_run(free: bool, steps: usize) -> Drift {
-    drop_run_with(free, shifting::SurfaceDensity::Free, steps)
+    drop_run_with(free, shifting::SurfaceDensity::Free, 0.0, steps)
 }
 
-/// [`drop_run`] with the surface's density treatment `density`.
-fn drop_run_with(free: bool, density: shifting::SurfaceDensity, steps: usize) -> Drift {
+/// [`drop_run`] with the surface's density treatment `density` (a floor `slack` below ρ0).
+fn drop_run_with(free: bool, density: shifting::SurfaceDensity, slack: f64, steps: usize) -> Drift {
     let (pos, vol) = square(0.05, 7);
     let n = pos.len();
     let c = pos.iter().fold(Vector::ZERO, |s, x| s + *x) * (1.0 / n as f64);
@@ -93,6 +93,7 @@ fn drop_run_with(free: bool, density: shifting::SurfaceDensity, steps: usize) ->
     let mut params = flow_params::<2>(tait(), DX, Scheme::default());
     params.shifting = Some(Params {
         surface_density: density,
+        surface_density_slack: slack,
         ..shifting_params(free)
     });
     params.acs_walls = shifting::AcsWalls::Impermeable;
@@ -163,11 +164,13 @@ fn drop_at_rest_keeps_its_volume_and_extent() {
 /// 4.0e-4, 9.1e-4 and 0.0046Δ. The bounds are the test above's.
 #[test]
 fn drop_at_rest_keeps_its_volume_with_the_density_floor() {
-    let floor = drop_run_with(true, shifting::SurfaceDensity::Floor, 1000);
-    eprintln!("floor: {floor:?}");
-    assert!(floor.mass.abs() < 1e-12, "{floor:?}");
-    assert!(floor.volume_max < 2e-3, "floor: {floor:?}");
-    assert!(floor.outward.abs() < 0.05, "floor: {floor:?}");
+    for slack in [shifting::SURFACE_DENSITY_SLACK, 1e-3, 3e-3, 1e-2] {
+        let floor = drop_run_with(true, shifting::SurfaceDensity::Floor, slack, 1000);
+        eprintln!("floor, slack {slack:e}: {floor:?}");
+        assert!(floor.mass.abs() < 1e-12, "{floor:?}");
+        assert!(floor.volume_max < 2e-3, "slack {slack:e}: {floor:?}");
+        assert!(floor.outward.abs() < 0.05, "slack {slack:e}: {floor:?}");
+    }
 }
 
 /// The floor's count and volume are booked: a drop started at 0.99 ρ0 (below the floor of

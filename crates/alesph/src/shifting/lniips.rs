@@ -93,6 +93,10 @@ pub struct Params {
     /// What the step does after the ACS to the density of the particles the detection
     /// flagged (`surface_density.rs`; paper: nothing, [`super::SurfaceDensity::Free`]).
     pub surface_density: super::SurfaceDensity,
+    /// How far below `ρ0` the floor of [`super::SurfaceDensity::Floor`] sits, as a fraction of
+    /// `ρ0` (default [`super::surface_density::SLACK`]; case key
+    /// `shifting.surface_density_slack`).
+    pub surface_density_slack: f64,
 }
 
 impl Default for Params {
@@ -111,6 +115,7 @@ impl Default for Params {
             preconditioner: Preconditioner::None,
             free_surface: None,
             surface_density: super::SurfaceDensity::Free,
+            surface_density_slack: super::surface_density::SLACK,
         }
     }
 }

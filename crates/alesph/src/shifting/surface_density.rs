@@ -32,32 +32,38 @@ pub enum SurfaceDensity {
     /// As the flow left it (the paper).
     #[default]
     Free,
-    /// Floored at `ρ0 (1 − SLACK)` on the surface and the second layer (module doc).
+    /// Floored at `ρ0 (1 − slack)` on the surface and the second layer (module doc; the slack
+    /// is [`super::Params::surface_density_slack`], [`SLACK`] by default).
     Floor,
 }
 
-/// How far below `ρ0` the floor sits, as a fraction of `ρ0`: a tension of about
-/// `SLACK ρ0 c0²`, 0.2 of the dynamic pressure `½ρ0U²` at `c0 = 10U`. A floor at `ρ0` itself
-/// cuts off every acoustic dip of a surface particle and so keeps the surface in compression
-/// on average: the square drop at rest of `tests/free_surface_shifting.rs` then spreads by
-/// 0.059Δ over 1000 steps and 0.096Δ over 2000 (0.0046Δ over 1000 without the floor); with
-/// `1e-4` 0.024Δ and 0.042Δ; with `1e-3` 0.008Δ and 0.014Δ, while the sheet's tension of
-/// 20 times the dynamic pressure is still cut to 0.2 of it.
-pub const SLACK: f64 = 1e-3;
+/// How far below `ρ0` the floor sits by default, as a fraction of `ρ0` (case key
+/// `shifting.surface_density_slack`): a tension of about `SLACK ρ0 c0²`, 0.6 of the dynamic
+/// pressure `½ρ0U²` at `c0 = 10U`. A floor at `ρ0` itself cuts off every acoustic dip of a
+/// surface particle and so keeps the surface in compression on average: the square drop at
+/// rest of `tests/free_surface_shifting.rs` then spreads by 0.059Δ over 1000 steps (0.0046Δ
+/// without the floor; `1e-4` 0.024Δ, `1e-3` 0.008Δ, `3e-3` 0.006Δ), and a sheet held in
+/// compression is pushed off the wall it runs on. Too little slack lifts the 3D jet's sheet
+/// the same way: at H/Δ = 10 (docs/validation.md) `1e-3` sent 0.13 of the inflow's momentum
+/// up and out over tU/H ∈ [8, 12] and read a plate force of 1.094, `3e-3` 0.04 and 1.030 (`1e-2` to
+/// tU/H = 7: less spray still, force 0.96); at H/Δ = 6 `1e-3` and `3e-3` read 1.017 and
+/// 1.020. No floor at all lets the sheet's tension reach 20 times the dynamic pressure.
+pub const SLACK: f64 = 3e-3;
 
-/// Floors the density of the flagged rows of `surface` at `rho0 (1 − SLACK)` by lowering
-/// their volumes (`vol[i] = mass[i]/(rho0 (1 − SLACK))`); rows past `mass.len()` (ghosts,
+/// Floors the density of the flagged rows of `surface` at `rho0 (1 − slack)` by lowering
+/// their volumes (`vol[i] = mass[i]/(rho0 (1 − slack))`); rows past `mass.len()` (ghosts,
 /// halo) are left alone. Returns how many rows it changed and the volume they gave up (the
 /// solver books both in its ledger: `surface_floored`, `surface_floor_volume`).
 pub fn floor_surface_density<const D: usize>(
     surface: &Surface<D>,
     rho0: f64,
+    slack: f64,
     mass: &[f64],
     vol: &mut [f64],
 ) -> (usize, f64) {
     let mut count = 0;
     let mut removed = 0.0;
-    let floor = rho0 * (1.0 - SLACK);
+    let floor = rho0 * (1.0 - slack);
     for ((f, m), w) in surface.flag.iter().zip(mass).zip(vol.iter_mut()) {
         if *f != Flag::Interior && *m < floor * *w {
             let floored = *m / floor;
@@ -89,7 +95,7 @@ mod tests {
         let rho0 = 1000.0;
         let mass = [0.9, 0.9, 0.95, 1.2, 0.9995];
         let mut vol = [1e-3; 5];
-        let (count, removed) = floor_surface_density(&surface, rho0, &mass, &mut vol);
+        let (count, removed) = floor_surface_density(&surface, rho0, SLACK, &mass, &mut vol);
         assert_eq!(count, 2);
         assert_eq!(vol[0], 1e-3, "interior rows keep their density");
         assert_eq!(vol[3], 1e-3, "a compressed surface row keeps its density");
@@ -108,7 +114,7 @@ mod tests {
             ..Surface::default()
         };
         let mut vol = [1e-3; 2];
-        let (count, _) = floor_surface_density(&surface, 1000.0, &[0.5, 0.5], &mut vol);
+        let (count, _) = floor_surface_density(&surface, 1000.0, SLACK, &[0.5, 0.5], &mut vol);
         assert_eq!(count, 2);
         assert_eq!(vol, [0.5 / (1000.0 * (1.0 - SLACK)); 2]);
     }
