@@ -335,8 +335,9 @@ fn issue_12_the_3d_jet_sheet_holds_no_tension() {
     // (`shifting.surface_density = "free"`) its particles fell to 830 kg/m³ (Cp −20), the
     // wall's negative pressure pulled them onto the plate, and the plate force over tU/H ∈
     // [5, 7] swung between −0.36 and 2.57 ρU²πD²/4 (standard deviation 0.505 over the rows of
-    // `series_every = 5`); with the floor (the default) between 0.76 and 1.33, deviation
-    // 0.116, mean 1.024 (2026-12-24).
+    // `series_every = 5`); with the floor at its first slack of 1e-3 between 0.76 and 1.33,
+    // deviation 0.116, mean 1.024 (2026-12-24); at the default slack of 3e-3 the run to
+    // tU/H = 15 reads 0.975 ± 0.136 over [5, 7] (time-weighted, docs/validation.md).
     let (s, out) = run_case(
         "cases/jet3d.toml",
         "jet3d-sheet",
