@@ -659,9 +659,9 @@ pub struct ShiftingSpec {
     #[serde(default = "default_surface_density")]
     pub surface_density: shifting::SurfaceDensity,
     /// How far below `ρ0` the floor sits, as a fraction of `ρ0` (0 ≤ slack ≤ 0.1; default
-    /// [`shifting::SURFACE_DENSITY_SLACK`] = 3e-3, the best measured on the 3D jet). Left out of the serialised case
-    /// at the default, so that the fingerprints of the cases written before the key existed
-    /// do not change.
+    /// [`shifting::SURFACE_DENSITY_SLACK`] = 3e-3, the best measured on the 3D jet). Left out
+    /// of the serialised case at the default, so that the fingerprints of the cases written
+    /// before the key existed do not change.
     #[serde(
         default = "default_surface_density_slack",
         skip_serializing_if = "is_default_surface_density_slack"

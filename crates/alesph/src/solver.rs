@@ -825,11 +825,9 @@ impl<const D: usize> Simulation<D> {
             p.mass.copy_from_slice(&ext.mass[..n]);
             p.mom.copy_from_slice(&ext.mom[..n]);
         }
-        if sp.surface_density == shifting::SurfaceDensity::Floor {
-            // The owned rows (first in `[owned | halo | ghost]`).
-            let rho = (self.params.eos.rho0, sp.surface_density_slack);
-            floor_surface(&mut self.ledger, comm, before.surface.as_ref(), rho, p);
-        }
+        // The owned rows (first in `[owned | halo | ghost]`).
+        let rho0 = self.params.eos.rho0;
+        floor_surface(&mut self.ledger, comm, sp, before.surface.as_ref(), rho0, p);
         p.pos.copy_from_slice(&pos[..n]);
         if reflect {
             self.reflect_at_planes();
@@ -2194,14 +2192,11 @@ impl<const D: usize> Simulation<D> {
                 }
             }
         }
-        if sp.surface_density == shifting::SurfaceDensity::Floor {
-            // After the ACS, whose exchanges are computed on the arrangement the flags
-            // belong to (`shifting/surface_density.rs`).
-            let rho = (self.params.eos.rho0, sp.surface_density_slack);
-            let comm = self.comm.as_ref();
-            let surface = before_shift.surface.as_ref();
-            floor_surface(&mut self.ledger, comm, surface, rho, p);
-        }
+        // After the ACS, whose exchanges are computed on the arrangement the flags belong to
+        // (`shifting/surface_density.rs`).
+        let (comm, rho0) = (self.comm.as_ref(), self.params.eos.rho0);
+        let surface = before_shift.surface.as_ref();
+        floor_surface(&mut self.ledger, comm, sp, surface, rho0, p);
         // The last refresh of `lniips` holds the lists of the final positions: `before_shift`
         // when it evaluated ∇C once (nothing moved) or kept no start lists, `shift_scratch`
         // otherwise. Hand them to
@@ -2782,25 +2777,27 @@ impl<const D: usize> Simulation<D> {
     }
 }
 
-/// The density floor at a free surface over the owned rows of `p` (the first `p.len()` of
-/// `surface`'s rows), after the ACS of a shifting call, with `(ρ0, slack)` = `rho`, booked
-/// in `ledger`: the count and volume summed over the ranks (collective: every rank calls
-/// it, with or without a surface).
+/// The density floor at a free surface (`sp.surface_density`, nothing with `Free`) over the
+/// owned rows of `p` (the first `p.len()` of `surface`'s rows), after the ACS of a shifting
+/// call, booked in `ledger`: the count and volume summed over the ranks in one reduction
+/// (collective: every rank calls it, with or without a surface).
 fn floor_surface<const D: usize>(
     ledger: &mut Ledger,
     comm: &dyn Communicator,
+    sp: &shifting::Params,
     surface: Option<&shifting::Surface<D>>,
-    (rho0, slack): (f64, f64),
+    rho0: f64,
     p: &mut Particles<D>,
 ) {
+    if sp.surface_density != shifting::SurfaceDensity::Floor {
+        return;
+    }
+    let slack = sp.surface_density_slack;
     let (count, volume) = surface.map_or((0, 0.0), |s| {
         shifting::floor_surface_density(s, rho0, slack, &p.mass, &mut p.vol)
     });
-    let (count, volume) = if comm.size() == 1 {
-        (count as u64, volume)
-    } else {
-        (comm.sum(count as f64) as u64, comm.sum(volume))
-    };
-    ledger.surface_floored += count;
-    ledger.surface_floor_volume += volume;
+    let mut booked = [count as f64, volume];
+    comm.all_reduce_sum(&mut booked);
+    ledger.surface_floored += booked[0] as u64;
+    ledger.surface_floor_volume += booked[1];
 }

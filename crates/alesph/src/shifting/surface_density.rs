@@ -12,13 +12,13 @@
 //! tU/H = 15) and particles at 5U.
 //!
 //! After the ACS of every shifting call, a flagged particle (surface or second layer) whose
-//! density `m/ω` is below `ρ_f = ρ0 (1 − SLACK)` gets `ω = m/ρ_f`: its mass and momentum
+//! density `m/ω` is below `ρ_f = ρ0 (1 − slack)` gets `ω = m/ρ_f`: its mass and momentum
 //! stay, so the mass ledger and the momentum are untouched, and the volume it gives up is
-//! what the sheet's thinning would have taken from it. The sum of the volumes is then no longer conserved at a free
-//! surface (it is not a conserved quantity of an open flow; `volume_closure` is refused
-//! there). One-sided: a compressed surface particle (an impact) keeps its density; the
-//! floor sits a little below `ρ0` ([`SLACK`]) so that it does not rectify the surface's
-//! acoustic oscillation.
+//! what the sheet's thinning would have taken from it (booked in the ledger). The sum of the
+//! volumes is then no longer conserved at a free surface (it is not a conserved quantity of
+//! an open flow; `volume_closure` is refused there). One-sided: a compressed surface particle
+//! (an impact) keeps its density; the floor sits a little below `ρ0` (the slack, [`SLACK`]
+//! by default) so that it does not rectify the surface's acoustic oscillation.
 
 use super::Surface;
 use crate::free_surface::Flag;
@@ -45,9 +45,9 @@ pub enum SurfaceDensity {
 /// without the floor; `1e-4` 0.024Δ, `1e-3` 0.008Δ, `3e-3` 0.006Δ), and a sheet held in
 /// compression is pushed off the wall it runs on. Too little slack lifts the 3D jet's sheet
 /// the same way: at H/Δ = 10 (docs/validation.md) `1e-3` sent 0.13 of the inflow's momentum
-/// up and out over tU/H ∈ [8, 12] and read a plate force of 1.094, `3e-3` 0.04 and 1.030 (`1e-2` to
-/// tU/H = 7: less spray still, force 0.96); at H/Δ = 6 `1e-3` and `3e-3` read 1.017 and
-/// 1.020. No floor at all lets the sheet's tension reach 20 times the dynamic pressure.
+/// up and out over tU/H ∈ [8, 12] and read a plate force of 1.094, `3e-3` 0.04 and 1.030;
+/// at H/Δ = 6 `1e-3` and `3e-3` read 1.017 and 1.020, while `1e-2` brings the swings of the
+/// force back (± 0.39 against ± 0.17). No floor at all lets the sheet's tension reach 20 times the dynamic pressure.
 pub const SLACK: f64 = 3e-3;
 
 /// Floors the density of the flagged rows of `surface` at `rho0 (1 − slack)` by lowering
