@@ -308,4 +308,34 @@ mod tests {
         assert!((m2.0[0][0] * i2.0[0][1] + m2.0[0][1] * i2.0[1][1]).abs() < 1e-15);
         assert!(Matrix([[1.0, 2.0], [2.0, 4.0]]).inverse().is_none());
     }
+
+    /// The singularity test is relative: `|det| ≤ 1e-12 max|m_ij|^D` whatever the matrix's
+    /// units (a kernel-moment matrix of a tiny particle is not singular for being small), and a
+    /// non-finite matrix has no inverse.
+    #[test]
+    fn inverse_refuses_near_singular_matrices_at_any_scale() {
+        for scale in [1e-8, 1.0, 1e8] {
+            // det = ε: a 3D matrix one rank-one perturbation away from singular.
+            let near = |eps: f64| {
+                Matrix([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 1.0, 1.0 + eps]]) * scale
+            };
+            assert!(near(1e-13).inverse().is_none(), "scale {scale}: det 1e-13");
+            let inv = near(1e-9).inverse().expect("det 1e-9 is invertible");
+            // Its inverse is exact to the conditioning (about 1e9 times round-off).
+            let m = near(1e-9);
+            for a in 0..3 {
+                for b in 0..3 {
+                    let s: f64 = (0..3).map(|k| m.0[a][k] * inv.0[k][b]).sum();
+                    let want = if a == b { 1.0 } else { 0.0 };
+                    assert!((s - want).abs() < 1e-5, "scale {scale}: {a}{b}: {s}");
+                }
+            }
+            let flat = Matrix([[1.0, 1.0], [1.0, 1.0 + 1e-13]]) * scale;
+            assert!(flat.inverse().is_none(), "2D, scale {scale}");
+        }
+        assert!(Matrix([[f64::NAN, 0.0], [0.0, 1.0]]).inverse().is_none());
+        assert!(Matrix([[f64::INFINITY, 0.0], [0.0, 1.0]])
+            .inverse()
+            .is_none());
+    }
 }
