@@ -259,7 +259,7 @@ pub fn validate_jet2d(a: &Options, dest: &Dest) -> Result<(), Error> {
     }
     for (r, l) in runs.iter().zip(&lines) {
         plot.curves.push(Curve {
-            label: format!("alesph H/D = {}", r.label.trim_start_matches('h')),
+            label: format!("alesph H/dx = {}", r.label.trim_start_matches('h')),
             x: l.iter().map(|v| v.0).collect(),
             y: l.iter().map(|v| v.1).collect(),
             markers: true,
@@ -312,7 +312,7 @@ fn stagnation_plot(title: &str, runs: &[JetRun]) -> Result<(Plot, String), Error
             let _ = writeln!(csv, "{},{t:.5},{c:.6}", r.label);
         }
         stag.curves.push(Curve {
-            label: format!("H/D = {}", r.label.trim_start_matches('h')),
+            label: format!("H/dx = {}", r.label.trim_start_matches('h')),
             x: t,
             y: cp,
             markers: false,
@@ -335,7 +335,8 @@ pub fn validate_jet3d(a: &Options, dest: &Dest) -> Result<(), Error> {
     let case_file = "cases/jet3d.toml";
     // D = 0.03 m, U = 20 m/s: D/U = 1.5e-3 s.
     let full: &Plan = &[("h20", 20.0, 0.0015, 0.03, [0.015, 0.03])];
-    let quick: &Plan = &[("h6", 6.0, 0.005, 0.009, [0.0045, 0.009])];
+    // Quick: the case file's default, H/Δ = 6 to tU/H = 15 averaged over [8, 15].
+    let quick: &Plan = &[("h6", 6.0, 0.005, 0.0225, [0.012, 0.0225])];
     let plan = if a.quick { quick } else { full };
     let mut runs = Vec::new();
     for &(label, _, dx, t_end, w) in plan {
@@ -402,7 +403,7 @@ pub fn validate_jet3d(a: &Options, dest: &Dest) -> Result<(), Error> {
     for r in &runs {
         let mut plot = Plot {
             title: format!(
-                "3D jet, H/D = {}: Cp along the plate (Fig. 21)",
+                "3D jet, H/dx = {}: Cp along the plate (Fig. 21)",
                 r.label.trim_start_matches('h')
             ),
             xlabel: "x/H".into(),

@@ -705,7 +705,10 @@ fn round_jet_case(symmetric: bool) -> Case {
             "fill = { lo = [-0.015, -0.015, 0.045], hi = [0.015, 0.015, 0.06] }",
         );
     assert!(text.contains("[-0.06, 0.06, 0.03]]") && text.contains("0.045], hi"));
-    let mut c = Case::parse(&text, "jet3d (symmetry test)", &[]).unwrap();
+    // Unshifted, as this test was measured (the case file shifts by default; the shifted
+    // plane is the 2D jet pair's).
+    let sets = ["shifting.method=\"none\"".to_string()];
+    let mut c = Case::parse(&text, "jet3d (symmetry test)", &sets).unwrap();
     // Probes are the driver's, not the simulation's.
     c.probes = None;
     if symmetric {
