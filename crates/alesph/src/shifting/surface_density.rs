@@ -47,7 +47,8 @@ pub enum SurfaceDensity {
 /// the same way: at H/Δ = 10 (docs/validation.md) `1e-3` sent 0.13 of the inflow's momentum
 /// up and out over tU/H ∈ [8, 12] and read a plate force of 1.094, `3e-3` 0.04 and 1.030;
 /// at H/Δ = 6 `1e-3` and `3e-3` read 1.017 and 1.020, while `1e-2` brings the swings of the
-/// force back (± 0.39 against ± 0.17). No floor at all lets the sheet's tension reach 20 times the dynamic pressure.
+/// force back (± 0.39 against ± 0.17) and `6e-3` reads 1.014 at H/Δ = 10 but 1.023 ± 0.26 at
+/// H/Δ = 6. No floor at all lets the sheet's tension reach 20 times the dynamic pressure.
 pub const SLACK: f64 = 3e-3;
 
 /// Floors the density of the flagged rows of `surface` at `rho0 (1 − slack)` by lowering
